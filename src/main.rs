@@ -1,1 +1,452 @@
-fn main() {}
+//! The `shoal` command line.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use shoal::{RunOptions, Scenario, Summary, Verdict};
+
+/// Exit code of a run that passed.
+const EXIT_PASS: u8 = 0;
+/// Exit code of a violation or a failed assertion.
+const EXIT_FAIL: u8 = 1;
+/// Exit code of bad input (a scenario, model or argument that was rejected).
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code of a run interrupted by Ctrl-C (128 + SIGINT, as shells report it).
+const EXIT_INTERRUPTED: u8 = 130;
+
+#[derive(Parser)]
+#[command(
+    name = "shoal",
+    version,
+    about = "Co-simulator for AUV fleets running a consensus law with obstacle avoidance"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PlantArg {
+    /// Exact single-integrator kinematics (the paper's model).
+    Ideal,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario and write its run directory (summary.json, trajectory.csv).
+    Run {
+        /// Scenario file (default: the built-in paper scenario 5.2).
+        scenario: Option<PathBuf>,
+        /// Plant that moves the vehicles (overrides the scenario).
+        #[arg(long, value_enum)]
+        plant: Option<PlantArg>,
+        /// Run directory (default: runs/<scenario name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seed of the random streams (overrides the scenario).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Print nothing but errors.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Run scenarios headless and report pass/fail (exit 0 pass, 1 a violation, 2 bad input).
+    Check {
+        /// Scenario files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Also write a JUnit XML report here.
+        #[arg(long)]
+        junit: Option<PathBuf>,
+        /// Print nothing but errors.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Check scenario files without running them (exit 0 valid, 2 invalid).
+    Validate {
+        /// Scenario files.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+    },
+    /// Print the JSON Schema of the scenario format (or of the vehicle-model format).
+    Schema {
+        /// The model-file schema instead.
+        #[arg(long)]
+        model: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second Ctrl-C ends the process at once; the last summary checkpoint remains.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                std::process::exit(EXIT_INTERRUPTED as i32);
+            }
+        });
+    }
+    let code = match cli.command {
+        Command::Run {
+            scenario,
+            plant,
+            out,
+            seed,
+            quiet,
+        } => cmd_run(scenario, plant, out, seed, quiet, interrupt),
+        Command::Check {
+            scenarios,
+            junit,
+            quiet,
+        } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
+        Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
+        Command::Schema { model } => {
+            print!(
+                "{}",
+                if model {
+                    shoal::scenario::model_schema_json()
+                } else {
+                    shoal::scenario::scenario_schema_json()
+                }
+            );
+            Ok(EXIT_PASS)
+        }
+    };
+    match code {
+        Ok(c) => ExitCode::from(c),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}
+
+fn load(path: Option<&Path>) -> Result<Scenario, shoal::ScenarioError> {
+    match path {
+        Some(p) => Scenario::from_file(p),
+        None => shoal::builtin_scenario(),
+    }
+}
+
+/// Shows a progress bar on stderr once a run has taken more than a second of wall time.
+struct Progress {
+    started: Instant,
+    duration: f64,
+    bar: Option<ProgressBar>,
+    enabled: bool,
+}
+
+impl Progress {
+    fn new(duration: f64, enabled: bool) -> Self {
+        Self {
+            started: Instant::now(),
+            duration,
+            bar: None,
+            enabled,
+        }
+    }
+
+    fn update(&mut self, t: f64) {
+        if !self.enabled {
+            return;
+        }
+        if self.bar.is_none() && self.started.elapsed() > Duration::from_secs(1) {
+            let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
+            if let Ok(style) =
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}")
+            {
+                bar.set_style(style);
+            }
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position((t / self.duration * 1000.0).clamp(0.0, 1000.0) as u64);
+            bar.set_message(format!("t = {t:.2} / {:.0} s", self.duration));
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+fn cmd_run(
+    scenario: Option<PathBuf>,
+    plant: Option<PlantArg>,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    quiet: bool,
+    interrupt: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
+    let s = match load(scenario.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    let _ = plant.map(|PlantArg::Ideal| ()); // the ideal plant is the only one so far
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
+    let mut progress = Progress::new(s.duration, !quiet);
+    let mut cb = |t: f64| progress.update(t);
+    let summary = shoal::run(
+        &s,
+        RunOptions {
+            out_dir: Some(out.clone()),
+            seed,
+            interrupt: Some(interrupt),
+            progress: Some(&mut cb),
+        },
+    )
+    .with_context(|| format!("running {}", s.source.display()))?;
+    progress.finish();
+    if !quiet {
+        print_summary(&summary, &out);
+    }
+    Ok(exit_for(summary.verdict))
+}
+
+fn exit_for(v: Verdict) -> u8 {
+    match v {
+        Verdict::Pass => EXIT_PASS,
+        Verdict::Fail => EXIT_FAIL,
+        Verdict::Interrupted => EXIT_INTERRUPTED,
+    }
+}
+
+fn fmt_opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.6} {unit}"))
+}
+
+fn print_summary(s: &Summary, out: &Path) {
+    println!(
+        "scenario   {} ({} plant, {})",
+        s.scenario, s.plant, s.integrator
+    );
+    println!("verdict    {}  — {}", s.verdict.as_str(), s.stop_reason);
+    println!(
+        "simulated  {:.3} s in {} steps, {:.3} s wall",
+        s.duration_s, s.steps, s.wall_s
+    );
+    let p = s.consensus.point;
+    println!(
+        "consensus  ({:.4}, {:.4}, {:.4}) m, spread {:.3e} m, time to consensus {}",
+        p[0],
+        p[1],
+        p[2],
+        s.consensus.spread_m,
+        fmt_opt(s.consensus.time_to_consensus_s, "s")
+    );
+    for o in &s.obstacles {
+        println!(
+            "obstacle   {:<12} min point clearance {} (t = {}, {}), penetrations {}",
+            o.id,
+            fmt_opt(o.min_point_clearance_m, "m"),
+            fmt_opt(o.min_point_clearance_t_s, "s"),
+            o.min_point_clearance_vehicle.as_deref().unwrap_or("-"),
+            o.penetrations
+        );
+    }
+    for v in &s.violations {
+        println!(
+            "VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m",
+            v.t, v.vehicle, v.obstacle, v.kind, v.depth_m
+        );
+    }
+    if let Some(c) = &s.certificate {
+        println!(
+            "certificate J = {:.6} (J1 {:.6}, J2 {:.6}, J3 {:.6}), V0 = {:.6}, V_end = {:.3e}, gap {:.2e}; h_min = {:.6e} at t = {:.4} s ({}), h >= 0 {}",
+            c.j,
+            c.j1,
+            c.j2,
+            c.j3,
+            c.v0,
+            c.v_end,
+            c.gap_rel,
+            c.h_min,
+            c.h_min_t,
+            c.h_min_vehicle,
+            if c.h_nonnegative { "held" } else { "VIOLATED" }
+        );
+    }
+    println!("run dir    {}", out.display());
+}
+
+struct CheckRow {
+    file: PathBuf,
+    name: String,
+    outcome: Result<Summary, String>,
+}
+
+fn cmd_check(
+    paths: &[PathBuf],
+    junit: Option<&Path>,
+    quiet: bool,
+    interrupt: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
+    let mut rows = Vec::new();
+    for p in paths {
+        let row = match Scenario::from_file(p) {
+            Err(e) => CheckRow {
+                file: p.clone(),
+                name: p.display().to_string(),
+                outcome: Err(e.to_string()),
+            },
+            Ok(s) => {
+                let r = shoal::run(
+                    &s,
+                    RunOptions {
+                        interrupt: Some(interrupt.clone()),
+                        ..Default::default()
+                    },
+                );
+                CheckRow {
+                    file: p.clone(),
+                    name: s.name.clone(),
+                    outcome: r.map_err(|e| e.to_string()),
+                }
+            }
+        };
+        rows.push(row);
+    }
+    let mut code = EXIT_PASS;
+    if !quiet {
+        println!(
+            "{:<28} {:<12} {:>16}  first violation",
+            "scenario", "verdict", "worst clearance"
+        );
+    }
+    for r in &rows {
+        match &r.outcome {
+            Err(e) => {
+                eprintln!("{e}");
+                code = EXIT_BAD_INPUT;
+                if !quiet {
+                    println!("{:<28} {:<12} {:>16}  -", r.name, "bad-input", "-");
+                }
+            }
+            Ok(s) => {
+                if code != EXIT_BAD_INPUT {
+                    code = code.max(exit_for(s.verdict).min(EXIT_FAIL));
+                }
+                if !quiet {
+                    let worst = s
+                        .obstacles
+                        .iter()
+                        .filter_map(|o| o.min_point_clearance_m)
+                        .fold(f64::INFINITY, f64::min);
+                    let first = s.violations.first().map_or("-".to_string(), |v| {
+                        format!("t = {:.4} s {} in {}", v.t, v.vehicle, v.obstacle)
+                    });
+                    let worst = if worst.is_finite() {
+                        format!("{worst:.4} m")
+                    } else {
+                        "-".into()
+                    };
+                    println!(
+                        "{:<28} {:<12} {:>16}  {}",
+                        s.scenario,
+                        s.verdict.as_str(),
+                        worst,
+                        first
+                    );
+                }
+            }
+        }
+    }
+    if let Some(path) = junit {
+        std::fs::write(path, junit_xml(&rows))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(code)
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn junit_xml(rows: &[CheckRow]) -> String {
+    let failures = rows
+        .iter()
+        .filter(|r| matches!(&r.outcome, Ok(s) if s.verdict != Verdict::Pass))
+        .count();
+    let errors = rows.iter().filter(|r| r.outcome.is_err()).count();
+    let mut x = format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n<testsuite name=\"shoal check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\">\n",
+        rows.len()
+    );
+    for r in rows {
+        let time = r.outcome.as_ref().map_or(0.0, |s| s.wall_s);
+        x += &format!(
+            "  <testcase classname=\"shoal\" name=\"{}\" file=\"{}\" time=\"{time:.6}\">\n",
+            xml_escape(&r.name),
+            xml_escape(&r.file.display().to_string())
+        );
+        match &r.outcome {
+            Err(e) => {
+                x += &format!(
+                    "    <error message=\"bad input\">{}</error>\n",
+                    xml_escape(e)
+                )
+            }
+            Ok(s) => {
+                for v in &s.violations {
+                    x += &format!(
+                        "    <failure message=\"{}\" type=\"violation\">t = {} s: vehicle {} entered the collision zone of {} ({}), depth {} m</failure>\n",
+                        xml_escape(&format!(
+                            "{} in {} at t = {:.4} s",
+                            v.vehicle, v.obstacle, v.t
+                        )),
+                        v.t,
+                        xml_escape(&v.vehicle),
+                        xml_escape(&v.obstacle),
+                        v.kind,
+                        v.depth_m
+                    );
+                }
+                if s.verdict == Verdict::Interrupted {
+                    x += &format!(
+                        "    <failure message=\"interrupted\" type=\"interrupted\">{}</failure>\n",
+                        xml_escape(&s.stop_reason)
+                    );
+                }
+            }
+        }
+        x += "  </testcase>\n";
+    }
+    x += "</testsuite>\n</testsuites>\n";
+    x
+}
+
+fn cmd_validate(paths: &[PathBuf]) -> u8 {
+    let mut code = EXIT_PASS;
+    for p in paths {
+        match Scenario::from_file(p) {
+            Ok(s) => println!(
+                "{}: ok ({} vehicles, {} edges, {} obstacles)",
+                p.display(),
+                s.vehicles.len(),
+                s.graph.edge_count(),
+                s.obstacles.len()
+            ),
+            Err(e) => {
+                eprintln!("{e}");
+                code = EXIT_BAD_INPUT;
+            }
+        }
+    }
+    code
+}

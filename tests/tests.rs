@@ -1,1 +1,5 @@
+//! Integration tests, built as one binary so CI links once.
 
+mod bad_scenarios;
+mod cli;
+mod paper;

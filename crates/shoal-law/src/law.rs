@@ -9,7 +9,9 @@ use crate::{Graph, ObstacleField};
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum LawError {
     /// A vehicle is inside a collision zone, where m(x) is undefined (Eq. 27).
-    #[error("vehicle index {vehicle} is inside the collision zone of obstacle index {obstacle} (distance {distance} m <= r = {radius} m)")]
+    #[error(
+        "vehicle index {vehicle} is inside the collision zone of obstacle index {obstacle} (distance {distance} m <= r = {radius} m)"
+    )]
     InsideCollisionZone {
         /// Vehicle index (usize::MAX when not known).
         vehicle: usize,
@@ -120,7 +122,11 @@ impl ConsensusLaw {
             assert_eq!(o.len(), graph.len(), "one formation offset per vehicle");
         }
         let offsets = offsets.filter(|o| o.iter().any(|d| *d != Vec3::zeros()));
-        Self { params, graph, offsets }
+        Self {
+            params,
+            graph,
+            offsets,
+        }
     }
 
     /// The weights.
@@ -147,7 +153,12 @@ impl ConsensusLaw {
     }
 
     /// Vehicle `i`'s command from the positions in `x` (its own and its neighbours').
-    pub fn command_for(&self, i: usize, x: &[Vec3], field: &ObstacleField) -> Result<Vec3, LawError> {
+    pub fn command_for(
+        &self,
+        i: usize,
+        x: &[Vec3],
+        field: &ObstacleField,
+    ) -> Result<Vec3, LawError> {
         let d = |j: usize| self.offset(j);
         let neighbours = self.graph.neighbours(i).map(|(j, w)| (w, x[j] - d(j)));
         local_command(&self.params, i, &x[i], &(x[i] - d(i)), neighbours, field)
@@ -155,7 +166,12 @@ impl ConsensusLaw {
 
     /// U = −(w_p/w_c)(L⊗I)Y − g'(X)/(2 w_c²) for the whole fleet (Eq. 24), written to `out`.
     /// On a collision-zone error `out` is partly written and must not be used.
-    pub fn fleet_command(&self, x: &[Vec3], field: &ObstacleField, out: &mut [Vec3]) -> Result<(), LawError> {
+    pub fn fleet_command(
+        &self,
+        x: &[Vec3],
+        field: &ObstacleField,
+        out: &mut [Vec3],
+    ) -> Result<(), LawError> {
         assert_eq!(x.len(), self.graph.len());
         assert_eq!(out.len(), x.len());
         let kp = self.params.consensus_gain();
@@ -186,10 +202,20 @@ impl ConsensusLaw {
 
     /// The certificate terms V, g, h and the running-cost integrands at state `x`.
     pub fn cost_terms(&self, x: &[Vec3], field: &ObstacleField) -> Result<CostTerms, LawError> {
+        self.evaluate(x, field, None)
+    }
+
+    /// The certificate terms at `x` and, when `u_out` is given, the command U written into it —
+    /// one pass, no allocation (what the ideal plant's right-hand side calls).
+    pub fn evaluate(
+        &self,
+        x: &[Vec3],
+        field: &ObstacleField,
+        mut u_out: Option<&mut [Vec3]>,
+    ) -> Result<CostTerms, LawError> {
+        assert_eq!(x.len(), self.graph.len());
         let kp = self.params.consensus_gain();
-        let y = self.offset_positions(x);
-        let mut ly = vec![Vec3::zeros(); x.len()];
-        self.graph.laplacian_apply(&y, &mut ly);
+        let ka = self.params.avoidance_gain();
         let (w_p, w_c) = (self.params.w_p, self.params.w_c);
         let mut t = CostTerms {
             v: 0.0,
@@ -201,18 +227,27 @@ impl ConsensusLaw {
         };
         let mut quad = 0.0;
         for i in 0..x.len() {
+            let y_i = x[i] - self.offset(i);
+            let mut ly = Vec3::zeros();
+            for (j, w) in self.graph.neighbours(i) {
+                ly += w * (y_i - (x[j] - self.offset(j)));
+            }
             let (m, grad) = field.potential(i, &x[i])?;
-            quad += y[i].dot(&ly[i]);
+            quad += y_i.dot(&ly);
             t.g += m;
-            let hi = kp * grad.dot(&ly[i]) + grad.norm_squared() / (4.0 * w_c * w_c);
+            let hi = kp * grad.dot(&ly) + grad.norm_squared() / (4.0 * w_c * w_c);
             t.h += hi;
             if hi < t.h_min_vehicle.1 {
                 t.h_min_vehicle = (i, hi);
             }
-            let u = -kp * ly[i] - self.params.avoidance_gain() * grad;
-            t.consensus_rate += w_p * w_p * ly[i].norm_squared();
+            let u = -kp * ly - ka * grad;
+            t.consensus_rate += w_p * w_p * ly.norm_squared();
             t.effort_rate += w_c * w_c * u.norm_squared();
+            if let Some(out) = u_out.as_deref_mut() {
+                out[i] = u;
+            }
         }
+        // Σ_i y_i·(LY)_i = Yᵀ(L⊗I)Y: shift-invariant, so V uses X and not X̂ (Eq. 41).
         t.v = w_p * w_c * quad + t.g;
         Ok(t)
     }
@@ -335,14 +370,31 @@ mod tests {
     #[test]
     fn inside_a_collision_zone_is_an_error_not_nan() {
         let obstacles = [Obstacle::new(ObstacleId::new("o"), Vec3::zeros(), 1.0, 2.0)];
-        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::line(2).unwrap(), None);
+        let law = ConsensusLaw::new(
+            LawParams { w_p: 0.8, w_c: 4.0 },
+            Graph::line(2).unwrap(),
+            None,
+        );
         let x = [Vec3::new(0.5, 0.0, 0.0), Vec3::new(5.0, 0.0, 0.0)];
         let mut u = [Vec3::zeros(); 2];
-        let err = law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u).unwrap_err();
-        assert_eq!(err, LawError::InsideCollisionZone { vehicle: 0, obstacle: 0, distance: 0.5, radius: 1.0 });
+        let err = law
+            .fleet_command(&x, &ObstacleField::all(&obstacles), &mut u)
+            .unwrap_err();
+        assert_eq!(
+            err,
+            LawError::InsideCollisionZone {
+                vehicle: 0,
+                obstacle: 0,
+                distance: 0.5,
+                radius: 1.0
+            }
+        );
         // Exactly on the boundary d = r the potential is infinite: also an error.
         let x = [Vec3::new(1.0, 0.0, 0.0), Vec3::new(5.0, 0.0, 0.0)];
-        assert!(law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u).is_err());
+        assert!(
+            law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u)
+                .is_err()
+        );
         assert!(law.cost_terms(&x, &ObstacleField::all(&obstacles)).is_err());
     }
 
@@ -355,7 +407,11 @@ mod tests {
             Vec3::new(15.0, 30.0, 25.0),
             Vec3::new(30.0, 18.0, 20.0),
         ];
-        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::ring(5).unwrap(), None);
+        let law = ConsensusLaw::new(
+            LawParams { w_p: 0.8, w_c: 4.0 },
+            Graph::ring(5).unwrap(),
+            None,
+        );
         let u = law.command_for(1, &x, &ObstacleField::default()).unwrap();
         assert!((u - Vec3::new(-11.4, -8.8, -11.4)).norm() < 1e-12);
         assert!((u.norm() - 18.37).abs() < 0.01);

@@ -1,1 +1,262 @@
-//! placeholder
+//! Scenario and vehicle-model files: TOML read with serde (`deny_unknown_fields`), converted once
+//! into a validated [`Scenario`]. Nothing downstream re-checks. Every rejection names the file,
+//! the key path, the line and column where the parser knows them, and the reason.
+//!
+//! ```
+//! let text = r#"
+//! name = "two"
+//! duration-s = 10.0
+//! law = { w-p = 0.8, w-c = 4.0 }
+//! graph = { topology = "line" }
+//! vehicles = [ { id = "a", position-m = [0.0, 0.0, 0.0] },
+//!              { id = "b", position-m = [4.0, 0.0, 0.0] } ]
+//! "#;
+//! let s = shoal_scenario::Scenario::from_toml_str(text, "inline.toml".as_ref()).unwrap();
+//! assert_eq!(s.vehicles.len(), 2);
+//! assert!(s.graph.is_connected());
+//!
+//! let err = shoal_scenario::Scenario::from_toml_str(&text.replace("w-c = 4.0", "w-c = 0.0"),
+//!     "inline.toml".as_ref()).unwrap_err();
+//! assert!(err.to_string().contains("law.w-c"));
+//! ```
+#![warn(missing_docs)]
+
+pub mod raw;
+mod validate;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use shoal_core::{HullShape, Obstacle, Vec3, VehicleId};
+use shoal_law::{Graph, LawParams};
+
+pub use validate::load_model;
+
+/// One thing wrong with an input file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// The file it is in.
+    pub file: PathBuf,
+    /// Dotted key path, e.g. `obstacles[1].diagnostic-radius-m` (empty for the whole file).
+    pub key: String,
+    /// 1-based line and column, where the parser reports one.
+    pub line_col: Option<(usize, usize)>,
+    /// What is wrong.
+    pub reason: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line_col {
+            write!(f, ":{l}:{c}")?;
+        }
+        if !self.key.is_empty() {
+            write!(f, ": {}", self.key)?;
+        }
+        write!(f, ": {}", self.reason)
+    }
+}
+
+/// A scenario or model file was rejected; it lists every problem found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ScenarioError {
+    /// The problems, in file order where possible. Never empty.
+    pub problems: Vec<Problem>,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, p) in self.problems.iter().enumerate() {
+            if k > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{p}")?;
+        }
+        Ok(())
+    }
+}
+
+impl ScenarioError {
+    pub(crate) fn one(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            problems: vec![Problem {
+                file: file.to_path_buf(),
+                key: key.into(),
+                line_col: None,
+                reason: reason.into(),
+            }],
+        }
+    }
+}
+
+/// Which plant moves the vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlantKind {
+    /// Exact single-integrator kinematics (the paper's model).
+    Ideal,
+}
+
+impl PlantKind {
+    /// The name used in files and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlantKind::Ideal => "ideal",
+        }
+    }
+}
+
+/// How the ideal plant integrates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integrator {
+    /// Adaptive Dormand–Prince 5(4).
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance, m.
+        atol: f64,
+        /// Largest step, s.
+        max_step: f64,
+    },
+    /// Fixed-step Euler with the law held over the step (zero-order hold).
+    Euler {
+        /// Step, s.
+        step: f64,
+    },
+    /// Fixed-step classic RK4.
+    Rk4 {
+        /// Step, s.
+        step: f64,
+    },
+}
+
+impl Integrator {
+    /// The name used in files and reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Dopri5 { .. } => "dopri5",
+            Integrator::Euler { .. } => "euler",
+            Integrator::Rk4 { .. } => "rk4",
+        }
+    }
+}
+
+/// A vehicle model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleModel {
+    /// Name of the vehicle class.
+    pub name: String,
+    /// Hull shape.
+    pub hull: HullShape,
+    /// The file it came from (`None` for the built-in point).
+    pub source: Option<PathBuf>,
+}
+
+impl VehicleModel {
+    /// The paper's vehicle: a point.
+    pub fn point() -> Self {
+        Self {
+            name: "point".into(),
+            hull: HullShape::Point,
+            source: None,
+        }
+    }
+}
+
+/// One vehicle of a validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleSpec {
+    /// Unique id.
+    pub id: VehicleId,
+    /// Initial position, m.
+    pub position: Vec3,
+    /// Formation offset δ_i, m.
+    pub offset: Vec3,
+    /// Its model.
+    pub model: VehicleModel,
+}
+
+/// When the fleet counts as gathered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConsensusSpec {
+    /// Spread tolerance, m.
+    pub tolerance: f64,
+    /// Stop once gathered for `hold` seconds.
+    pub stop: bool,
+    /// Hold time, s.
+    pub hold: f64,
+}
+
+/// A scenario that has passed every check: safe to simulate.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// Free text.
+    pub description: String,
+    /// The file it came from.
+    pub source: PathBuf,
+    /// Simulated duration, s.
+    pub duration: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Plant.
+    pub plant: PlantKind,
+    /// Ideal-plant integrator.
+    pub integrator: Integrator,
+    /// Law weights.
+    pub law: LawParams,
+    /// The graph over vehicle indices (connected).
+    pub graph: Graph,
+    /// How the graph was given, e.g. "ring" or "k-nearest (k = 6)".
+    pub topology: String,
+    /// Vehicles in file order.
+    pub vehicles: Vec<VehicleSpec>,
+    /// Obstacles in file order (pairwise-disjoint diagnostic zones).
+    pub obstacles: Vec<Obstacle>,
+    /// Consensus tolerance and stop rule.
+    pub consensus: ConsensusSpec,
+    /// Trajectory rows per second of simulated time.
+    pub output_rate_hz: f64,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::one(path, "", format!("cannot read the file: {e}")))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Validates scenario text; `origin` names it in messages and anchors relative model paths.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, ScenarioError> {
+        let raw: raw::RawScenario = validate::parse_toml(text, origin)?;
+        validate::scenario(raw, origin)
+    }
+
+    /// Formation offsets δ_i in vehicle order.
+    pub fn offsets(&self) -> Vec<Vec3> {
+        self.vehicles.iter().map(|v| v.offset).collect()
+    }
+
+    /// Initial positions in vehicle order.
+    pub fn initial_positions(&self) -> Vec<Vec3> {
+        self.vehicles.iter().map(|v| v.position).collect()
+    }
+}
+
+/// The JSON Schema of the scenario format, pretty-printed (what `shoal schema` prints).
+pub fn scenario_schema_json() -> String {
+    let schema = schemars::schema_for!(raw::RawScenario);
+    let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// The JSON Schema of the vehicle-model format, pretty-printed.
+pub fn model_schema_json() -> String {
+    let schema = schemars::schema_for!(raw::RawModel);
+    let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
+    s.push('\n');
+    s
+}

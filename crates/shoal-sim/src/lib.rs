@@ -1,1 +1,25 @@
-//! placeholder
+//! The co-simulation loop. For now the ideal plant: exact single-integrator kinematics
+//! ẋ_i = u_i under the continuous law, integrated by adaptive Dormand–Prince 5(4) with event
+//! location on zone boundaries, or by fixed-step Euler (zero-order hold) / RK4. It integrates the
+//! optimality certificate J1, J2, J3 alongside the state, watches clearances and zones, and writes
+//! the run directory (`summary.json`, `trajectory.csv`) so that an interrupted run still leaves a
+//! complete summary.
+//!
+//! ```
+//! let s = shoal_scenario::Scenario::from_file("../../scenarios/paper-5-1.toml".as_ref()).unwrap();
+//! let summary = shoal_sim::run(&s, shoal_sim::RunOptions::default()).unwrap();
+//! assert_eq!(summary.verdict, shoal_sim::Verdict::Pass);
+//! // The centroid is conserved without active obstacles: (15.6, 18.8, 15.6).
+//! assert!((summary.consensus.point[0] - 15.6).abs() < 1e-6);
+//! ```
+#![warn(missing_docs)]
+
+pub mod dopri;
+mod monitor;
+mod record;
+mod run;
+pub mod summary;
+
+pub use record::TRAJECTORY_COLUMNS;
+pub use run::{RunOptions, SimError, run};
+pub use summary::{Summary, Verdict};

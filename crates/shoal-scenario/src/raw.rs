@@ -1,0 +1,228 @@
+//! The file formats exactly as written: serde + JSON Schema, no checks beyond types.
+//! Everything here converts once into the validated types of `crate::Scenario`.
+
+use schemars::JsonSchema;
+use serde::Deserialize;
+
+/// A shoal scenario: one trial of a fleet running the consensus law (SI units throughout).
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawScenario {
+    /// Short name, used in reports.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Simulated duration in seconds.
+    pub duration_s: f64,
+    /// Seed of every random stream of the run (default 0). `--seed` overrides it.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// The plant that moves the vehicles (default "ideal"). `--plant` overrides it.
+    #[serde(default)]
+    pub plant: Option<RawPlantKind>,
+    /// Settings of the ideal single-integrator plant.
+    #[serde(default)]
+    pub ideal: Option<RawIdeal>,
+    /// The law's weights.
+    pub law: RawLaw,
+    /// The undirected communication graph.
+    pub graph: RawGraph,
+    /// The vehicles, in order (a ring or line topology follows this order).
+    pub vehicles: Vec<RawVehicle>,
+    /// Spherical obstacles (assumption A1).
+    #[serde(default)]
+    pub obstacles: Vec<RawObstacle>,
+    /// When the fleet counts as gathered, and whether to stop then.
+    #[serde(default)]
+    pub consensus: Option<RawConsensus>,
+    /// What the run directory receives.
+    #[serde(default)]
+    pub output: Option<RawOutput>,
+}
+
+/// Which plant moves the vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawPlantKind {
+    /// Exact single-integrator kinematics, ẋ_i = u_i (the paper's model).
+    Ideal,
+}
+
+/// How the ideal plant integrates ẋ = u(x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawIntegrator {
+    /// Adaptive Dormand–Prince 5(4) with dense output and zone-boundary event location.
+    Dopri5,
+    /// Fixed-step explicit Euler: the law sampled at each step and held (zero-order hold).
+    Euler,
+    /// Fixed-step classic Runge–Kutta 4 (the law evaluated at the four stages).
+    Rk4,
+}
+
+/// Settings of the ideal plant.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawIdeal {
+    /// Integrator (default "dopri5").
+    #[serde(default)]
+    pub integrator: Option<RawIntegrator>,
+    /// Relative tolerance of dopri5 (default 1e-10).
+    #[serde(default)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of dopri5, m (default 1e-10).
+    #[serde(default)]
+    pub atol: Option<f64>,
+    /// Largest dopri5 step, s (default: no limit beyond the output interval).
+    #[serde(default)]
+    pub max_step_s: Option<f64>,
+    /// Step of euler / rk4, s (default 0.01).
+    #[serde(default)]
+    pub step_s: Option<f64>,
+}
+
+/// The law's weights (Eq. 24): u = −(w_p/w_c)(L⊗I)X − g'(X)/(2 w_c²).
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawLaw {
+    /// Weight w_p of the consensus error (> 0).
+    pub w_p: f64,
+    /// Weight w_c of the control effort (> 0).
+    pub w_c: f64,
+}
+
+/// The communication graph: a named topology or an explicit edge list.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(
+    tag = "topology",
+    rename_all = "kebab-case",
+    rename_all_fields = "kebab-case",
+    deny_unknown_fields
+)]
+pub enum RawGraph {
+    /// The cycle through the vehicles in file order (the paper's Eq. 45 for five vehicles).
+    Ring {},
+    /// The path through the vehicles in file order.
+    Line {},
+    /// Every vehicle linked to one hub.
+    Star {
+        /// Id of the hub vehicle.
+        hub: String,
+    },
+    /// Every pair of vehicles linked.
+    Complete {},
+    /// Each vehicle linked to its k nearest at the initial positions (symmetrised).
+    KNearest {
+        /// Number of nearest vehicles each one links to.
+        k: usize,
+    },
+    /// An explicit list of undirected edges.
+    Edges {
+        /// Pairs of vehicle ids.
+        edges: Vec<[String; 2]>,
+        /// Optional positive weight a_ij per edge (default 1).
+        #[serde(default)]
+        weights: Option<Vec<f64>>,
+    },
+}
+
+/// One vehicle.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawVehicle {
+    /// Unique id.
+    pub id: String,
+    /// Initial position of the reference point, m, world frame (z up).
+    pub position_m: [f64; 3],
+    /// Formation offset δ_i, m: consensus is reached on x_i − δ_i (default zero).
+    #[serde(default)]
+    pub offset_m: Option<[f64; 3]>,
+    /// Vehicle model file, relative to this scenario file (default: a point, as in the paper).
+    #[serde(default)]
+    pub model: Option<String>,
+}
+
+/// One spherical obstacle with its collision radius r and diagnostic radius R.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawObstacle {
+    /// Unique id.
+    pub id: String,
+    /// Centre O_j, m, world frame.
+    pub centre_m: [f64; 3],
+    /// Collision-zone radius r_j, m (> 0).
+    pub collision_radius_m: f64,
+    /// Diagnostic-zone radius R_j, m (> r_j). The reaction zone is r_j < d <= R_j.
+    pub diagnostic_radius_m: f64,
+    /// Time at which the obstacle appears, s (default 0: present from the start).
+    #[serde(default)]
+    pub appear_at_s: Option<f64>,
+}
+
+/// When the fleet counts as gathered.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawConsensus {
+    /// Spread max_i ‖(x_i − δ_i) − mean‖ under which the fleet is gathered, m (default 0.01).
+    #[serde(default)]
+    pub tolerance_m: Option<f64>,
+    /// End the run once the spread has stayed under the tolerance for `hold-s` (default false).
+    #[serde(default)]
+    pub stop: Option<bool>,
+    /// How long the spread must stay under the tolerance to stop, s (default 1).
+    #[serde(default)]
+    pub hold_s: Option<f64>,
+}
+
+/// What the run directory receives.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawOutput {
+    /// Rows per second of simulated time in trajectory.csv (default 10).
+    #[serde(default)]
+    pub rate_hz: Option<f64>,
+}
+
+/// A vehicle model file.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawModel {
+    /// Name of the vehicle class.
+    pub name: String,
+    /// Free text, with the sources of the numbers.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Hull shape in the body frame (x forward), centred on the reference point.
+    pub hull: RawHull,
+}
+
+/// A hull shape.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(
+    tag = "shape",
+    rename_all = "kebab-case",
+    rename_all_fields = "kebab-case",
+    deny_unknown_fields
+)]
+pub enum RawHull {
+    /// A point (the paper's vehicle).
+    Point {},
+    /// A sphere.
+    Sphere {
+        /// Radius, m.
+        radius_m: f64,
+    },
+    /// A capsule along body x.
+    Capsule {
+        /// Radius, m.
+        radius_m: f64,
+        /// Length of the cylindrical part, m.
+        length_m: f64,
+    },
+    /// A box.
+    Cuboid {
+        /// Half extents along body x, y, z, m.
+        half_extents_m: [f64; 3],
+    },
+}

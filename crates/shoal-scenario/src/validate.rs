@@ -1,0 +1,562 @@
+//! Raw → validated conversion: every check of the scenario and model formats lives here.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use shoal_core::{HullShape, Obstacle, ObstacleId, Vec3, VehicleId};
+use shoal_law::{Graph, GraphError, LawParams};
+
+use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
+use crate::{
+    ConsensusSpec, Integrator, PlantKind, Problem, Scenario, ScenarioError, VehicleModel,
+    VehicleSpec,
+};
+
+/// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
+const MAX_DURATION_S: f64 = 3.2e7;
+/// Largest coordinate magnitude accepted, m.
+const MAX_COORD_M: f64 = 1.0e7;
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |p| before.len() - p - 1)
+        + 1;
+    (line, col)
+}
+
+fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) -> Problem {
+    let message = err.message().trim().to_string();
+    let mut key = if path == "." {
+        String::new()
+    } else {
+        path.to_string()
+    };
+    // serde points at the table holding an unknown key; name the key itself.
+    if let Some(rest) = message.strip_prefix("unknown field `") {
+        if let Some(field) = rest.split('`').next() {
+            key = if key.is_empty() {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+        }
+    }
+    Problem {
+        file: origin.to_path_buf(),
+        key,
+        line_col: err.span().map(|s| line_col(text, s.start)),
+        reason: message,
+    }
+}
+
+/// Parses TOML into a raw type, reporting the key path and position of the first error.
+pub(crate) fn parse_toml<T: DeserializeOwned>(
+    text: &str,
+    origin: &Path,
+) -> Result<T, ScenarioError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| ScenarioError {
+        problems: vec![toml_problem(&e, "", text, origin)],
+    })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        ScenarioError {
+            problems: vec![toml_problem(e.inner(), &path, text, origin)],
+        }
+    })
+}
+
+/// Collects problems with the key paths they concern.
+struct Checker<'a> {
+    file: &'a Path,
+    problems: Vec<Problem>,
+}
+
+impl Checker<'_> {
+    fn fail(&mut self, key: impl Into<String>, reason: impl Into<String>) {
+        self.problems.push(Problem {
+            file: self.file.to_path_buf(),
+            key: key.into(),
+            line_col: None,
+            reason: reason.into(),
+        });
+    }
+
+    fn finite(&mut self, key: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.fail(key, format!("must be a finite number, got {v}"));
+            false
+        }
+    }
+
+    /// Finite and > 0 (and ≤ max when given).
+    fn positive(&mut self, key: &str, v: f64, max: Option<f64>) -> f64 {
+        if self.finite(key, v) {
+            if v <= 0.0 {
+                self.fail(key, format!("must be > 0, got {v}"));
+            } else if let Some(m) = max.filter(|&m| v > m) {
+                self.fail(key, format!("must be <= {m}, got {v}"));
+            }
+        }
+        v
+    }
+
+    fn point(&mut self, key: &str, p: [f64; 3]) -> Vec3 {
+        if p.iter().any(|c| !c.is_finite()) {
+            self.fail(key, format!("every coordinate must be finite, got {p:?}"));
+        } else if p.iter().any(|c| c.abs() > MAX_COORD_M) {
+            self.fail(
+                key,
+                format!("coordinates must be within ±{MAX_COORD_M} m, got {p:?}"),
+            );
+        }
+        Vec3::from(p)
+    }
+}
+
+/// Reads and validates a vehicle model file.
+pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError::one(path, "", format!("cannot read the model file: {e}")))?;
+    let raw: raw::RawModel = parse_toml(&text, path)?;
+    let mut c = Checker {
+        file: path,
+        problems: Vec::new(),
+    };
+    if raw.name.trim().is_empty() {
+        c.fail("name", "must not be empty");
+    }
+    let hull = match raw.hull {
+        RawHull::Point {} => HullShape::Point,
+        RawHull::Sphere { radius_m } => HullShape::Sphere {
+            radius: c.positive("hull.radius-m", radius_m, None),
+        },
+        RawHull::Capsule { radius_m, length_m } => {
+            let radius = c.positive("hull.radius-m", radius_m, None);
+            if c.finite("hull.length-m", length_m) && length_m < 0.0 {
+                c.fail("hull.length-m", format!("must be >= 0, got {length_m}"));
+            }
+            HullShape::Capsule {
+                radius,
+                length: length_m,
+            }
+        }
+        RawHull::Cuboid { half_extents_m } => {
+            for (k, v) in half_extents_m.iter().enumerate() {
+                c.positive(&format!("hull.half-extents-m[{k}]"), *v, None);
+            }
+            HullShape::Cuboid {
+                half_extents: half_extents_m,
+            }
+        }
+    };
+    if c.problems.is_empty() {
+        Ok(VehicleModel {
+            name: raw.name,
+            hull,
+            source: Some(path.to_path_buf()),
+        })
+    } else {
+        Err(ScenarioError {
+            problems: c.problems,
+        })
+    }
+}
+
+pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
+    let mut c = Checker {
+        file: origin,
+        problems: Vec::new(),
+    };
+    if raw.name.trim().is_empty() {
+        c.fail("name", "must not be empty");
+    }
+    let duration = c.positive("duration-s", raw.duration_s, Some(MAX_DURATION_S));
+
+    let plant = match raw.plant.unwrap_or(raw::RawPlantKind::Ideal) {
+        raw::RawPlantKind::Ideal => PlantKind::Ideal,
+    };
+    let ideal = raw.ideal.unwrap_or_default();
+    let step = ideal.step_s.unwrap_or(0.01);
+    let integrator = match ideal.integrator.unwrap_or(RawIntegrator::Dopri5) {
+        RawIntegrator::Dopri5 => {
+            let rtol = c.positive("ideal.rtol", ideal.rtol.unwrap_or(1e-10), Some(0.1));
+            let atol = c.positive("ideal.atol", ideal.atol.unwrap_or(1e-10), None);
+            let max_step = match ideal.max_step_s {
+                Some(m) => c.positive("ideal.max-step-s", m, None),
+                None => f64::INFINITY,
+            };
+            if ideal.step_s.is_some() {
+                c.fail(
+                    "ideal.step-s",
+                    "applies to euler and rk4 only; dopri5 chooses its own steps (see max-step-s)",
+                );
+            }
+            if rtol < 1e-14 && rtol > 0.0 {
+                c.fail(
+                    "ideal.rtol",
+                    format!("{rtol} is below what f64 arithmetic can honour (>= 1e-14)"),
+                );
+            }
+            Integrator::Dopri5 {
+                rtol,
+                atol,
+                max_step,
+            }
+        }
+        fixed @ (RawIntegrator::Euler | RawIntegrator::Rk4) => {
+            for k in ["rtol", "atol", "max-step-s"] {
+                let given = match k {
+                    "rtol" => ideal.rtol.is_some(),
+                    "atol" => ideal.atol.is_some(),
+                    _ => ideal.max_step_s.is_some(),
+                };
+                if given {
+                    c.fail(
+                        format!("ideal.{k}"),
+                        "applies to dopri5 only; a fixed-step integrator uses step-s",
+                    );
+                }
+            }
+            let step = c.positive("ideal.step-s", step, None);
+            if step.is_finite() && duration.is_finite() && step > duration {
+                c.fail(
+                    "ideal.step-s",
+                    format!("{step} s is longer than duration-s ({duration} s)"),
+                );
+            }
+            if fixed == RawIntegrator::Euler {
+                Integrator::Euler { step }
+            } else {
+                Integrator::Rk4 { step }
+            }
+        }
+    };
+
+    let law = LawParams {
+        w_p: c.positive("law.w-p", raw.law.w_p, None),
+        w_c: c.positive("law.w-c", raw.law.w_c, None),
+    };
+
+    // Vehicles.
+    if raw.vehicles.len() < 2 {
+        c.fail(
+            "vehicles",
+            format!(
+                "a fleet needs at least 2 vehicles, got {}",
+                raw.vehicles.len()
+            ),
+        );
+    }
+    let base = origin.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut ids: HashMap<&str, usize> = HashMap::new();
+    let mut vehicles = Vec::with_capacity(raw.vehicles.len());
+    let mut models: HashMap<PathBuf, VehicleModel> = HashMap::new();
+    for (i, v) in raw.vehicles.iter().enumerate() {
+        let key = format!("vehicles[{i}]");
+        if v.id.trim().is_empty() {
+            c.fail(format!("{key}.id"), "must not be empty");
+        } else if let Some(first) = ids.insert(v.id.as_str(), i) {
+            c.fail(
+                format!("{key}.id"),
+                format!(
+                    "duplicate vehicle id \"{}\" (first used by vehicles[{first}])",
+                    v.id
+                ),
+            );
+        }
+        let position = c.point(&format!("{key}.position-m"), v.position_m);
+        let offset = c.point(&format!("{key}.offset-m"), v.offset_m.unwrap_or([0.0; 3]));
+        let model = match &v.model {
+            None => VehicleModel::point(),
+            Some(rel) => {
+                let path = base.join(rel);
+                if let Some(m) = models.get(&path) {
+                    m.clone()
+                } else if !path.is_file() {
+                    c.fail(
+                        format!("{key}.model"),
+                        format!("model file not found: {}", path.display()),
+                    );
+                    VehicleModel::point()
+                } else {
+                    match load_model(&path) {
+                        Ok(m) => {
+                            models.insert(path, m.clone());
+                            m
+                        }
+                        Err(e) => {
+                            c.problems.extend(e.problems);
+                            VehicleModel::point()
+                        }
+                    }
+                }
+            }
+        };
+        vehicles.push(VehicleSpec {
+            id: VehicleId::new(v.id.clone()),
+            position,
+            offset,
+            model,
+        });
+    }
+
+    // Obstacles.
+    let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+    let mut obstacle_ids: HashMap<&str, usize> = HashMap::new();
+    for (j, o) in raw.obstacles.iter().enumerate() {
+        let key = format!("obstacles[{j}]");
+        if o.id.trim().is_empty() {
+            c.fail(format!("{key}.id"), "must not be empty");
+        } else if let Some(first) = obstacle_ids.insert(o.id.as_str(), j) {
+            c.fail(
+                format!("{key}.id"),
+                format!(
+                    "duplicate obstacle id \"{}\" (first used by obstacles[{first}])",
+                    o.id
+                ),
+            );
+        }
+        let centre = c.point(&format!("{key}.centre-m"), o.centre_m);
+        let r = c.positive(
+            &format!("{key}.collision-radius-m"),
+            o.collision_radius_m,
+            None,
+        );
+        let big_r = c.positive(
+            &format!("{key}.diagnostic-radius-m"),
+            o.diagnostic_radius_m,
+            None,
+        );
+        if r.is_finite() && big_r.is_finite() && big_r <= r {
+            c.fail(
+                format!("{key}.diagnostic-radius-m"),
+                format!("must be greater than collision-radius-m (r = {r} m, R = {big_r} m): the reaction zone r < d <= R would be empty"),
+            );
+        }
+        let appear_at = o.appear_at_s.unwrap_or(0.0);
+        if c.finite(&format!("{key}.appear-at-s"), appear_at) && appear_at < 0.0 {
+            c.fail(
+                format!("{key}.appear-at-s"),
+                format!("must be >= 0, got {appear_at}"),
+            );
+        }
+        let mut ob = Obstacle::new(ObstacleId::new(o.id.clone()), centre, r, big_r);
+        ob.appear_at = appear_at;
+        obstacles.push(ob);
+    }
+    // Assumption A2: diagnostic zones pairwise disjoint.
+    for k in 0..obstacles.len() {
+        for j in 0..k {
+            let (a, b) = (&obstacles[j], &obstacles[k]);
+            let d = (a.centre - b.centre).norm();
+            if d <= a.diagnostic_radius + b.diagnostic_radius {
+                c.fail(
+                    format!("obstacles[{k}]"),
+                    format!(
+                        "diagnostic zone of \"{}\" overlaps that of \"{}\" (obstacles[{j}]): centres {d:.6} m apart, radii {} + {} m; assumption A2 needs disjoint zones",
+                        b.id, a.id, b.diagnostic_radius, a.diagnostic_radius
+                    ),
+                );
+            }
+        }
+    }
+    // No vehicle may start inside a collision zone of an obstacle present at t = 0.
+    for (i, v) in vehicles.iter().enumerate() {
+        for (j, o) in obstacles.iter().enumerate() {
+            if o.is_present(0.0) && (v.position - o.centre).norm() <= o.collision_radius {
+                c.fail(
+                    format!("vehicles[{i}].position-m"),
+                    format!(
+                        "vehicle \"{}\" starts inside the collision zone of obstacle \"{}\" (obstacles[{j}]): distance {:.6} m <= r = {} m",
+                        v.id,
+                        o.id,
+                        (v.position - o.centre).norm(),
+                        o.collision_radius
+                    ),
+                );
+            }
+        }
+    }
+
+    // Graph.
+    let n = vehicles.len();
+    let index_of = |id: &str| ids.get(id).copied();
+    let (graph, topology) = match &raw.graph {
+        RawGraph::Ring {} => (Graph::ring(n), "ring".to_string()),
+        RawGraph::Line {} => (Graph::line(n), "line".to_string()),
+        RawGraph::Complete {} => (Graph::complete(n), "complete".to_string()),
+        RawGraph::Star { hub } => match index_of(hub) {
+            Some(h) => (Graph::star(n, h), format!("star (hub {hub})")),
+            None => {
+                c.fail("graph.hub", format!("names unknown vehicle \"{hub}\""));
+                (Err(GraphError::Topology(String::new())), String::new())
+            }
+        },
+        RawGraph::KNearest { k } => {
+            let positions: Vec<Vec3> = vehicles.iter().map(|v| v.position).collect();
+            let g = if positions.iter().all(|p| p.iter().all(|c| c.is_finite())) {
+                Graph::k_nearest(&positions, *k)
+            } else {
+                Err(GraphError::Topology(String::new()))
+            };
+            (g, format!("k-nearest (k = {k})"))
+        }
+        RawGraph::Edges { edges, weights } => {
+            let mut list = Vec::with_capacity(edges.len());
+            let mut ok = true;
+            if let Some(w) = weights {
+                if w.len() != edges.len() {
+                    c.fail(
+                        "graph.weights",
+                        format!("has {} entries for {} edges", w.len(), edges.len()),
+                    );
+                    ok = false;
+                }
+            }
+            for (k, [a, b]) in edges.iter().enumerate() {
+                let w = weights
+                    .as_ref()
+                    .and_then(|w| w.get(k))
+                    .copied()
+                    .unwrap_or(1.0);
+                match (index_of(a), index_of(b)) {
+                    (Some(ia), Some(ib)) => list.push((ia, ib, w)),
+                    (ia, ib) => {
+                        ok = false;
+                        for (name, found) in [(a, ia), (b, ib)] {
+                            if found.is_none() {
+                                c.fail(
+                                    format!("graph.edges[{k}]"),
+                                    format!("names unknown vehicle \"{name}\""),
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+            let g = if ok {
+                Graph::from_edges(n, &list)
+            } else {
+                Err(GraphError::Topology(String::new()))
+            };
+            (g, "edges".to_string())
+        }
+    };
+    let name_of = |i: usize| {
+        vehicles
+            .get(i)
+            .map_or("?".to_string(), |v| v.id.to_string())
+    };
+    let graph = match graph {
+        Ok(g) => {
+            if !g.is_connected() && n >= 2 {
+                let labels = g.components();
+                let mut groups: Vec<Vec<String>> = Vec::new();
+                for (i, &l) in labels.iter().enumerate() {
+                    if groups.len() <= l {
+                        groups.resize(l + 1, Vec::new());
+                    }
+                    groups[l].push(name_of(i));
+                }
+                let parts: Vec<String> = groups
+                    .iter()
+                    .map(|g| format!("{{{}}}", g.join(", ")))
+                    .collect();
+                c.fail(
+                    "graph",
+                    format!("the graph is not connected ({} components: {}); the law needs a connected graph", groups.len(), parts.join(" ")),
+                );
+            }
+            Some(g)
+        }
+        Err(GraphError::Topology(msg)) if msg.is_empty() => None,
+        Err(GraphError::Topology(msg)) => {
+            c.fail("graph", msg);
+            None
+        }
+        Err(GraphError::SelfLoop { edge, index }) => {
+            c.fail(
+                format!("graph.edges[{edge}]"),
+                format!("links vehicle \"{}\" to itself", name_of(index)),
+            );
+            None
+        }
+        Err(GraphError::Duplicate { edge, a, b }) => {
+            c.fail(
+                format!("graph.edges[{edge}]"),
+                format!(
+                    "repeats the edge between \"{}\" and \"{}\"",
+                    name_of(a),
+                    name_of(b)
+                ),
+            );
+            None
+        }
+        Err(GraphError::BadWeight { edge, weight }) => {
+            c.fail(
+                format!("graph.weights[{edge}]"),
+                format!("must be finite and > 0, got {weight}"),
+            );
+            None
+        }
+        Err(e @ GraphError::UnknownVehicle { .. }) => {
+            c.fail("graph", e.to_string());
+            None
+        }
+    };
+
+    let cons = raw.consensus.unwrap_or_default();
+    let consensus = ConsensusSpec {
+        tolerance: c.positive(
+            "consensus.tolerance-m",
+            cons.tolerance_m.unwrap_or(0.01),
+            None,
+        ),
+        stop: cons.stop.unwrap_or(false),
+        hold: {
+            let h = cons.hold_s.unwrap_or(1.0);
+            if c.finite("consensus.hold-s", h) && h < 0.0 {
+                c.fail("consensus.hold-s", format!("must be >= 0, got {h}"));
+            }
+            h
+        },
+    };
+    let output_rate_hz = c.positive(
+        "output.rate-hz",
+        raw.output.and_then(|o| o.rate_hz).unwrap_or(10.0),
+        Some(1.0e6),
+    );
+
+    match graph {
+        Some(graph) if c.problems.is_empty() => Ok(Scenario {
+            name: raw.name,
+            description: raw.description.unwrap_or_default(),
+            source: origin.to_path_buf(),
+            duration,
+            seed: raw.seed.unwrap_or(0),
+            plant,
+            integrator,
+            law,
+            graph,
+            topology,
+            vehicles,
+            obstacles,
+            consensus,
+            output_rate_hz,
+        }),
+        _ => {
+            if c.problems.is_empty() {
+                c.fail("graph", "could not be built");
+            }
+            Err(ScenarioError {
+                problems: c.problems,
+            })
+        }
+    }
+}

@@ -1,0 +1,222 @@
+//! Running figures of a run: clearances, zone crossings, violations, spread, h.
+
+use shoal_core::{Obstacle, Vec3, Zone};
+use shoal_law::CostTerms;
+use shoal_scenario::Scenario;
+
+use crate::summary::{ObstacleSummary, Violation, ZoneEvent};
+
+const MAX_EVENTS: usize = 10_000;
+
+#[derive(Debug, Clone, Copy)]
+struct MinClear {
+    value: f64,
+    t: f64,
+    vehicle: usize,
+}
+
+/// Accumulates what the summary reports.
+#[derive(Debug, Clone)]
+pub(crate) struct Monitor {
+    n: usize,
+    obstacles: Vec<Obstacle>,
+    ids: Vec<String>,
+    hull_radius: Vec<f64>,
+    offsets: Vec<Vec3>,
+    zone: Vec<Zone>,
+    min_clear: Vec<Option<MinClear>>,
+    min_hull: Vec<Option<f64>>,
+    penetrations: Vec<u32>,
+    reaction_entries: Vec<u32>,
+    pub events: Vec<ZoneEvent>,
+    pub events_dropped: u64,
+    pub violations: Vec<Violation>,
+    pub h_min: (f64, f64, usize),
+    pub tolerance: f64,
+    /// Time since which the spread has been under the tolerance.
+    pub gathered_since: Option<f64>,
+}
+
+impl Monitor {
+    pub fn new(s: &Scenario) -> Self {
+        let n = s.vehicles.len();
+        let m = s.obstacles.len();
+        Self {
+            n,
+            obstacles: s.obstacles.clone(),
+            ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
+            hull_radius: s
+                .vehicles
+                .iter()
+                .map(|v| v.model.hull.bounding_radius())
+                .collect(),
+            offsets: s.offsets(),
+            zone: vec![Zone::Safe; n * m],
+            min_clear: vec![None; m],
+            min_hull: vec![None; m],
+            penetrations: vec![0; m],
+            reaction_entries: vec![0; m],
+            events: Vec::new(),
+            events_dropped: 0,
+            violations: Vec::new(),
+            h_min: (f64::INFINITY, 0.0, 0),
+            tolerance: s.consensus.tolerance,
+            gathered_since: None,
+        }
+    }
+
+    /// Spread of x − δ about its mean, and the mean.
+    pub fn spread(&self, x: &[Vec3]) -> (f64, Vec3) {
+        let mean = x
+            .iter()
+            .zip(&self.offsets)
+            .map(|(x, d)| x - d)
+            .sum::<Vec3>()
+            / self.n as f64;
+        let spread = x
+            .iter()
+            .zip(&self.offsets)
+            .map(|(x, d)| (x - d - mean).norm())
+            .fold(0.0, f64::max);
+        (spread, mean)
+    }
+
+    /// Updates clearance minima only (for interior samples of a step).
+    pub fn clearance(&mut self, t: f64, x: &[Vec3]) {
+        for (j, o) in self.obstacles.iter().enumerate() {
+            if !o.is_present(t) {
+                continue;
+            }
+            for (i, xi) in x.iter().enumerate() {
+                let c = o.point_clearance(xi);
+                if self.min_clear[j].is_none_or(|m| c < m.value) {
+                    self.min_clear[j] = Some(MinClear {
+                        value: c,
+                        t,
+                        vehicle: i,
+                    });
+                }
+                let hc = c - self.hull_radius[i];
+                if self.min_hull[j].is_none_or(|m| hc < m) {
+                    self.min_hull[j] = Some(hc);
+                }
+            }
+        }
+    }
+
+    fn push_event(&mut self, t: f64, i: usize, j: usize, what: &str) {
+        if self.events.len() < MAX_EVENTS {
+            self.events.push(ZoneEvent {
+                t,
+                vehicle: self.ids[i].clone(),
+                obstacle: self.obstacles[j].id.to_string(),
+                event: what.to_string(),
+            });
+        } else {
+            self.events_dropped += 1;
+        }
+    }
+
+    /// Observes the fleet at time `t`: clearances, zone crossings (with a violation on entering a
+    /// collision zone), h. Returns true if some vehicle is inside a collision zone.
+    pub fn observe(&mut self, t: f64, x: &[Vec3], terms: Option<&CostTerms>) -> bool {
+        self.clearance(t, x);
+        let m = self.obstacles.len();
+        let mut inside = false;
+        for j in 0..m {
+            let present = self.obstacles[j].is_present(t);
+            for i in 0..self.n {
+                let z = if present {
+                    self.obstacles[j].zone_of(&x[i])
+                } else {
+                    Zone::Safe
+                };
+                let k = i * m + j;
+                let before = self.zone[k];
+                if z != before {
+                    match (before, z) {
+                        (Zone::Safe, Zone::Reaction) => {
+                            self.reaction_entries[j] += 1;
+                            self.push_event(t, i, j, "enter-reaction");
+                        }
+                        (Zone::Reaction, Zone::Safe) => self.push_event(t, i, j, "leave-reaction"),
+                        (_, Zone::Collision) => {
+                            if before == Zone::Safe {
+                                self.reaction_entries[j] += 1;
+                            }
+                            self.penetrations[j] += 1;
+                            self.push_event(t, i, j, "enter-collision");
+                            let depth = -self.obstacles[j].point_clearance(&x[i]);
+                            self.violations.push(Violation {
+                                t,
+                                vehicle: self.ids[i].clone(),
+                                obstacle: self.obstacles[j].id.to_string(),
+                                kind: "point".into(),
+                                depth_m: depth,
+                            });
+                        }
+                        (Zone::Collision, _) => self.push_event(t, i, j, "leave-collision"),
+                        _ => {}
+                    }
+                    self.zone[k] = z;
+                }
+                inside |= z == Zone::Collision;
+            }
+        }
+        let (spread, _) = self.spread(x);
+        if spread <= self.tolerance {
+            self.gathered_since.get_or_insert(t);
+        } else {
+            self.gathered_since = None;
+        }
+        if let Some(terms) = terms {
+            if terms.h < self.h_min.0 {
+                self.h_min = (terms.h, t, terms.h_min_vehicle.0);
+            }
+        }
+        inside
+    }
+
+    /// Signed boundary functions of every (vehicle, present obstacle) pair at `x`: d² − R² and
+    /// d² − r², in a fixed order (for event location).
+    pub fn boundary_values(&self, t: f64, x: &[Vec3], out: &mut Vec<f64>) {
+        out.clear();
+        for o in &self.obstacles {
+            let present = o.is_present(t);
+            let (r2, big_r2) = (o.collision_radius.powi(2), o.diagnostic_radius.powi(2));
+            for xi in x {
+                let d2 = (xi - o.centre).norm_squared();
+                if present {
+                    out.push(d2 - big_r2);
+                    out.push(d2 - r2);
+                } else {
+                    out.push(1.0);
+                    out.push(1.0);
+                }
+            }
+        }
+        let (spread, _) = self.spread(x);
+        out.push(spread - self.tolerance);
+    }
+
+    pub fn vehicle_id(&self, i: usize) -> &str {
+        &self.ids[i]
+    }
+
+    pub fn obstacle_summaries(&self) -> Vec<ObstacleSummary> {
+        self.obstacles
+            .iter()
+            .enumerate()
+            .map(|(j, o)| ObstacleSummary {
+                id: o.id.to_string(),
+                appear_at_s: o.appear_at,
+                min_point_clearance_m: self.min_clear[j].map(|m| m.value),
+                min_point_clearance_t_s: self.min_clear[j].map(|m| m.t),
+                min_point_clearance_vehicle: self.min_clear[j].map(|m| self.ids[m.vehicle].clone()),
+                min_hull_clearance_m: self.min_hull[j],
+                penetrations: self.penetrations[j],
+                reaction_entries: self.reaction_entries[j],
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,209 @@
+//! `summary.json`: the verdict and every figure of a run, written atomically.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+/// The outcome of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// Ran to its end with no violation.
+    Pass,
+    /// A vehicle entered a collision zone (see `violations`).
+    Fail,
+    /// Stopped before its end (Ctrl-C, a crash, or still running when the file was read).
+    Interrupted,
+}
+
+impl Verdict {
+    /// The name written in the file.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
+            Verdict::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// The communication graph.
+#[derive(Debug, Clone, Serialize)]
+pub struct GraphSummary {
+    /// Number of vehicles.
+    pub vehicles: usize,
+    /// Number of undirected edges.
+    pub edges: usize,
+    /// How it was given.
+    pub topology: String,
+    /// Algebraic connectivity λ2 (null when too large to compute).
+    pub lambda2: Option<f64>,
+    /// "dense" or "lanczos".
+    pub lambda2_method: Option<String>,
+}
+
+/// Where the fleet gathered.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConsensusSummary {
+    /// Mean of x_i − δ_i at the end, m.
+    pub point: [f64; 3],
+    /// max_i ‖(x_i − δ_i) − point‖ at the end, m.
+    pub spread_m: f64,
+    /// The tolerance that counts as gathered, m.
+    pub tolerance_m: f64,
+    /// Time after which the spread stayed under the tolerance to the end (null if it did not).
+    pub time_to_consensus_s: Option<f64>,
+}
+
+/// Per-obstacle figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct ObstacleSummary {
+    /// Obstacle id.
+    pub id: String,
+    /// When it appeared, s.
+    pub appear_at_s: f64,
+    /// Smallest ‖x_i − O_j‖ − r_j over vehicles and time while present, m (null if it never
+    /// was present).
+    pub min_point_clearance_m: Option<f64>,
+    /// When that happened, s.
+    pub min_point_clearance_t_s: Option<f64>,
+    /// Which vehicle.
+    pub min_point_clearance_vehicle: Option<String>,
+    /// The same for the hull: point clearance minus the hull's bounding radius (exact for a
+    /// sphere or point hull, conservative otherwise), m.
+    pub min_hull_clearance_m: Option<f64>,
+    /// Number of entries of a reference point into the collision zone.
+    pub penetrations: u32,
+    /// Number of entries into the reaction zone (information, not a violation).
+    pub reaction_entries: u32,
+}
+
+/// A vehicle where it must never be.
+#[derive(Debug, Clone, Serialize)]
+pub struct Violation {
+    /// Simulated time, s.
+    pub t: f64,
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Obstacle id.
+    pub obstacle: String,
+    /// "point": the reference point entered the collision zone.
+    pub kind: String,
+    /// How deep, r − ‖x − O‖, m.
+    pub depth_m: f64,
+}
+
+/// A vehicle crossed a zone boundary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ZoneEvent {
+    /// Simulated time, s (located to the integrator's dense output for dopri5; the step end for
+    /// fixed-step integrators).
+    pub t: f64,
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Obstacle id.
+    pub obstacle: String,
+    /// "enter-reaction", "leave-reaction" or "enter-collision".
+    pub event: String,
+}
+
+/// The optimality certificate (DESIGN.md §1): J = J1 + J2 + J3 against V(X0) − V(X_T).
+#[derive(Debug, Clone, Serialize)]
+pub struct Certificate {
+    /// J = J1 + J2 + J3 over the run.
+    #[serde(rename = "J")]
+    pub j: f64,
+    /// ∫ UᵀR₁U dt (control effort).
+    #[serde(rename = "J1")]
+    pub j1: f64,
+    /// ∫ X̂ᵀR₂X̂ dt (consensus).
+    #[serde(rename = "J2")]
+    pub j2: f64,
+    /// ∫ h dt (obstacle avoidance).
+    #[serde(rename = "J3")]
+    pub j3: f64,
+    /// V(X0).
+    #[serde(rename = "V0")]
+    pub v0: f64,
+    /// V at the end of the run.
+    #[serde(rename = "V_end")]
+    pub v_end: f64,
+    /// Sum of the jumps of V when obstacles appeared with a vehicle inside their reaction zone.
+    #[serde(rename = "V_jumps")]
+    pub v_jumps: f64,
+    /// |J − (V0 + V_jumps − V_end)| / (V0 + V_jumps): zero for the exact optimal trajectory.
+    pub gap_rel: f64,
+    /// Smallest h(X) seen.
+    pub h_min: f64,
+    /// When, s.
+    pub h_min_t: f64,
+    /// Vehicle with the smallest contribution to h at that time.
+    pub h_min_vehicle: String,
+    /// Whether h ≥ 0 held at every evaluated state (Remark 3's condition).
+    pub h_nonnegative: bool,
+}
+
+/// Everything `summary.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// shoal's version.
+    pub shoal_version: String,
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub scenario_file: String,
+    /// "ideal".
+    pub plant: String,
+    /// "dopri5", "euler" or "rk4".
+    pub integrator: String,
+    /// Seed of the random streams.
+    pub seed: u64,
+    /// pass / fail / interrupted.
+    pub verdict: Verdict,
+    /// Why the run ended.
+    pub stop_reason: String,
+    /// Simulated time reached, s.
+    pub duration_s: f64,
+    /// Simulated time asked for, s.
+    pub requested_duration_s: f64,
+    /// Accepted integration steps.
+    pub steps: u64,
+    /// Rejected steps (dopri5).
+    pub rejected_steps: u64,
+    /// Law evaluations.
+    pub law_evaluations: u64,
+    /// Wall-clock time of the run, s (the only wall-clock figure; never used by the loop).
+    pub wall_s: f64,
+    /// The graph.
+    pub graph: GraphSummary,
+    /// Where the fleet gathered.
+    pub consensus: ConsensusSummary,
+    /// Per obstacle.
+    pub obstacles: Vec<ObstacleSummary>,
+    /// Every violation.
+    pub violations: Vec<Violation>,
+    /// Zone boundary crossings (at most the first 10 000).
+    pub zone_events: Vec<ZoneEvent>,
+    /// Crossings left out of `zone_events`.
+    pub zone_events_dropped: u64,
+    /// The optimality certificate (null if the law could not be evaluated at the start).
+    pub certificate: Option<Certificate>,
+    /// Fraction of vehicle-steps with a saturated actuator (0 on the ideal plant: nothing
+    /// saturates).
+    pub saturation_fraction: f64,
+}
+
+/// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees
+/// a truncated file.
+pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
+    let mut tmp = PathBuf::from(path);
+    tmp.set_extension("json.tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        serde_json::to_writer_pretty(&mut f, summary).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}

@@ -1,0 +1,1 @@
+//! Bad-scenario corpus (filled in below).
