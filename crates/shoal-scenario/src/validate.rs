@@ -35,14 +35,14 @@ fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) ->
     } else {
         path.to_string()
     };
-    // serde points at the table holding an unknown key; name the key itself.
-    if let Some(rest) = message.strip_prefix("unknown field `") {
-        if let Some(field) = rest.split('`').next() {
-            key = if key.is_empty() {
-                field.to_string()
-            } else {
-                format!("{key}.{field}")
-            };
+    // Name the key itself when the message is about one: the path may end at the table that
+    // holds it (a missing key, or an unknown key of a tagged table) or already at the key.
+    for prefix in ["unknown field `", "missing field `"] {
+        if let Some(field) = message.strip_prefix(prefix).and_then(|rest| rest.split('`').next()) {
+            let already = key == field || key.ends_with(&format!(".{field}"));
+            if !already {
+                key = if key.is_empty() { field.to_string() } else { format!("{key}.{field}") };
+            }
         }
     }
     Problem {

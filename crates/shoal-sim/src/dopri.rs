@@ -131,6 +131,11 @@ impl Dopri5 {
         &self.k[0]
     }
 
+    /// The derivative at the start of the last accepted step.
+    pub fn dy_prev(&self) -> &[f64] {
+        &self.k[6]
+    }
+
     fn sc(&self, a: f64, b: f64) -> f64 {
         self.atol + self.rtol * a.abs().max(b.abs())
     }

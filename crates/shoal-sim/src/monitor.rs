@@ -199,6 +199,15 @@ impl Monitor {
         out.push(spread - self.tolerance);
     }
 
+    /// Whether some vehicle may come within a present obstacle's diagnostic zone during a step
+    /// from `x0` to `x1` in which no vehicle moves further than `reach`.
+    pub fn near_any_zone(&self, t: f64, x0: &[Vec3], x1: &[Vec3], reach: f64) -> bool {
+        self.obstacles.iter().filter(|o| o.is_present(t)).any(|o| {
+            let lim = o.diagnostic_radius + reach;
+            x0.iter().chain(x1).any(|x| (x - o.centre).norm_squared() <= lim * lim)
+        })
+    }
+
     pub fn vehicle_id(&self, i: usize) -> &str {
         &self.ids[i]
     }
