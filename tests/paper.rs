@@ -36,9 +36,17 @@ fn paper_5_1_reproduces_its_consensus_point_to_2_cm() {
     assert_eq!(r.verdict, Verdict::Pass);
     let paper = [15.59, 18.8, 15.59];
     for k in 0..3 {
-        assert!((r.consensus.point[k] - paper[k]).abs() <= 0.02, "axis {k}: {:?} vs {paper:?}", r.consensus.point);
+        assert!(
+            (r.consensus.point[k] - paper[k]).abs() <= 0.02,
+            "axis {k}: {:?} vs {paper:?}",
+            r.consensus.point
+        );
     }
-    assert!(r.consensus.spread_m < 1e-6, "gathered: spread {}", r.consensus.spread_m);
+    assert!(
+        r.consensus.spread_m < 1e-6,
+        "gathered: spread {}",
+        r.consensus.spread_m
+    );
     // No vehicle comes near the obstacle, so h = 0 and J = V(X0) with J1 = J2 (LQR equality).
     let c = r.certificate.expect("certificate");
     assert_eq!(c.j3, 0.0);
@@ -59,11 +67,21 @@ fn paper_5_2_avoids_every_obstacle_and_certifies_j_equals_v0() {
         assert!(o.reaction_entries >= 1, "{} entered", o.id);
         assert_eq!(o.penetrations, 0);
         let c = o.min_point_clearance_m.expect("present");
-        assert!(c > 0.0 && c < o_diag(&s, j) - s.obstacles[j].collision_radius, "{}: {c}", o.id);
+        assert!(
+            c > 0.0 && c < o_diag(&s, j) - s.obstacles[j].collision_radius,
+            "{}: {c}",
+            o.id
+        );
     }
     assert!(r.consensus.spread_m < 1e-6);
     let c = r.certificate.expect("certificate");
-    assert!(c.gap_rel < 1e-8, "J = {} vs V0 = {}: gap {}", c.j, c.v0, c.gap_rel);
+    assert!(
+        c.gap_rel < 1e-8,
+        "J = {} vs V0 = {}: gap {}",
+        c.j,
+        c.v0,
+        c.gap_rel
+    );
     // At the paper's weights h goes negative (Remark 3's condition fails) — see EXPERIMENTS.md.
     assert!(!c.h_nonnegative && c.h_min < 0.0);
     assert!(c.j3 < 0.0);
@@ -76,11 +94,19 @@ fn o_diag(s: &Scenario, j: usize) -> f64 {
 #[test]
 fn every_shipped_scenario_validates_and_runs() {
     let mut n = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(root().join("scenarios")).expect("dir").flatten().map(|e| e.path()).collect();
+    let mut entries: Vec<_> = std::fs::read_dir(root().join("scenarios"))
+        .expect("dir")
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     entries.sort();
-    for p in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
+    for p in entries
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+    {
         let s = Scenario::from_file(p).unwrap_or_else(|e| panic!("{e}"));
-        let r = shoal::run(&s, RunOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let r = shoal::run(&s, RunOptions::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert_ne!(r.verdict, Verdict::Interrupted, "{}", p.display());
         assert!(r.duration_s > 0.0);
         n += 1;
@@ -92,7 +118,14 @@ fn every_shipped_scenario_validates_and_runs() {
 fn v_decreases_along_the_ideal_trajectory() {
     let s = scenario("paper-5-2.toml");
     let dir = temp_dir("v-decreases");
-    shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    shoal::run(
+        &s,
+        RunOptions {
+            out_dir: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .expect("run");
     let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets()));
     let field = ObstacleField::active_at(&s.obstacles, 0.0);
     let mut rdr = csv::Reader::from_path(dir.join("trajectory.csv")).expect("csv");
@@ -104,10 +137,23 @@ fn v_decreases_along_the_ideal_trajectory() {
     for chunk in rows.chunks(n) {
         let x: Vec<Vec3> = chunk
             .iter()
-            .map(|r| Vec3::new(r[2].parse().expect("x"), r[3].parse().expect("y"), r[4].parse().expect("z")))
+            .map(|r| {
+                Vec3::new(
+                    r[2].parse().expect("x"),
+                    r[3].parse().expect("y"),
+                    r[4].parse().expect("z"),
+                )
+            })
             .collect();
-        let v = law.cost_terms(&x, &field).expect("outside collision zones").v;
-        assert!(v <= last * (1.0 + 1e-12) + 1e-12, "V rose from {last} to {v} at t = {}", &chunk[0][0]);
+        let v = law
+            .cost_terms(&x, &field)
+            .expect("outside collision zones")
+            .v;
+        assert!(
+            v <= last * (1.0 + 1e-12) + 1e-12,
+            "V rose from {last} to {v} at t = {}",
+            &chunk[0][0]
+        );
         last = v;
         checked += 1;
     }
@@ -117,12 +163,18 @@ fn v_decreases_along_the_ideal_trajectory() {
 #[test]
 fn consensus_point_is_stable_to_a_micrometre_under_tighter_tolerances() {
     let s = scenario("paper-5-2.toml");
-    let tight = with_text(&s, |t| t.replace("rtol = 1e-10", "rtol = 1e-12").replace("atol = 1e-10", "atol = 1e-12"));
+    let tight = with_text(&s, |t| {
+        t.replace("rtol = 1e-10", "rtol = 1e-12")
+            .replace("atol = 1e-10", "atol = 1e-12")
+    });
     let a = shoal::run(&s, RunOptions::default()).expect("run");
     let b = shoal::run(&tight, RunOptions::default()).expect("run");
     for k in 0..3 {
         let d = (a.consensus.point[k] - b.consensus.point[k]).abs();
-        assert!(d < 1e-6, "axis {k} moved {d} m between rtol 1e-10 and 1e-12");
+        assert!(
+            d < 1e-6,
+            "axis {k} moved {d} m between rtol 1e-10 and 1e-12"
+        );
     }
 }
 
@@ -131,7 +183,15 @@ fn same_scenario_and_seed_give_byte_identical_trajectories() {
     let s = scenario("paper-5-2.toml");
     let (d1, d2) = (temp_dir("det-1"), temp_dir("det-2"));
     for d in [&d1, &d2] {
-        shoal::run(&s, RunOptions { out_dir: Some(d.clone()), seed: Some(7), ..Default::default() }).expect("run");
+        shoal::run(
+            &s,
+            RunOptions {
+                out_dir: Some(d.clone()),
+                seed: Some(7),
+                ..Default::default()
+            },
+        )
+        .expect("run");
     }
     let a = std::fs::read(d1.join("trajectory.csv")).expect("a");
     let b = std::fs::read(d2.join("trajectory.csv")).expect("b");
@@ -143,31 +203,55 @@ fn same_scenario_and_seed_give_byte_identical_trajectories() {
 fn a_coarse_euler_step_that_lands_in_a_zone_is_a_violation_not_a_crash() {
     let s = scenario("paper-5-2.toml");
     let coarse = with_text(&s, |t| {
-        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.1")
+        t.replace(
+            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
+            "integrator = \"euler\"\nstep-s = 0.1",
+        )
     });
     let r = shoal::run(&coarse, RunOptions::default()).expect("run");
     assert_eq!(r.integrator, "euler");
-    assert_eq!(r.verdict, Verdict::Fail, "a 0.1 s Euler step jumps the barrier: {}", r.stop_reason);
+    assert_eq!(
+        r.verdict,
+        Verdict::Fail,
+        "a 0.1 s Euler step jumps the barrier: {}",
+        r.stop_reason
+    );
     let v = &r.violations[0];
     assert!(v.depth_m > 0.0 && v.depth_m.is_finite());
     assert!(v.t > 0.0 && v.t < 2.0, "{v:?}");
     // A fine Euler step does not.
     let fine = with_text(&s, |t| {
-        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.001")
+        t.replace(
+            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
+            "integrator = \"euler\"\nstep-s = 0.001",
+        )
     });
-    assert_eq!(shoal::run(&fine, RunOptions::default()).expect("run").verdict, Verdict::Pass);
+    assert_eq!(
+        shoal::run(&fine, RunOptions::default())
+            .expect("run")
+            .verdict,
+        Verdict::Pass
+    );
 }
 
 #[test]
 fn rk4_and_dopri5_agree_at_a_fine_step() {
     let s = scenario("paper-5-2.toml");
     let rk4 = with_text(&s, |t| {
-        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"rk4\"\nstep-s = 0.001")
+        t.replace(
+            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
+            "integrator = \"rk4\"\nstep-s = 0.001",
+        )
     });
     let a = shoal::run(&s, RunOptions::default()).expect("run");
     let b = shoal::run(&rk4, RunOptions::default()).expect("run");
     for k in 0..3 {
-        assert!((a.consensus.point[k] - b.consensus.point[k]).abs() < 1e-5, "{:?} vs {:?}", a.consensus.point, b.consensus.point);
+        assert!(
+            (a.consensus.point[k] - b.consensus.point[k]).abs() < 1e-5,
+            "{:?} vs {:?}",
+            a.consensus.point,
+            b.consensus.point
+        );
     }
 }
 
@@ -184,7 +268,12 @@ fn an_interrupted_run_leaves_a_complete_summary_saying_so() {
     };
     let r = shoal::run(
         &s,
-        RunOptions { out_dir: Some(dir.clone()), interrupt: Some(flag), progress: Some(&mut cb), ..Default::default() },
+        RunOptions {
+            out_dir: Some(dir.clone()),
+            interrupt: Some(flag),
+            progress: Some(&mut cb),
+            ..Default::default()
+        },
     )
     .expect("run");
     assert_eq!(r.verdict, Verdict::Interrupted);
@@ -201,14 +290,25 @@ fn an_obstacle_that_appears_later_is_ignored_until_then() {
     // Obstacle 3 lies on AUV 1's path near t ≈ 0.5 s; appearing at 5 s it is never met, so the
     // trajectory equals the one without it up to its appearance.
     let s = scenario("paper-5-2.toml");
-    let late = with_text(&s, |t| t.replace("diagnostic-radius-m = 2.5", "diagnostic-radius-m = 2.5\nappear-at-s = 5.0"));
+    let late = with_text(&s, |t| {
+        t.replace(
+            "diagnostic-radius-m = 2.5",
+            "diagnostic-radius-m = 2.5\nappear-at-s = 5.0",
+        )
+    });
     let r = shoal::run(&late, RunOptions::default()).expect("run");
     let o3 = &r.obstacles[2];
     assert_eq!(o3.appear_at_s, 5.0);
-    assert_eq!(o3.reaction_entries, 0, "AUV 1 has long passed (7,7,7) by t = 5 s");
+    assert_eq!(
+        o3.reaction_entries, 0,
+        "AUV 1 has long passed (7,7,7) by t = 5 s"
+    );
     assert!(o3.min_point_clearance_t_s.expect("present") >= 5.0);
     let early = shoal::run(&s, RunOptions::default()).expect("run");
-    assert!((r.consensus.point[0] - early.consensus.point[0]).abs() > 1e-3, "the appear time changes the outcome");
+    assert!(
+        (r.consensus.point[0] - early.consensus.point[0]).abs() > 1e-3,
+        "the appear time changes the outcome"
+    );
 }
 
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

@@ -38,10 +38,17 @@ fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) ->
     // Name the key itself when the message is about one: the path may end at the table that
     // holds it (a missing key, or an unknown key of a tagged table) or already at the key.
     for prefix in ["unknown field `", "missing field `"] {
-        if let Some(field) = message.strip_prefix(prefix).and_then(|rest| rest.split('`').next()) {
+        if let Some(field) = message
+            .strip_prefix(prefix)
+            .and_then(|rest| rest.split('`').next())
+        {
             let already = key == field || key.ends_with(&format!(".{field}"));
             if !already {
-                key = if key.is_empty() { field.to_string() } else { format!("{key}.{field}") };
+                key = if key.is_empty() {
+                    field.to_string()
+                } else {
+                    format!("{key}.{field}")
+                };
             }
         }
     }
@@ -410,14 +417,12 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         RawGraph::Edges { edges, weights } => {
             let mut list = Vec::with_capacity(edges.len());
             let mut ok = true;
-            if let Some(w) = weights {
-                if w.len() != edges.len() {
-                    c.fail(
-                        "graph.weights",
-                        format!("has {} entries for {} edges", w.len(), edges.len()),
-                    );
-                    ok = false;
-                }
+            if let Some(w) = weights.as_ref().filter(|w| w.len() != edges.len()) {
+                c.fail(
+                    "graph.weights",
+                    format!("has {} entries for {} edges", w.len(), edges.len()),
+                );
+                ok = false;
             }
             for (k, [a, b]) in edges.iter().enumerate() {
                 let w = weights

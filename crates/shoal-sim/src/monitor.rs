@@ -169,10 +169,8 @@ impl Monitor {
         } else {
             self.gathered_since = None;
         }
-        if let Some(terms) = terms {
-            if terms.h < self.h_min.0 {
-                self.h_min = (terms.h, t, terms.h_min_vehicle.0);
-            }
+        if let Some(terms) = terms.filter(|tm| tm.h < self.h_min.0) {
+            self.h_min = (terms.h, t, terms.h_min_vehicle.0);
         }
         inside
     }
@@ -204,7 +202,9 @@ impl Monitor {
     pub fn near_any_zone(&self, t: f64, x0: &[Vec3], x1: &[Vec3], reach: f64) -> bool {
         self.obstacles.iter().filter(|o| o.is_present(t)).any(|o| {
             let lim = o.diagnostic_radius + reach;
-            x0.iter().chain(x1).any(|x| (x - o.centre).norm_squared() <= lim * lim)
+            x0.iter()
+                .chain(x1)
+                .any(|x| (x - o.centre).norm_squared() <= lim * lim)
         })
     }
 

@@ -502,15 +502,27 @@ fn run_dopri(
         // Look for zone-boundary and consensus crossings at interior points of the step. Only
         // steps that may bring a vehicle near a zone are sampled inside: a vehicle moves at most
         // about h·max|u| in a step, and 2·h·max(|u(t0)|, |u(t1)|) is a generous bound on that.
-        let vmax = |d: &[f64]| (0..n).map(|i| Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]).norm()).fold(0.0, f64::max);
+        let vmax = |d: &[f64]| {
+            (0..n)
+                .map(|i| Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]).norm())
+                .fold(0.0, f64::max)
+        };
         let reach = 2.0 * (t1 - t0) * vmax(stepper.dy()).max(vmax(stepper.dy_prev()));
         unpack(stepper.y(), &mut xs);
-        let samples = if ctx.monitor.near_any_zone(t1, &ctx.x, &xs, reach) { INTERIOR } else { 1 };
+        let samples = if ctx.monitor.near_any_zone(t1, &ctx.x, &xs, reach) {
+            INTERIOR
+        } else {
+            1
+        };
         let mut end = t1;
         let mut event = false;
         let mut t_lo = t0;
         for k in 1..=samples {
-            let tk = if k == samples { t1 } else { t0 + (t1 - t0) * k as f64 / samples as f64 };
+            let tk = if k == samples {
+                t1
+            } else {
+                t0 + (t1 - t0) * k as f64 / samples as f64
+            };
             stepper.dense(tk, &mut ys);
             unpack(&ys, &mut xs);
             ctx.monitor.boundary_values(tk, &xs, &mut b_cur);
@@ -704,16 +716,16 @@ fn run_fixed(
             let u = ctx.u.clone();
             ctx.write_rows(t_next, &xn, &u)?;
         }
-        if s.consensus.stop {
-            if let Some(g) = ctx.monitor.gathered_since {
-                if t_next - g >= s.consensus.hold - 1e-9 * h {
-                    ctx.stop_reason = format!(
-                        "consensus: spread stayed under {} m for {} s (from t = {g} s)",
-                        s.consensus.tolerance, s.consensus.hold
-                    );
-                    return Ok(());
-                }
-            }
+        if let Some(g) = ctx
+            .monitor
+            .gathered_since
+            .filter(|g| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9 * h)
+        {
+            ctx.stop_reason = format!(
+                "consensus: spread stayed under {} m for {} s (from t = {g} s)",
+                s.consensus.tolerance, s.consensus.hold
+            );
+            return Ok(());
         }
     }
     Ok(())
