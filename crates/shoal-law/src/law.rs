@@ -5,6 +5,9 @@ use thiserror::Error;
 
 use crate::{Graph, ObstacleField};
 
+/// Fleets smaller than this are not worth splitting over threads.
+pub const PARALLEL_MIN_VEHICLES: usize = 50_000;
+
 /// The law cannot be evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum LawError {
@@ -165,7 +168,8 @@ impl ConsensusLaw {
     }
 
     /// U = −(w_p/w_c)(L⊗I)Y − g'(X)/(2 w_c²) for the whole fleet (Eq. 24), written to `out`.
-    /// On a collision-zone error `out` is partly written and must not be used.
+    /// On a collision-zone error `out` is partly written and must not be used; the error names
+    /// the lowest-numbered vehicle inside a zone.
     pub fn fleet_command(
         &self,
         x: &[Vec3],
@@ -174,12 +178,59 @@ impl ConsensusLaw {
     ) -> Result<(), LawError> {
         assert_eq!(x.len(), self.graph.len());
         assert_eq!(out.len(), x.len());
+        self.command_range(0, x, field, out)
+    }
+
+    /// [`Self::fleet_command`] split over `threads` scoped threads (0 = all cores), for fleets
+    /// large enough that the split pays (below [`PARALLEL_MIN_VEHICLES`] it runs on one thread).
+    /// The result is bit-identical to the serial form: each vehicle's sum runs in the same order.
+    pub fn fleet_command_parallel(
+        &self,
+        x: &[Vec3],
+        field: &ObstacleField,
+        out: &mut [Vec3],
+        threads: usize,
+    ) -> Result<(), LawError> {
+        assert_eq!(x.len(), self.graph.len());
+        assert_eq!(out.len(), x.len());
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            threads
+        };
+        if threads <= 1 || x.len() < PARALLEL_MIN_VEHICLES {
+            return self.command_range(0, x, field, out);
+        }
+        let chunk = x.len().div_ceil(threads);
+        let results: Vec<Result<(), LawError>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = out
+                .chunks_mut(chunk)
+                .enumerate()
+                .map(|(k, part)| scope.spawn(move || self.command_range(k * chunk, x, field, part)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                .collect()
+        });
+        results.into_iter().collect()
+    }
+
+    /// Commands of vehicles `first..first + out.len()`.
+    fn command_range(
+        &self,
+        first: usize,
+        x: &[Vec3],
+        field: &ObstacleField,
+        out: &mut [Vec3],
+    ) -> Result<(), LawError> {
         let kp = self.params.consensus_gain();
         let ka = self.params.avoidance_gain();
         let (offsets, nbr, weights) = self.graph.csr();
         match (&self.offsets, weights) {
             (None, None) => {
-                for i in 0..x.len() {
+                for (k, o) in out.iter_mut().enumerate() {
+                    let i = first + k;
                     let xi = x[i];
                     let (a, b) = (offsets[i], offsets[i + 1]);
                     let mut s = Vec3::zeros();
@@ -188,12 +239,12 @@ impl ConsensusLaw {
                     }
                     let ly = (b - a) as f64 * xi - s;
                     let (_, grad) = field.potential(i, &xi)?;
-                    out[i] = -kp * ly - ka * grad;
+                    *o = -kp * ly - ka * grad;
                 }
             }
             _ => {
-                for (i, o) in out.iter_mut().enumerate() {
-                    *o = self.command_for(i, x, field)?;
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = self.command_for(first + k, x, field)?;
                 }
             }
         }
@@ -365,6 +416,47 @@ mod tests {
             let running = t.consensus_rate + t.h + t.effort_rate;
             prop_assert!((vdot + running).abs() <= 1e-4 * (1.0 + running.abs()), "V' = {vdot}, running = {running}");
         }
+    }
+
+    #[test]
+    fn parallel_fleet_command_is_bit_identical_to_serial() {
+        let n = PARALLEL_MIN_VEHICLES + 1234;
+        let x: Vec<Vec3> = (0..n)
+            .map(|i| {
+                Vec3::new(
+                    (i as f64 * 0.37).sin() * 100.0,
+                    i as f64 * 0.01,
+                    (i % 17) as f64,
+                )
+            })
+            .collect();
+        let law = ConsensusLaw::new(
+            LawParams { w_p: 0.8, w_c: 4.0 },
+            Graph::ring(n).unwrap(),
+            None,
+        );
+        let obstacles = [Obstacle::new(
+            ObstacleId::new("o"),
+            Vec3::new(0.0, 5.0, 8.0),
+            0.1,
+            3.0,
+        )];
+        let field = ObstacleField::all(&obstacles);
+        let (mut a, mut b) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+        law.fleet_command(&x, &field, &mut a).unwrap();
+        for threads in [2, 3] {
+            law.fleet_command_parallel(&x, &field, &mut b, threads)
+                .unwrap();
+            assert!(a == b, "{threads} threads");
+        }
+        // An error in the second half is reported as in the serial form.
+        let mut bad = x.clone();
+        bad[n - 10] = obstacles[0].centre;
+        let e1 = law.fleet_command(&bad, &field, &mut a).unwrap_err();
+        let e2 = law
+            .fleet_command_parallel(&bad, &field, &mut b, 2)
+            .unwrap_err();
+        assert_eq!(e1, e2);
     }
 
     #[test]

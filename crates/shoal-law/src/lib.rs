@@ -9,4 +9,4 @@ mod law;
 
 pub use barrier::{ObstacleField, barrier_one};
 pub use graph::{Graph, GraphError, Lambda2, Lambda2Method};
-pub use law::{ConsensusLaw, CostTerms, LawError, LawParams, local_command};
+pub use law::{ConsensusLaw, CostTerms, LawError, LawParams, PARALLEL_MIN_VEHICLES, local_command};

@@ -197,6 +197,26 @@ impl Monitor {
         out.push(spread - self.tolerance);
     }
 
+    /// Component `c` of [`Self::boundary_values`] alone.
+    pub fn boundary_value(&self, c: usize, t: f64, x: &[Vec3]) -> f64 {
+        let per_obstacle = 2 * self.n;
+        let j = c / per_obstacle;
+        if j >= self.obstacles.len() {
+            return self.spread(x).0 - self.tolerance;
+        }
+        let o = &self.obstacles[j];
+        if !o.is_present(t) {
+            return 1.0;
+        }
+        let (i, collision) = ((c % per_obstacle) / 2, c % 2 == 1);
+        let d2 = (x[i] - o.centre).norm_squared();
+        d2 - if collision {
+            o.collision_radius.powi(2)
+        } else {
+            o.diagnostic_radius.powi(2)
+        }
+    }
+
     /// Whether some vehicle may come within a present obstacle's diagnostic zone during a step
     /// from `x0` to `x1` in which no vehicle moves further than `reach`.
     pub fn near_any_zone(&self, t: f64, x0: &[Vec3], x1: &[Vec3], reach: f64) -> bool {
@@ -227,5 +247,33 @@ impl Monitor {
                 reaction_entries: self.reaction_entries[j],
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_boundary_value_matches_the_vector() {
+        let text = std::fs::read_to_string("../../scenarios/paper-5-2.toml").unwrap();
+        let mut text = text.replace(
+            "diagnostic-radius-m = 2.5",
+            "diagnostic-radius-m = 2.5\nappear-at-s = 3.0",
+        );
+        text.push('\n');
+        let s = Scenario::from_toml_str(&text, "../../scenarios/x.toml".as_ref()).unwrap();
+        let m = Monitor::new(&s);
+        let x: Vec<Vec3> = (0..5)
+            .map(|i| Vec3::new(7.0 + i as f64, 7.5, 23.0 - i as f64))
+            .collect();
+        for t in [0.0, 5.0] {
+            let mut all = Vec::new();
+            m.boundary_values(t, &x, &mut all);
+            assert_eq!(all.len(), 2 * 5 * 3 + 1);
+            for (c, v) in all.iter().enumerate() {
+                assert_eq!(m.boundary_value(c, t, &x), *v, "component {c} at t = {t}");
+            }
+        }
     }
 }

@@ -548,8 +548,7 @@ fn run_dopri(
                         }
                         stepper.dense(m, &mut ys);
                         unpack(&ys, &mut xs);
-                        ctx.monitor.boundary_values(m, &xs, &mut b_cur);
-                        if sign_changed(b_prev[c], b_cur[c]) {
+                        if sign_changed(b_prev[c], ctx.monitor.boundary_value(c, m, &xs)) {
                             b = m;
                         } else {
                             a = m;
