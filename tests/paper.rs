@@ -316,3 +316,115 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).expect("write");
     p
 }
+
+#[test]
+fn formation_scenario_gathers_into_its_offsets_and_stops_at_consensus() {
+    let s = scenario("formation-k-nearest.toml");
+    let dir = temp_dir("formation");
+    let r = shoal::run(
+        &s,
+        RunOptions {
+            out_dir: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .expect("run");
+    assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
+    assert!(r.stop_reason.starts_with("consensus"), "{}", r.stop_reason);
+    let t_c = r.consensus.time_to_consensus_s.expect("gathered");
+    // The run ends exactly hold-s after the located crossing of the tolerance.
+    assert!(
+        (r.duration_s - (t_c + s.consensus.hold)).abs() < 1e-9,
+        "{} vs {t_c}",
+        r.duration_s
+    );
+    assert!(r.consensus.spread_m <= s.consensus.tolerance);
+    // The last rows: each vehicle sits at point + δ_i, so the fleet forms the 3 m ring.
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let last: Vec<Vec<f64>> = text
+        .lines()
+        .rev()
+        .take(8)
+        .map(|l| {
+            l.split(',')
+                .skip(2)
+                .take(3)
+                .map(|v| v.parse().expect("number"))
+                .collect()
+        })
+        .collect();
+    for (row, v) in last.iter().rev().zip(&s.vehicles) {
+        let p = Vec3::new(row[0], row[1], row[2]) - v.offset;
+        let c = Vec3::from(r.consensus.point);
+        assert!(
+            (p - c).norm() <= s.consensus.tolerance,
+            "{}: {}",
+            v.id,
+            (p - c).norm()
+        );
+    }
+    // The hull is a 0.3 m sphere: hull clearance is point clearance less 0.3 m.
+    for o in &r.obstacles {
+        let (p, h) = (
+            o.min_point_clearance_m.expect("present"),
+            o.min_hull_clearance_m.expect("present"),
+        );
+        assert!((p - h - 0.3).abs() < 1e-12, "{}: {p} vs {h}", o.id);
+    }
+    // The late buoy appears with auv5 inside its reaction zone: V jumps and the certificate
+    // accounts for it.
+    let late = &r.obstacles[1];
+    assert_eq!(late.min_point_clearance_t_s, Some(2.0));
+    let c = r.certificate.expect("certificate");
+    assert!(c.v_jumps > 0.0);
+    assert!(c.gap_rel < 1e-8, "gap {}", c.gap_rel);
+}
+
+#[test]
+fn an_obstacle_appearing_over_a_vehicle_is_a_violation() {
+    let s = scenario("paper-5-1.toml");
+    // Where AUV 1 is at t = 0.3 s, from a run that stops there; then drop an obstacle 0.2 m from
+    // that point at that time.
+    let dir = temp_dir("appear-over");
+    let short = with_text(&s, |t| t.replace("duration-s = 80.0", "duration-s = 0.3"));
+    let r = shoal::run(
+        &short,
+        RunOptions {
+            out_dir: Some(dir.clone()),
+            ..Default::default()
+        },
+    )
+    .expect("run");
+    assert_eq!(r.duration_s, 0.3);
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let row: Vec<f64> = text
+        .lines()
+        .rev()
+        .find(|l| l.contains(",auv1,"))
+        .expect("row")
+        .split(',')
+        .skip(2)
+        .take(3)
+        .map(|v| v.parse().expect("number"))
+        .collect();
+    let x = Vec3::new(row[0], row[1], row[2]);
+    let over = with_text(&s, |t| {
+        t.replace(
+            "centre-m = [14.0, 17.0, 20.0]",
+            &format!(
+                "centre-m = [{}, {}, {}]\nappear-at-s = 0.3",
+                x.x,
+                x.y,
+                x.z + 0.2
+            ),
+        )
+    });
+    let r = shoal::run(&over, RunOptions::default()).expect("run");
+    assert_eq!(r.verdict, Verdict::Fail);
+    let v = &r.violations[0];
+    assert_eq!(
+        (v.vehicle.as_str(), v.obstacle.as_str(), v.t),
+        ("auv1", "obstacle-1", 0.3)
+    );
+    assert!((v.depth_m - 0.3).abs() < 1e-6, "depth {}", v.depth_m);
+}
