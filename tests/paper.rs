@@ -428,3 +428,62 @@ fn an_obstacle_appearing_over_a_vehicle_is_a_violation() {
     );
     assert!((v.depth_m - 0.3).abs() < 1e-6, "depth {}", v.depth_m);
 }
+
+fn v_along(s: &Scenario, dir: &Path) -> Vec<(f64, f64)> {
+    let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets()));
+    let field = ObstacleField::active_at(&s.obstacles, 0.0);
+    let n = s.vehicles.len();
+    let mut rdr = csv::Reader::from_path(dir.join("trajectory.csv")).expect("csv");
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.expect("row")).collect();
+    rows.chunks(n)
+        .map(|chunk| {
+            let x: Vec<Vec3> = chunk
+                .iter()
+                .map(|r| {
+                    Vec3::new(
+                        r[2].parse().expect("x"),
+                        r[3].parse().expect("y"),
+                        r[4].parse().expect("z"),
+                    )
+                })
+                .collect();
+            (
+                chunk[0][0].parse().expect("t"),
+                law.cost_terms(&x, &field).expect("outside zones").v,
+            )
+        })
+        .collect()
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 16, ..Default::default() })]
+
+    /// V(X) is a Lyapunov function of the closed loop: along any ideal trajectory it never rises.
+    #[test]
+    fn v_never_rises_along_random_ideal_runs(
+        pts in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, -20.0..20.0f64), 4..7),
+        oc in (-5.0..5.0f64, -5.0..5.0f64, -5.0..5.0f64),
+        r in 0.3..1.5f64,
+        w_p in 0.1..2.0f64,
+    ) {
+        let mut text = format!(
+            "name = \"prop\"\nduration-s = 20.0\n[law]\nw-p = {w_p}\nw-c = 4.0\n[graph]\ntopology = \"ring\"\n\
+             [[obstacles]]\nid = \"o\"\ncentre-m = [{}, {}, {}]\ncollision-radius-m = {r}\ndiagnostic-radius-m = {}\n",
+            oc.0, oc.1, oc.2, 3.0 * r
+        );
+        for (i, p) in pts.iter().enumerate() {
+            proptest::prop_assume!(((p.0 - oc.0).powi(2) + (p.1 - oc.1).powi(2) + (p.2 - oc.2).powi(2)).sqrt() > 1.2 * r);
+            text += &format!("[[vehicles]]\nid = \"v{i}\"\nposition-m = [{}, {}, {}]\n", p.0, p.1, p.2);
+        }
+        let s = Scenario::from_toml_str(&text, "prop.toml".as_ref()).expect("valid");
+        let dir = temp_dir("prop-v");
+        let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+        proptest::prop_assert_eq!(r.verdict, Verdict::Pass);
+        let v = v_along(&s, &dir);
+        for w in v.windows(2) {
+            proptest::prop_assert!(w[1].1 <= w[0].1 * (1.0 + 1e-9) + 1e-9, "V rose from {} to {} at t = {}", w[0].1, w[1].1, w[1].0);
+        }
+        let c = r.certificate.expect("certificate");
+        proptest::prop_assert!(c.gap_rel < 1e-7, "certificate gap {}", c.gap_rel);
+    }
+}
