@@ -265,19 +265,22 @@ fn print_summary(s: &Summary, out: &Path) {
     }
     if let Some(c) = &s.certificate {
         println!(
-            "certificate J = {:.6} (J1 {:.6}, J2 {:.6}, J3 {:.6}), V0 = {:.6}, V_end = {:.3e}, gap {:.2e}; h_min = {:.6e} at t = {:.4} s ({}), h >= 0 {}",
+            "certificate J = {:.6} (J1 {:.6}, J2 {:.6}, J3 {:.6}), V0 = {:.6}, V_end = {}, gap {}; h_min = {:.6e} at t = {:.4} s ({}), h >= 0 {}",
             c.j,
             c.j1,
             c.j2,
             c.j3,
             c.v0,
-            c.v_end,
-            c.gap_rel,
+            c.v_end.map_or("undefined".into(), |v| format!("{v:.3e}")),
+            c.gap_rel.map_or("undefined".into(), |v| format!("{v:.2e}")),
             c.h_min,
             c.h_min_t,
             c.h_min_vehicle,
             if c.h_nonnegative { "held" } else { "VIOLATED" }
         );
+    }
+    for w in &s.warnings {
+        println!("WARNING    {w}");
     }
     println!("run dir    {}", out.display());
 }

@@ -50,8 +50,19 @@ fn paper_5_1_reproduces_its_consensus_point_to_2_cm() {
     // No vehicle comes near the obstacle, so h = 0 and J = V(X0) with J1 = J2 (LQR equality).
     let c = r.certificate.expect("certificate");
     assert_eq!(c.j3, 0.0);
-    assert!(c.gap_rel < 1e-8, "certificate gap {}", c.gap_rel);
+    assert!(
+        c.gap_rel.expect("defined") < 1e-8,
+        "certificate gap {:?}",
+        c.gap_rel
+    );
     assert!((c.j1 - c.j2).abs() < 1e-6 * c.j1);
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    // The first command of AUV 2 is the largest: |(−11.4, −8.8, −11.4)| = 18.37 m/s.
+    assert!(
+        (r.max_command_m_s - 337.36f64.sqrt()).abs() < 1e-9,
+        "{}",
+        r.max_command_m_s
+    );
     assert!(r.obstacles[0].min_point_clearance_m.expect("present") > 1.0);
 }
 
@@ -76,12 +87,14 @@ fn paper_5_2_avoids_every_obstacle_and_certifies_j_equals_v0() {
     assert!(r.consensus.spread_m < 1e-6);
     let c = r.certificate.expect("certificate");
     assert!(
-        c.gap_rel < 1e-8,
-        "J = {} vs V0 = {}: gap {}",
+        c.gap_rel.expect("defined") < 1e-8,
+        "J = {} vs V0 = {}: gap {:?}",
         c.j,
         c.v0,
         c.gap_rel
     );
+    // J1 = J / 2 exactly: U = −∇V/(2 w_c²) makes w_c²|U|² half of the running cost.
+    assert!((c.j1 - 0.5 * c.j).abs() < 1e-8 * c.j);
     // At the paper's weights h goes negative (Remark 3's condition fails) — see EXPERIMENTS.md.
     assert!(!c.h_nonnegative && c.h_min < 0.0);
     assert!(c.j3 < 0.0);
@@ -219,6 +232,17 @@ fn a_coarse_euler_step_that_lands_in_a_zone_is_a_violation_not_a_crash() {
     let v = &r.violations[0];
     assert!(v.depth_m > 0.0 && v.depth_m.is_finite());
     assert!(v.t > 0.0 && v.t < 2.0, "{v:?}");
+    assert_eq!(v.kind, "point");
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("jump over a collision zone")),
+        "{:?}",
+        r.warnings
+    );
+    let c = r.certificate.as_ref().expect("certificate");
+    assert_eq!(c.v_end, None, "V is undefined inside a collision zone");
+    assert_eq!(c.gap_rel, None);
     // A fine Euler step does not.
     let fine = with_text(&s, |t| {
         t.replace(
@@ -377,7 +401,7 @@ fn formation_scenario_gathers_into_its_offsets_and_stops_at_consensus() {
     assert_eq!(late.min_point_clearance_t_s, Some(2.0));
     let c = r.certificate.expect("certificate");
     assert!(c.v_jumps > 0.0);
-    assert!(c.gap_rel < 1e-8, "gap {}", c.gap_rel);
+    assert!(c.gap_rel.expect("defined") < 1e-8, "gap {:?}", c.gap_rel);
 }
 
 #[test]
@@ -484,6 +508,6 @@ proptest::proptest! {
             proptest::prop_assert!(w[1].1 <= w[0].1 * (1.0 + 1e-9) + 1e-9, "V rose from {} to {} at t = {}", w[0].1, w[1].1, w[1].0);
         }
         let c = r.certificate.expect("certificate");
-        proptest::prop_assert!(c.gap_rel < 1e-7, "certificate gap {}", c.gap_rel);
+        proptest::prop_assert!(c.gap_rel.expect("defined") < 1e-7, "certificate gap {:?}", c.gap_rel);
     }
 }

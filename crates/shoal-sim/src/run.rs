@@ -73,6 +73,9 @@ struct Ctx<'s, 'o> {
     t: f64,
     x: Vec<Vec3>,
     j: [f64; 3],
+    max_command: f64,
+    fixed_step: Option<f64>,
+    max_step_move: f64,
     // scratch
     u: Vec<Vec3>,
     quat: Vec<Quat>,
@@ -109,7 +112,11 @@ impl Ctx<'_, '_> {
     /// Law at `x` for output and h; zeros if the law is undefined there.
     fn law_at(&mut self, x: &[Vec3], field: &ObstacleField) -> Option<CostTerms> {
         match self.law.evaluate(x, field, Some(&mut self.u)) {
-            Ok(t) => Some(t),
+            Ok(t) => {
+                let fastest = self.u.iter().map(|u| u.norm()).fold(0.0, f64::max);
+                self.max_command = self.max_command.max(fastest);
+                Some(t)
+            }
             Err(_) => {
                 self.u.iter_mut().for_each(|u| *u = Vec3::zeros());
                 None
@@ -158,20 +165,51 @@ impl Ctx<'_, '_> {
         Ok(())
     }
 
+    /// Plain-language warnings about figures that should not be trusted as they stand.
+    fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if let Some(h) = self.fixed_step {
+            let r_min = self
+                .s
+                .obstacles
+                .iter()
+                .map(|o| o.collision_radius)
+                .fold(f64::INFINITY, f64::min);
+            if self.max_step_move > r_min {
+                w.push(format!(
+                    "a single {h} s step moved a vehicle {:.3} m, more than the smallest collision radius ({r_min} m): \
+                     a step can jump over a collision zone without landing in it; use a smaller step-s or dopri5",
+                    self.max_step_move
+                ));
+            }
+        }
+        let field = ObstacleField::active_at(&self.s.obstacles, self.t);
+        if let (Some(v0), Ok(end)) = (self.v0, self.law.cost_terms(&self.x, &field)) {
+            let j = self.j[0] + self.j[1] + self.j[2];
+            let budget = v0 + self.v_jumps;
+            let gap = (j - (budget - end.v)).abs() / budget.abs().max(f64::MIN_POSITIVE);
+            if gap > 1e-3 {
+                w.push(format!(
+                    "certificate gap {gap:.3e}: the trajectory is not an accurate solution of the continuous law \
+                     (a fixed step too coarse for the barrier?), so its figures describe the discretisation"
+                ));
+            }
+        }
+        w
+    }
+
     fn summary(&self, verdict: Verdict) -> Summary {
         let s = self.s;
         let (spread, point) = self.monitor.spread(&self.x);
         let lambda2 = s.graph.algebraic_connectivity();
         let field = ObstacleField::active_at(&s.obstacles, self.t);
         let certificate = self.v0.map(|v0| {
-            let v_end = self
-                .law
-                .cost_terms(&self.x, &field)
-                .map(|t| t.v)
-                .unwrap_or(f64::INFINITY);
+            let v_end = self.law.cost_terms(&self.x, &field).map(|t| t.v).ok();
             let j = self.j[0] + self.j[1] + self.j[2];
             let budget = v0 + self.v_jumps;
-            let gap = (j - (budget - v_end)).abs() / budget.abs().max(f64::MIN_POSITIVE);
+            let gap = v_end
+                .map(|v_end| (j - (budget - v_end)).abs() / budget.abs().max(f64::MIN_POSITIVE))
+                .filter(|g| g.is_finite());
             let (h_min, h_t, h_i) = self.monitor.h_min;
             Certificate {
                 j,
@@ -179,9 +217,9 @@ impl Ctx<'_, '_> {
                 j2: self.j[1],
                 j3: self.j[2],
                 v0,
-                v_end: if v_end.is_finite() { v_end } else { f64::MAX },
+                v_end,
                 v_jumps: self.v_jumps,
-                gap_rel: if gap.is_finite() { gap } else { f64::MAX },
+                gap_rel: gap,
                 h_min: if h_min.is_finite() { h_min } else { 0.0 },
                 h_min_t: h_t,
                 h_min_vehicle: self.monitor.vehicle_id(h_i).to_string(),
@@ -225,6 +263,8 @@ impl Ctx<'_, '_> {
             violations: self.monitor.violations.clone(),
             zone_events: self.monitor.events.clone(),
             zone_events_dropped: self.monitor.events_dropped,
+            max_command_m_s: self.max_command,
+            warnings: self.warnings(),
             certificate,
             saturation_fraction: 0.0,
         }
@@ -249,7 +289,10 @@ impl Ctx<'_, '_> {
         (new, !inside)
     }
 
-    fn law_violation(&mut self, t: f64, e: LawError, at: &str) {
+    /// Records that the law could not be evaluated: at a position the vehicle occupies
+    /// (`kind` "point") or at an intermediate RK4 stage (`kind` "stage", a point the vehicle
+    /// never occupied but that the scheme needs, so the run cannot go on).
+    fn law_violation(&mut self, t: f64, e: LawError, at: &str, kind: &str) {
         let LawError::InsideCollisionZone {
             vehicle,
             obstacle,
@@ -268,7 +311,7 @@ impl Ctx<'_, '_> {
             t,
             vehicle: vid.clone(),
             obstacle: oid.clone(),
-            kind: "point".into(),
+            kind: kind.into(),
             depth_m: radius - distance,
         });
         self.stop_reason = format!(
@@ -308,6 +351,12 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         t: 0.0,
         x: s.initial_positions(),
         j: [0.0; 3],
+        max_command: 0.0,
+        fixed_step: match s.integrator {
+            Integrator::Euler { step } | Integrator::Rk4 { step } => Some(step),
+            Integrator::Dopri5 { .. } => None,
+        },
+        max_step_move: 0.0,
         u: vec![Vec3::zeros(); n],
         quat: vec![Quat::identity(); n],
     };
@@ -482,7 +531,7 @@ fn run_dopri(
         match result {
             Ok(()) => {}
             Err(StepError::Rhs(e)) => {
-                ctx.law_violation(t, e, "dopri5");
+                ctx.law_violation(t, e, "dopri5", "point");
                 return Ok(());
             }
             Err(StepError::StepUnderflow { t: tu, last }) => {
@@ -491,6 +540,7 @@ fn run_dopri(
                         tu,
                         e,
                         "dopri5 step underflow at a collision-zone boundary",
+                        "point",
                     ),
                     None => ctx.stop_reason = format!("dopri5 step size underflow at t = {tu} s"),
                 }
@@ -599,8 +649,12 @@ fn run_dopri(
         let inside = ctx.monitor.observe(end, &xs, terms.as_ref());
         ctx.monitor.boundary_values(end, &xs, &mut b_prev);
         if inside {
-            ctx.stop_reason =
-                format!("a vehicle entered a collision zone at t = {end} s (see violations)");
+            // A step ends exactly at each appear time, where the new obstacle already counts.
+            ctx.stop_reason = if appear.peek().is_some_and(|&ta| end >= ta - eps_t) {
+                format!("an obstacle appeared at t = {end} s over a vehicle (see violations)")
+            } else {
+                format!("a vehicle entered a collision zone at t = {end} s (see violations)")
+            };
             return Ok(());
         }
     }
@@ -637,7 +691,7 @@ fn run_fixed(
         match r {
             Ok(r) => rates[0] = r,
             Err(e) => {
-                ctx.law_violation(t, e, "euler/rk4 stage");
+                ctx.law_violation(t, e, "euler/rk4 step", "point");
                 return Ok(());
             }
         }
@@ -653,7 +707,7 @@ fn run_fixed(
                 match r {
                     Ok(r) => rates[st] = r,
                     Err(e) => {
-                        ctx.law_violation(t + c * dt, e, "rk4 stage");
+                        ctx.law_violation(t + c * dt, e, "rk4 stage", "stage");
                         return Ok(());
                     }
                 }
@@ -678,6 +732,12 @@ fn run_fixed(
                 ctx.j[c] += dt * rates[0][c];
             }
         }
+        let moved = x
+            .iter()
+            .zip(&ctx.x)
+            .map(|(a, b)| (b - a).norm())
+            .fold(0.0, f64::max);
+        ctx.max_step_move = ctx.max_step_move.max(moved);
         ctx.t = t_next;
         ctx.steps += 1;
         // Obstacles appear at the first step time at or after their appear time.

@@ -88,7 +88,9 @@ pub struct Violation {
     pub vehicle: String,
     /// Obstacle id.
     pub obstacle: String,
-    /// "point": the reference point entered the collision zone.
+    /// "point": the reference point entered the collision zone; "stage": an intermediate RK4
+    /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
+    /// law there, so the run ends).
     pub kind: String,
     /// How deep, r − ‖x − O‖, m.
     pub depth_m: f64,
@@ -126,14 +128,16 @@ pub struct Certificate {
     /// V(X0).
     #[serde(rename = "V0")]
     pub v0: f64,
-    /// V at the end of the run.
+    /// V at the end of the run (null when a vehicle ended inside a collision zone, where V is
+    /// undefined).
     #[serde(rename = "V_end")]
-    pub v_end: f64,
+    pub v_end: Option<f64>,
     /// Sum of the jumps of V when obstacles appeared with a vehicle inside their reaction zone.
     #[serde(rename = "V_jumps")]
     pub v_jumps: f64,
-    /// |J − (V0 + V_jumps − V_end)| / (V0 + V_jumps): zero for the exact optimal trajectory.
-    pub gap_rel: f64,
+    /// |J − (V0 + V_jumps − V_end)| / (V0 + V_jumps): zero for the exact optimal trajectory
+    /// (null when V_end is undefined).
+    pub gap_rel: Option<f64>,
     /// Smallest h(X) seen.
     pub h_min: f64,
     /// When, s.
@@ -187,6 +191,10 @@ pub struct Summary {
     pub zone_events: Vec<ZoneEvent>,
     /// Crossings left out of `zone_events`.
     pub zone_events_dropped: u64,
+    /// Largest commanded speed |u_i| seen at the evaluated states, m/s.
+    pub max_command_m_s: f64,
+    /// Figures that should not be trusted as they stand, in plain language.
+    pub warnings: Vec<String>,
     /// The optimality certificate (null if the law could not be evaluated at the start).
     pub certificate: Option<Certificate>,
     /// Fraction of vehicle-steps with a saturated actuator (0 on the ideal plant: nothing
