@@ -511,3 +511,45 @@ proptest::proptest! {
         proptest::prop_assert!(c.gap_rel.expect("defined") < 1e-7, "certificate gap {:?}", c.gap_rel);
     }
 }
+
+#[test]
+fn mid_run_the_summary_on_disk_is_a_complete_checkpoint_marked_interrupted() {
+    // What a crash or `kill -9` at t ≈ 41 s would leave behind.
+    let s = scenario("paper-5-2.toml");
+    let dir = temp_dir("checkpoint");
+    let path = dir.join("summary.json");
+    let mut seen: Option<serde_json::Value> = None;
+    let mut cb = |t: f64| {
+        if t > 41.0 && seen.is_none() {
+            let text = std::fs::read_to_string(&path).expect("a summary exists during the run");
+            seen = Some(serde_json::from_str(&text).expect("and it is complete JSON"));
+        }
+    };
+    let r = shoal::run(
+        &s,
+        RunOptions {
+            out_dir: Some(dir.clone()),
+            progress: Some(&mut cb),
+            ..Default::default()
+        },
+    )
+    .expect("run");
+    let mid = seen.expect("checked mid-run");
+    assert_eq!(mid["verdict"], "interrupted");
+    let t = mid["duration_s"].as_f64().expect("t");
+    assert!(
+        (36.0..=41.0 + 4.0).contains(&t),
+        "last checkpoint at {t} s (every 4 s of 80)"
+    );
+    assert!(
+        mid["stop_reason"]
+            .as_str()
+            .expect("reason")
+            .contains("still running")
+    );
+    // And the final file carries the verdict.
+    assert_eq!(r.verdict, Verdict::Pass);
+    let end: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("summary")).expect("json");
+    assert_eq!(end["verdict"], "pass");
+}
