@@ -17,7 +17,6 @@ The Markdown of EXPERIMENTS.md's tables is printed on stdout, section by section
 """
 
 import argparse
-import bisect
 import concurrent.futures as cf
 import hashlib
 import json
@@ -225,8 +224,6 @@ def f(x, nd=4):
         return x
     if x == 0:
         return "0"
-    if abs(x) >= 1e308:
-        return "f64::MAX"
     if abs(x) >= 1e5 or abs(x) < 10 ** (-nd):
         return f"{x:.{max(nd - 2, 1)}e}"
     return f"{x:.{nd}f}"
@@ -244,7 +241,18 @@ def first_violation(s):
     if not s["violations"]:
         return "none"
     v = s["violations"][0]
-    return f"{v['vehicle']} in {v['obstacle']} at t = {v['t']:.3f} s, depth {v['depth_m']:.3f} m"
+    return (f"{v['vehicle']} in {v['obstacle']} at t = {v['t']:.3f} s, depth {v['depth_m']:.3f} m "
+            f"({v.get('kind', '?')})")
+
+
+def warning_tags(s):
+    """summary.json's warnings as short tags: step>r (a fixed step moved a vehicle further than the
+    smallest collision radius), gap (certificate gap > 1e-3), other."""
+    tags = []
+    for w in s.get("warnings", []):
+        tags.append("step>r" if "collision radius" in w else "gap" if w.startswith("certificate gap")
+                    else "other")
+    return ", ".join(tags) or "none"
 
 
 def run_label(integrator, step=None):
@@ -303,9 +311,9 @@ def section2(R):
     runs += [("euler", h, variant(base, integrator="euler", step=h, rate=1 / h)) for h in STEPS]
     runs += [("rk4", h, variant(base, integrator="rk4", step=h, rate=1 / h)) for h in RK4_STEPS]
     res = [R.one(runs[0][2])] + R.many([t for *_, t in runs[1:]], segment_check)
-    rows = [["paper, Sec. 5.2", *PAPER[base], "0", "—", "—", "—", "—", "—", "—"],
+    rows = [["paper, Sec. 5.2", *PAPER[base], "0", "—", "—", "—", "—", "—", "—", "—"],
             ["centroid of the initial positions", *(f"{v:.4f}" for v in centroid),
-             f(dist(centroid, PAPER[base])), "—", "—", "—", "—", "—", "—"]]
+             f(dist(centroid, PAPER[base])), "—", "—", "—", "—", "—", "—", "—"]]
     dopri_point = res[0]["s"]["consensus"]["point"]
     crossings = 0
     for (integ, h, _), r in zip(runs, res):
@@ -318,12 +326,15 @@ def section2(R):
         clear = " / ".join(f"{ob[k]['min_point_clearance_m']:.3f}" for k in ("obstacle-1", "obstacle-3"))
         rows.append([run_label(integ, h), *(f"{v:.4f}" for v in p), f(dist(p, PAPER[base])),
                      f"{s['consensus']['spread_m']:.1e}", r["rc"], first_violation(s), clear,
-                     f(s["certificate"]["gap_rel"], 3), f"{s['duration_s']:.3g} s"])
+                     f(s["certificate"]["gap_rel"], 3), warning_tags(s), f"{s['duration_s']:.3g} s"])
     out("### Table 2 — Sec. 5.2 consensus point (all obstacles present from t = 0)", "",
         "Command: `python3 experiments/paper.py --section 2` (variants of `scenarios/paper-5-2.toml`; "
         "fixed-step runs write one trajectory row per step, `rate-hz = 1/h`, for the segment check).", "",
         table(["run", "x", "y", "z", "‖Δ paper‖ (m)", "spread (m)", "exit", "first violation",
-               "min clearance d−r, obst. 1 / 3 (m)", "gap_rel", "ran to"], rows), "",
+               "min clearance d−r, obst. 1 / 3 (m)", "gap_rel", "warnings", "ran to"], rows), "",
+        "first violation: (point) at a position the vehicle occupied, (stage) at an intermediate "
+        "RK4 stage only. warnings (summary.json): step>r, a fixed step moved a vehicle further than "
+        "the smallest collision radius; gap, certificate gap > 1e-3.", "",
         f"Segment check (straight segment between consecutive steps against each collision sphere) "
         f"over the fixed-step runs of this table: {crossings} step(s) jump over a collision zone "
         f"undetected.", "")
@@ -387,7 +398,7 @@ def section3(R):
         rows.append(row)
     viol = [(a, b, r) for (a, b), r in grid.items() if r["rc"]]
     ok = [((a, b), r) for (a, b), r in grid.items() if r["rc"] == 0]
-    (ba, bb), br = min(ok, key=lambda kr: dist(kr[1]["s"]["consensus"]["point"], PAPER[base]))
+    (ba, bb), br = min(ok, key=lambda kr: (round(dist(kr[1]["s"]["consensus"]["point"], PAPER[base]), 8), kr[0]))
     out("### Table 3a — ‖consensus point − paper‖ (m) against appear times (dopri5)", "",
         "Command: `python3 experiments/paper.py --section 3` (variants of `scenarios/paper-5-2.toml` "
         "with `appear-at-s` added to obstacle-1 and obstacle-3; obstacle-2 present from 0). "
@@ -395,7 +406,7 @@ def section3(R):
         table(["obst.-1 \\ obst.-3"] + [str(b) for b in G], rows), "",
         f"Closest: obstacle-1 at {ba} s, obstacle-3 at {bb} s: {pt(br['s']['consensus']['point'])}, "
         f"{dist(br['s']['consensus']['point'], PAPER[base]):.4f} m from the paper "
-        f"(ties within 1e-8 m: {sum(1 for _, r in ok if abs(dist(r['s']['consensus']['point'], PAPER[base]) - dist(br['s']['consensus']['point'], PAPER[base])) < 1e-8)} cells). "
+        f"({sum(1 for _, r in ok if abs(dist(r['s']['consensus']['point'], PAPER[base]) - dist(br['s']['consensus']['point'], PAPER[base])) < 1e-8)} cells tie within 1e-8 m; the earliest is named). "
         f"Violations: {len(viol)} of {len(keys)} cells.", "")
     rows = []
     for p, cells in sorted(distinct.items(), key=lambda kv: dist(kv[0], PAPER[base])):
@@ -414,7 +425,7 @@ def section3(R):
         vt = [a for a, r in zip(APPEAR_FINE, rs) if r["rc"]]
         okr = [(a, r) for a, r in zip(APPEAR_FINE, rs) if r["rc"] == 0]
         dd = [(dist(r["s"]["consensus"]["point"], PAPER[base]), a, r) for a, r in okr]
-        d0, a0, r0 = min(dd, key=lambda x: x[0])
+        d0, a0, r0 = min(dd, key=lambda x: (round(x[0], 8), x[1]))
         jumps = [(r["s"]["certificate"]["V_jumps"], a) for a, r in okr]
         rows.append([oid, f"{vt[0]:.2f}–{vt[-1]:.2f} ({len(vt)} times)" if vt else "none",
                      f"{d0:.4f} at {a0:.2f} s", pt(r0["s"]["consensus"]["point"], 3),
@@ -429,7 +440,7 @@ def section3(R):
     rs = R.many([variant(base, appear={"obstacle-1": a, "obstacle-3": b}) for a, b in keys])
     all_points += appear_point_rows(rs)
     okr = [(k, r) for k, r in zip(keys, rs) if r["rc"] == 0]
-    (ba, bb), br = min(okr, key=lambda kr: dist(kr[1]["s"]["consensus"]["point"], PAPER[base]))
+    (ba, bb), br = min(okr, key=lambda kr: (round(dist(kr[1]["s"]["consensus"]["point"], PAPER[base]), 8), kr[0]))
     lo = [min(p[k] for p in all_points) for k in range(3)]
     hi = [max(p[k] for p in all_points) for k in range(3)]
     out("### Table 3c — 2-D refinement: obstacle-1 at 0.75–1.10 s × obstacle-3 at 0.40–0.90 s, by 0.01 s", "",
@@ -450,7 +461,7 @@ def section3(R):
         rs = R.many([variant(base, integrator=integ, step=h, appear={"obstacle-1": a, "obstacle-3": b})
                      for a, b in keys])
         okr = [(k, r) for k, r in zip(keys, rs) if r["rc"] == 0]
-        (ba, bb), br = min(okr, key=lambda kr: dist(kr[1]["s"]["consensus"]["point"], PAPER[base]))
+        (ba, bb), br = min(okr, key=lambda kr: (round(dist(kr[1]["s"]["consensus"]["point"], PAPER[base]), 8), kr[0]))
         rows.append([f"{integ}, h = {h} s", len(keys) - len(okr), f"({ba}, {bb})",
                      pt(br["s"]["consensus"]["point"], 3),
                      f"{dist(br['s']['consensus']['point'], PAPER[base]):.3f}"])
@@ -475,7 +486,10 @@ def cert_rows(summaries, extra):
         rows.append([k] + [f(s["certificate"][k], 6) if isinstance(s["certificate"][k], float)
                            else f(s["certificate"][k]) for s in summaries])
     rows.append(["J2 + J3 − J1"] + [f"{s['certificate']['J2'] + s['certificate']['J3'] - s['certificate']['J1']:.2e}" for s in summaries])
-    rows.append(["J1 − (V0 − V_end)/2"] + [f"{s['certificate']['J1'] - (s['certificate']['V0'] - s['certificate']['V_end']) / 2:.2e}" for s in summaries])
+    rows.append(["J1 − (V0 − V_end)/2"] + [
+        "—" if s["certificate"]["V_end"] is None else
+        f"{s['certificate']['J1'] - (s['certificate']['V0'] - s['certificate']['V_end']) / 2:.2e}"
+        for s in summaries])
     rows += extra
     return rows
 
