@@ -14,6 +14,9 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+mod model;
+pub use model::{AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode};
+
 /// A 3-vector of `f64` (positions in metres, velocities in m/s).
 pub type Vec3 = nalgebra::Vector3<f64>;
 /// A unit quaternion (attitude, body to world).

@@ -27,7 +27,7 @@ mod validate;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use shoal_core::{HullShape, Obstacle, Vec3, VehicleId};
+use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId};
 use shoal_law::{Graph, LawParams};
 
 pub use validate::load_model;
@@ -148,6 +148,10 @@ pub struct VehicleModel {
     pub name: String,
     /// Hull shape.
     pub hull: HullShape,
+    /// Mass, hydrodynamics, thrusters, autopilot (`None`: the model only suits the ideal plant).
+    pub rigid: Option<RigidModel>,
+    /// Rests on the sea floor and never moves (a station).
+    pub anchored: bool,
     /// The file it came from (`None` for the built-in point).
     pub source: Option<PathBuf>,
 }
@@ -158,6 +162,8 @@ impl VehicleModel {
         Self {
             name: "point".into(),
             hull: HullShape::Point,
+            rigid: None,
+            anchored: false,
             source: None,
         }
     }

@@ -195,6 +195,84 @@ pub struct RawModel {
     pub description: Option<String>,
     /// Hull shape in the body frame (x forward), centred on the reference point.
     pub hull: RawHull,
+    /// The vehicle rests on the sea floor and never moves (a station): a fixed body on the rigid
+    /// plant, a node that does not move on the ideal plant (default false).
+    #[serde(default)]
+    pub anchored: Option<bool>,
+    /// Mass, inertia and hydrodynamics (needed by the rigid plant).
+    #[serde(default)]
+    pub rigid_body: Option<RawRigidBody>,
+    /// Thrusters (none: the vehicle never moves by command — a station).
+    #[serde(default)]
+    pub thrusters: Vec<RawThruster>,
+    /// Autopilot gains (default: shoal's defaults, see ARCHITECTURE.md).
+    #[serde(default)]
+    pub autopilot: Option<RawAutopilot>,
+}
+
+/// Mass properties and Fossen coefficients, body frame x forward, y left, z up, origin at the
+/// centre of gravity. Coefficients are positive magnitudes (−X_u̇ etc.).
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawRigidBody {
+    /// Dry mass, kg.
+    pub mass_kg: f64,
+    /// Principal moments of inertia about the CG (I_xx, I_yy, I_zz), kg·m².
+    pub inertia_kg_m2: [f64; 3],
+    /// Displaced volume ∇, m³ (buoyancy = water density × g × ∇).
+    pub displaced_volume_m3: f64,
+    /// Centre of buoyancy relative to the CG, m (z up: positive = above the CG).
+    pub centre_of_buoyancy_m: [f64; 3],
+    /// Added mass (X_u̇, Y_v̇, Z_ẇ in kg; K_ṗ, M_q̇, N_ṙ in kg·m²), as positive numbers.
+    pub added_mass: [f64; 6],
+    /// Linear damping (N·s/m ×3; N·m·s ×3), positive.
+    pub linear_damping: [f64; 6],
+    /// Quadratic damping (N·s²/m² ×3; N·m·s² ×3), positive.
+    pub quadratic_damping: [f64; 6],
+}
+
+/// One thruster.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawThruster {
+    /// Name (for reports).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Position relative to the CG, body frame, m.
+    pub position_m: [f64; 3],
+    /// Direction of positive thrust, body frame (normalised on load).
+    pub direction: [f64; 3],
+    /// Largest forward thrust, N.
+    pub max_forward_n: f64,
+    /// Largest reverse thrust (a positive number), N.
+    pub max_reverse_n: f64,
+    /// First-order time constant of the thrust response, s (default 0.1).
+    #[serde(default)]
+    pub time_constant_s: Option<f64>,
+}
+
+/// Autopilot gains, normalised by the effective (rigid + added) inertia.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawAutopilot {
+    /// Velocity loop P gain, 1/s (default 2).
+    #[serde(default)]
+    pub velocity_p: Option<f64>,
+    /// Velocity loop D gain on the measured acceleration, s (default 0.05).
+    #[serde(default)]
+    pub velocity_d: Option<f64>,
+    /// Attitude P gain, 1/s² (default 16).
+    #[serde(default)]
+    pub attitude_p: Option<f64>,
+    /// Attitude D gain, 1/s (default 8).
+    #[serde(default)]
+    pub attitude_d: Option<f64>,
+    /// Settling time (2 %) of a velocity step this model promises, s (default 3; tested).
+    #[serde(default)]
+    pub promised_settling_s: Option<f64>,
+    /// Largest overshoot of a velocity step this model promises, fraction (default 0.02; tested).
+    #[serde(default)]
+    pub promised_overshoot: Option<f64>,
 }
 
 /// A hull shape.

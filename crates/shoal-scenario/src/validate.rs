@@ -4,7 +4,10 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
-use shoal_core::{HullShape, Obstacle, ObstacleId, Vec3, VehicleId};
+use shoal_core::{
+    AutopilotGains, HullShape, HydroModel, Obstacle, ObstacleId, RigidModel, ThrusterSpec, Vec3,
+    VehicleId,
+};
 use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
@@ -162,10 +165,19 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
             }
         }
     };
+    let rigid = rigid_model(&mut c, &raw);
+    if raw.anchored == Some(true) && !raw.thrusters.is_empty() {
+        c.fail(
+            "anchored",
+            "an anchored vehicle never moves, so it cannot have thrusters",
+        );
+    }
     if c.problems.is_empty() {
         Ok(VehicleModel {
             name: raw.name,
             hull,
+            rigid,
+            anchored: raw.anchored.unwrap_or(false),
             source: Some(path.to_path_buf()),
         })
     } else {
@@ -173,6 +185,115 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
             problems: c.problems,
         })
     }
+}
+
+fn non_negative(c: &mut Checker<'_>, key: &str, v: f64) -> f64 {
+    if c.finite(key, v) && v < 0.0 {
+        c.fail(key, format!("must be >= 0, got {v}"));
+    }
+    v
+}
+
+fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
+    let Some(rb) = &raw.rigid_body else {
+        if !raw.thrusters.is_empty() {
+            c.fail(
+                "thrusters",
+                "thrusters need a [rigid-body] table (mass, inertia, hydrodynamics)",
+            );
+        }
+        return None;
+    };
+    let mass = c.positive("rigid-body.mass-kg", rb.mass_kg, None);
+    for (k, v) in rb.inertia_kg_m2.iter().enumerate() {
+        c.positive(&format!("rigid-body.inertia-kg-m2[{k}]"), *v, None);
+    }
+    let volume = c.positive(
+        "rigid-body.displaced-volume-m3",
+        rb.displaced_volume_m3,
+        None,
+    );
+    let cb = c.point("rigid-body.centre-of-buoyancy-m", rb.centre_of_buoyancy_m);
+    for (name, arr) in [
+        ("added-mass", &rb.added_mass),
+        ("linear-damping", &rb.linear_damping),
+        ("quadratic-damping", &rb.quadratic_damping),
+    ] {
+        for (k, v) in arr.iter().enumerate() {
+            non_negative(c, &format!("rigid-body.{name}[{k}]"), *v);
+        }
+    }
+    let mut thrusters = Vec::with_capacity(raw.thrusters.len());
+    for (i, t) in raw.thrusters.iter().enumerate() {
+        let key = format!("thrusters[{i}]");
+        let position = c.point(&format!("{key}.position-m"), t.position_m);
+        let d = c.point(&format!("{key}.direction"), t.direction);
+        if d.norm() < 1e-9 {
+            c.fail(format!("{key}.direction"), "must be a non-zero vector");
+        }
+        let max_forward = c.positive(&format!("{key}.max-forward-n"), t.max_forward_n, None);
+        let max_reverse = c.positive(&format!("{key}.max-reverse-n"), t.max_reverse_n, None);
+        let time_constant = non_negative(
+            c,
+            &format!("{key}.time-constant-s"),
+            t.time_constant_s.unwrap_or(0.1),
+        );
+        let direction = if d.norm() > 0.0 { d.normalize() } else { d };
+        thrusters.push(ThrusterSpec {
+            position,
+            direction,
+            max_forward,
+            max_reverse,
+            time_constant,
+        });
+    }
+    let a = raw.autopilot.clone().unwrap_or_default();
+    let def = AutopilotGains::default();
+    let autopilot = AutopilotGains {
+        velocity_p: c.positive(
+            "autopilot.velocity-p",
+            a.velocity_p.unwrap_or(def.velocity_p),
+            None,
+        ),
+        velocity_d: non_negative(
+            c,
+            "autopilot.velocity-d",
+            a.velocity_d.unwrap_or(def.velocity_d),
+        ),
+        attitude_p: c.positive(
+            "autopilot.attitude-p",
+            a.attitude_p.unwrap_or(def.attitude_p),
+            None,
+        ),
+        attitude_d: non_negative(
+            c,
+            "autopilot.attitude-d",
+            a.attitude_d.unwrap_or(def.attitude_d),
+        ),
+        promised_settling_s: c.positive(
+            "autopilot.promised-settling-s",
+            a.promised_settling_s.unwrap_or(def.promised_settling_s),
+            None,
+        ),
+        promised_overshoot: non_negative(
+            c,
+            "autopilot.promised-overshoot",
+            a.promised_overshoot.unwrap_or(def.promised_overshoot),
+        ),
+    };
+    Some(RigidModel {
+        hydro: HydroModel {
+            mass,
+            inertia: Vec3::from(rb.inertia_kg_m2),
+            added_mass: rb.added_mass,
+            linear_damping: rb.linear_damping,
+            quadratic_damping: rb.quadratic_damping,
+            displaced_volume: volume,
+            centre_of_buoyancy: cb,
+        },
+        thrusters,
+        autopilot,
+    })
 }
 
 pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {

@@ -1,0 +1,102 @@
+//! Rigid-body vehicle model data (what a model file's `[rigid-body]`, `[[thrusters]]` and
+//! `[autopilot]` tables become). Body frame: x forward, y left, z up (FLU), origin at the
+//! centre of gravity. Fossen's coefficients are stored as positive magnitudes.
+
+use crate::Vec3;
+
+/// Mass, inertia, added mass, damping and buoyancy of a vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HydroModel {
+    /// Dry mass m, kg.
+    pub mass: f64,
+    /// Principal moments of inertia about the CG (I_xx, I_yy, I_zz), kg·m².
+    pub inertia: Vec3,
+    /// Added mass, diagonal (X_u̇, Y_v̇, Z_ẇ in kg; K_ṗ, M_q̇, N_ṙ in kg·m²), as positive values.
+    pub added_mass: [f64; 6],
+    /// Linear damping, diagonal (N·s/m for surge/sway/heave; N·m·s for roll/pitch/yaw).
+    pub linear_damping: [f64; 6],
+    /// Quadratic damping, diagonal (N·s²/m²; N·m·s²).
+    pub quadratic_damping: [f64; 6],
+    /// Displaced volume ∇, m³.
+    pub displaced_volume: f64,
+    /// Centre of buoyancy relative to the CG, body frame, m.
+    pub centre_of_buoyancy: Vec3,
+}
+
+/// One thruster, fixed to the body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThrusterSpec {
+    /// Where it acts, body frame, m.
+    pub position: Vec3,
+    /// Unit direction of positive thrust, body frame.
+    pub direction: Vec3,
+    /// Largest forward thrust, N (> 0).
+    pub max_forward: f64,
+    /// Largest reverse thrust magnitude, N (> 0).
+    pub max_reverse: f64,
+    /// First-order time constant of the thrust response, s (0 = instantaneous).
+    pub time_constant: f64,
+}
+
+impl ThrusterSpec {
+    /// The thrust limit in the direction of `f`'s sign.
+    pub fn limit_for(&self, f: f64) -> f64 {
+        if f >= 0.0 {
+            self.max_forward
+        } else {
+            self.max_reverse
+        }
+    }
+}
+
+/// How the autopilot steers yaw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum YawMode {
+    /// Hold the initial heading.
+    Hold,
+    /// Turn toward the horizontal direction of the commanded velocity.
+    TowardTravel,
+}
+
+/// Gains of the PD velocity / attitude autopilot, normalised by the effective inertia so the
+/// same numbers suit vehicles of different size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AutopilotGains {
+    /// Velocity loop proportional gain, 1/s (desired acceleration per m/s of error).
+    pub velocity_p: f64,
+    /// Velocity loop derivative gain, s (on the measured acceleration, so a command step gives
+    /// no kick), dimensionless seconds.
+    pub velocity_d: f64,
+    /// Attitude proportional gain, 1/s² (desired angular acceleration per rad of error).
+    pub attitude_p: f64,
+    /// Attitude derivative gain, 1/s (per rad/s of body rate).
+    pub attitude_d: f64,
+    /// Settling time (2 %) of a velocity step the model promises, s.
+    pub promised_settling_s: f64,
+    /// Overshoot of a velocity step the model promises not to exceed, fraction.
+    pub promised_overshoot: f64,
+}
+
+impl Default for AutopilotGains {
+    fn default() -> Self {
+        Self {
+            velocity_p: 2.0,
+            velocity_d: 0.05,
+            attitude_p: 16.0,
+            attitude_d: 8.0,
+            promised_settling_s: 3.0,
+            promised_overshoot: 0.02,
+        }
+    }
+}
+
+/// Everything the rigid plant needs of a vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigidModel {
+    /// Mass, inertia, hydrodynamics.
+    pub hydro: HydroModel,
+    /// Thrusters (none: a station that never moves by command).
+    pub thrusters: Vec<ThrusterSpec>,
+    /// Autopilot gains.
+    pub autopilot: AutopilotGains,
+}

@@ -1,0 +1,13 @@
+//! The rigid-body plant: vehicles as rapier3d bodies moved by Fossen's 6-DOF hydrodynamics
+//! (added mass, linear + quadratic damping, weight and buoyancy, a current), thrusters with
+//! limits and first-order lag under a weighted pseudo-inverse allocation, and a PD velocity
+//! autopilot.
+#![warn(missing_docs)]
+
+mod autopilot;
+mod hydro;
+mod thrusters;
+
+pub use autopilot::Autopilot;
+pub use hydro::{Environment, Hydro, Six};
+pub use thrusters::{Allocation, Allocator, ThrusterBank};
