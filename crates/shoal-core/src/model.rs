@@ -36,6 +36,8 @@ pub struct ThrusterSpec {
     pub max_reverse: f64,
     /// First-order time constant of the thrust response, s (0 = instantaneous).
     pub time_constant: f64,
+    /// Propeller disc diameter, m, for the ideal actuator-disc power estimate (None: unknown).
+    pub disc_diameter: Option<f64>,
 }
 
 impl ThrusterSpec {

@@ -6,8 +6,13 @@
 
 mod autopilot;
 mod hydro;
+mod plant;
 mod thrusters;
+
+#[cfg(test)]
+mod physics_tests;
 
 pub use autopilot::Autopilot;
 pub use hydro::{Environment, Hydro, Six};
+pub use plant::{Contact, PlantError, RigidPlant, StepStats, VehicleSetup};
 pub use thrusters::{Allocation, Allocator, ThrusterBank};

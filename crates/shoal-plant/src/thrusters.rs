@@ -139,6 +139,18 @@ impl ThrusterBank {
         }
     }
 
+    /// Ideal actuator-disc power of the current thrust, W: Σ |T|^1.5 / sqrt(2 ρ A); `None` if a
+    /// thruster's disc size is unknown.
+    pub fn power(&self, specs: &[ThrusterSpec], water_density: f64) -> Option<f64> {
+        let mut p = 0.0;
+        for (f, s) in self.thrust.iter().zip(specs) {
+            let d = s.disc_diameter?;
+            let area = std::f64::consts::PI * 0.25 * d * d;
+            p += f.abs().powf(1.5) / (2.0 * water_density * area).sqrt();
+        }
+        Some(p)
+    }
+
     /// Advances by `dt` toward `command`: f ← c + (f − c)·exp(−dt/τ).
     pub fn advance(&mut self, specs: &[ThrusterSpec], command: &[f64], dt: f64) {
         for ((f, c), s) in self.thrust.iter_mut().zip(command).zip(specs) {
@@ -165,6 +177,7 @@ mod tests {
             max_forward: 36.4,
             max_reverse: 28.6,
             time_constant: 0.1,
+            disc_diameter: Some(0.076),
         };
         let v = |x: f64, y: f64| ThrusterSpec {
             position: Vec3::new(x, y, 0.0),
@@ -172,6 +185,7 @@ mod tests {
             max_forward: 36.4,
             max_reverse: 28.6,
             time_constant: 0.1,
+            disc_diameter: Some(0.076),
         };
         vec![
             h(0.156, -0.111, s, s),

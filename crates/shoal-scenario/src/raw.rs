@@ -249,6 +249,11 @@ pub struct RawThruster {
     /// First-order time constant of the thrust response, s (default 0.1).
     #[serde(default)]
     pub time_constant_s: Option<f64>,
+    /// Propeller disc diameter, m: thruster energy is estimated from it by ideal actuator-disc
+    /// theory, P = |T|^1.5 / sqrt(2 ρ A) (a lower bound on shaft power). Without it the run
+    /// reports no energy.
+    #[serde(default)]
+    pub disc_diameter_m: Option<f64>,
 }
 
 /// Autopilot gains, normalised by the effective (rigid + added) inertia.

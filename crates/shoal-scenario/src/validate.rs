@@ -239,12 +239,16 @@ fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
             t.time_constant_s.unwrap_or(0.1),
         );
         let direction = if d.norm() > 0.0 { d.normalize() } else { d };
+        let disc_diameter = t
+            .disc_diameter_m
+            .map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
         thrusters.push(ThrusterSpec {
             position,
             direction,
             max_forward,
             max_reverse,
             time_constant,
+            disc_diameter,
         });
     }
     let a = raw.autopilot.clone().unwrap_or_default();

@@ -1,0 +1,383 @@
+//! The rapier world: one dynamic body per vehicle (fixed for an anchored one), obstacles as fixed
+//! spheres, and the per-step coupling of hydrodynamics, thrusters and autopilot.
+
+use std::sync::mpsc;
+
+use rapier3d_f64::glamx::{DQuat, DVec3};
+use rapier3d_f64::prelude::*;
+use shoal_core::{HullShape, Obstacle, Quat, RigidModel, Vec3, VehicleState, YawMode};
+
+use crate::{Allocator, Autopilot, Environment, Hydro, Six, ThrusterBank};
+
+fn dv(v: &Vec3) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z)
+}
+
+fn nv(v: DVec3) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z)
+}
+
+fn nq(q: &DQuat) -> Quat {
+    Quat::new_normalize(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z))
+}
+
+fn dq(q: &Quat) -> DQuat {
+    let c = q.quaternion();
+    DQuat::from_xyzw(c.i, c.j, c.k, c.w)
+}
+
+/// A vehicle as the plant needs it.
+#[derive(Debug, Clone)]
+pub struct VehicleSetup {
+    /// Hull shape (its collider).
+    pub hull: HullShape,
+    /// Mass, hydrodynamics, thrusters, autopilot; `None` only for an anchored vehicle.
+    pub model: Option<RigidModel>,
+    /// Rests on the sea floor: a fixed body.
+    pub anchored: bool,
+    /// Initial position, m.
+    pub position: Vec3,
+    /// Initial attitude.
+    pub attitude: Quat,
+    /// How the autopilot steers yaw.
+    pub yaw_mode: YawMode,
+}
+
+/// Why the plant could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A vehicle that moves has no rigid-body model.
+    #[error("vehicle index {0} has no rigid-body model (mass, hydrodynamics) and is not anchored")]
+    NoModel(usize),
+    /// A hull the collider builder rejected.
+    #[error("vehicle index {0}: its hull shape cannot be made into a collider")]
+    BadHull(usize),
+}
+
+/// What touched what, as rapier reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Contact {
+    /// Two vehicle hulls.
+    Vehicles(usize, usize),
+    /// A vehicle hull and an obstacle's collision sphere.
+    Obstacle {
+        /// Vehicle index.
+        vehicle: usize,
+        /// Obstacle index.
+        obstacle: usize,
+    },
+}
+
+/// Figures of one physics step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepStats {
+    /// Vehicles whose allocation hit a thruster limit this step.
+    pub saturated: usize,
+    /// Ideal actuator-disc thruster energy spent this step, J (None if unknown).
+    pub energy: Option<f64>,
+    /// Contacts that started this step.
+    pub contacts: Vec<Contact>,
+}
+
+struct Driven {
+    hydro: Hydro,
+    allocator: Allocator,
+    bank: ThrusterBank,
+    autopilot: Autopilot,
+    mass: f64,
+    inertia: Vec3,
+}
+
+struct Vehicle {
+    body: RigidBodyHandle,
+    driven: Option<Driven>,
+    command: Vec3,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Owner {
+    Vehicle(usize),
+    Obstacle(usize),
+}
+
+/// The rigid-body plant.
+pub struct RigidPlant {
+    env: Environment,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    vehicles: Vec<Vehicle>,
+    obstacle_colliders: Vec<ColliderHandle>,
+    owners: std::collections::HashMap<ColliderHandle, Owner>,
+    events: ChannelEventCollector,
+    collisions: mpsc::Receiver<CollisionEvent>,
+    _forces: mpsc::Receiver<ContactForceEvent>,
+    _tears: mpsc::Receiver<SoftBodyTearEvent>,
+}
+
+fn collider_for(hull: &HullShape) -> Option<ColliderBuilder> {
+    Some(match *hull {
+        HullShape::Point => return None,
+        HullShape::Sphere { radius } => ColliderBuilder::ball(radius),
+        HullShape::Capsule { radius, length } => ColliderBuilder::capsule_x(0.5 * length, radius),
+        HullShape::Cuboid {
+            half_extents: [a, b, c],
+        } => ColliderBuilder::cuboid(a, b, c),
+    })
+}
+
+impl RigidPlant {
+    /// A plant of `vehicles` among `obstacles` (each obstacle's collision sphere is a fixed
+    /// collider, enabled from its appear time on), stepping by `dt` seconds.
+    pub fn new(
+        vehicles: &[VehicleSetup],
+        obstacles: &[Obstacle],
+        env: Environment,
+        dt: f64,
+    ) -> Result<Self, PlantError> {
+        // One substep: plain symplectic Euler per physics step, the scheme the hydrodynamic
+        // forces are computed for; nothing moves fast enough to need CCD.
+        let params = IntegrationParameters {
+            dt,
+            num_solver_iterations: 1,
+            max_ccd_substeps: 0,
+            ..Default::default()
+        };
+        let (ctx, crx) = mpsc::channel();
+        let (ftx, frx) = mpsc::channel();
+        let (ttx, trx) = mpsc::channel();
+        let mut plant = Self {
+            env,
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            vehicles: Vec::with_capacity(vehicles.len()),
+            obstacle_colliders: Vec::new(),
+            owners: std::collections::HashMap::new(),
+            events: ChannelEventCollector::new(ctx, ftx, ttx),
+            collisions: crx,
+            _forces: frx,
+            _tears: trx,
+        };
+        for (i, v) in vehicles.iter().enumerate() {
+            let pose = Pose::from_parts(dv(&v.position), dq(&v.attitude));
+            let (body, driven) = if v.anchored {
+                (RigidBodyBuilder::fixed().pose(pose).build(), None)
+            } else {
+                let model = v.model.as_ref().ok_or(PlantError::NoModel(i))?;
+                let h = &model.hydro;
+                let mp = MassProperties::new(DVec3::ZERO, h.mass, dv(&h.inertia));
+                let body = RigidBodyBuilder::dynamic()
+                    .pose(pose)
+                    .additional_mass_properties(mp)
+                    // Coriolis terms (rigid and added mass) are in our force model instead.
+                    .gyroscopic_forces_enabled(false)
+                    .can_sleep(false)
+                    .build();
+                let driven = Driven {
+                    hydro: Hydro::new(h.clone(), &env),
+                    allocator: Allocator::new(&model.thrusters, None),
+                    bank: ThrusterBank::new(model.thrusters.len()),
+                    autopilot: Autopilot::new(model.autopilot.clone(), v.yaw_mode, &v.attitude),
+                    mass: h.mass,
+                    inertia: h.inertia,
+                };
+                (body, Some(driven))
+            };
+            let handle = plant.bodies.insert(body);
+            if let Some(cb) = collider_for(&v.hull) {
+                let co = cb
+                    .density(0.0)
+                    .active_events(ActiveEvents::COLLISION_EVENTS)
+                    .friction(0.3)
+                    .restitution(0.1)
+                    .build();
+                let ch = plant
+                    .colliders
+                    .insert_with_parent(co, handle, &mut plant.bodies);
+                plant.owners.insert(ch, Owner::Vehicle(i));
+            }
+            plant.vehicles.push(Vehicle {
+                body: handle,
+                driven,
+                command: Vec3::zeros(),
+            });
+        }
+        for (j, o) in obstacles.iter().enumerate() {
+            let body = plant
+                .bodies
+                .insert(RigidBodyBuilder::fixed().translation(dv(&o.centre)));
+            let co = ColliderBuilder::ball(o.collision_radius)
+                .enabled(o.is_present(0.0))
+                .build();
+            let ch = plant
+                .colliders
+                .insert_with_parent(co, body, &mut plant.bodies);
+            plant.owners.insert(ch, Owner::Obstacle(j));
+            plant.obstacle_colliders.push(ch);
+        }
+        Ok(plant)
+    }
+
+    /// Enables obstacle `j`'s collider (at its appear time).
+    pub fn show_obstacle(&mut self, j: usize) {
+        if let Some(c) = self.colliders.get_mut(self.obstacle_colliders[j]) {
+            c.set_enabled(true);
+        }
+    }
+
+    /// Number of vehicles.
+    pub fn len(&self) -> usize {
+        self.vehicles.len()
+    }
+
+    /// Whether there are no vehicles.
+    pub fn is_empty(&self) -> bool {
+        self.vehicles.is_empty()
+    }
+
+    /// Vehicle `i`'s state (position of the CG, attitude, world velocity, current command).
+    pub fn state(&self, i: usize) -> VehicleState {
+        let v = &self.vehicles[i];
+        let b = &self.bodies[v.body];
+        VehicleState {
+            position: nv(b.translation()),
+            attitude: nq(b.rotation()),
+            velocity: nv(b.linvel()),
+            command: v.command,
+        }
+    }
+
+    /// Vehicle `i`'s body angular velocity, rad/s.
+    pub fn body_rates(&self, i: usize) -> Vec3 {
+        let b = &self.bodies[self.vehicles[i].body];
+        nq(b.rotation()).inverse_transform_vector(&nv(b.angvel()))
+    }
+
+    /// Vehicle `i`'s current thrust per thruster, N.
+    pub fn thrust(&self, i: usize) -> &[f64] {
+        self.vehicles[i]
+            .driven
+            .as_ref()
+            .map_or(&[], |d| &d.bank.thrust)
+    }
+
+    /// Sets a body's velocity directly (tests, initial conditions).
+    pub fn set_velocity(&mut self, i: usize, linear: Vec3, angular: Vec3) {
+        let b = &mut self.bodies[self.vehicles[i].body];
+        b.set_linvel(dv(&linear), true);
+        b.set_angvel(dv(&angular), true);
+    }
+
+    /// One physics step with the autopilots tracking `commands` (world frame, m/s).
+    pub fn step(&mut self, commands: &[Vec3]) -> StepStats {
+        self.step_with(commands, None)
+    }
+
+    /// One physics step; `wrenches` (body frame, per vehicle) bypasses the autopilot and the
+    /// allocator and applies the given wrench directly (tests, external low-level control).
+    pub fn step_with(&mut self, commands: &[Vec3], wrenches: Option<&[Six]>) -> StepStats {
+        let dt = self.params.dt;
+        let mut stats = StepStats {
+            energy: Some(0.0),
+            ..Default::default()
+        };
+        for (i, v) in self.vehicles.iter_mut().enumerate() {
+            v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
+            let Some(d) = v.driven.as_mut() else { continue };
+            let b = &mut self.bodies[v.body];
+            let q = nq(b.rotation());
+            let nu = Six::new(
+                q.inverse_transform_vector(&nv(b.linvel())),
+                q.inverse_transform_vector(&nv(b.angvel())),
+            );
+            let tau = match wrenches {
+                Some(w) => w[i],
+                None => {
+                    let desired =
+                        d.autopilot
+                            .wrench(&d.hydro, &q, &nu, &v.command, &self.env.current, dt);
+                    let alloc = d.allocator.allocate(&desired);
+                    if alloc.saturated() {
+                        stats.saturated += 1;
+                    }
+                    d.bank.advance(d.allocator.specs(), &alloc.forces, dt);
+                    stats.energy = match (
+                        stats.energy,
+                        d.bank.power(d.allocator.specs(), self.env.water_density),
+                    ) {
+                        (Some(e), Some(p)) => Some(e + p * dt),
+                        _ => None,
+                    };
+                    d.allocator.wrench(&d.bank.thrust)
+                }
+            };
+            let acc = d.hydro.acceleration(&q, &nu, &self.env.current, &tau, dt);
+            // What rapier must integrate so that its v and ω follow Fossen's ν̇ exactly:
+            // d(R v_b)/dt = R (v̇_b + ω_b × v_b) and d(R ω_b)/dt = R ω̇_b.
+            let a_world = q.transform_vector(&(acc.lin + nu.ang.cross(&nu.lin)));
+            let torque_world = q.transform_vector(&d.inertia.component_mul(&acc.ang));
+            b.reset_forces(false);
+            b.reset_torques(false);
+            b.add_force(dv(&(d.mass * a_world)), true);
+            b.add_torque(dv(&torque_world), true);
+        }
+        self.pipeline.step(
+            DVec3::ZERO,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &self.events,
+        );
+        while let Ok(ev) = self.collisions.try_recv() {
+            if !ev.started() {
+                continue;
+            }
+            let (a, b) = (
+                self.owners.get(&ev.collider1()).copied(),
+                self.owners.get(&ev.collider2()).copied(),
+            );
+            let contact = match (a, b) {
+                (Some(Owner::Vehicle(x)), Some(Owner::Vehicle(y))) => {
+                    Some(Contact::Vehicles(x.min(y), x.max(y)))
+                }
+                (Some(Owner::Vehicle(v)), Some(Owner::Obstacle(o)))
+                | (Some(Owner::Obstacle(o)), Some(Owner::Vehicle(v))) => Some(Contact::Obstacle {
+                    vehicle: v,
+                    obstacle: o,
+                }),
+                _ => None,
+            };
+            stats.contacts.extend(contact);
+        }
+        stats.contacts.sort_by_key(|c| match *c {
+            Contact::Vehicles(a, b) => (0, a, b),
+            Contact::Obstacle { vehicle, obstacle } => (1, vehicle, obstacle),
+        });
+        stats
+    }
+}
