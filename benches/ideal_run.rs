@@ -9,7 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use shoal::RunOptions;
 
 fn bench_ideal_run(c: &mut Criterion) {
-    let s = shoal::builtin_scenario().expect("built-in scenario");
+    let s = shoal::paper_5_2().expect("paper scenario 5.2");
     assert_eq!(s.duration, 80.0);
     let mut group = c.benchmark_group("ideal_run");
     group.bench_function("paper_5_2_dopri5_80s", |b| {

@@ -34,14 +34,11 @@ fn spread_bits(v: u64) -> u64 {
 fn fleet(n: usize, shuffled: bool) -> (Vec<Vec3>, f64) {
     let side = 10.0 * (n as f64).cbrt();
     let mut s = 42;
-    let mut x: Vec<Vec3> = (0..n)
-        .map(|_| Vec3::new(splitmix(&mut s), splitmix(&mut s), splitmix(&mut s)) * side)
-        .collect();
+    let mut x: Vec<Vec3> =
+        (0..n).map(|_| Vec3::new(splitmix(&mut s), splitmix(&mut s), splitmix(&mut s)) * side).collect();
     if !shuffled {
         let q = |v: f64| ((v / side) * 2_097_151.0) as u64;
-        x.sort_by_key(|p| {
-            spread_bits(q(p.x)) | spread_bits(q(p.y)) << 1 | spread_bits(q(p.z)) << 2
-        });
+        x.sort_by_key(|p| spread_bits(q(p.x)) | spread_bits(q(p.y)) << 1 | spread_bits(q(p.z)) << 2);
     }
     (x, side)
 }
@@ -49,9 +46,7 @@ fn fleet(n: usize, shuffled: bool) -> (Vec<Vec3>, f64) {
 fn bench_law(c: &mut Criterion) {
     let mut group = c.benchmark_group("law_fleet_command");
     group.sample_size(20);
-    let cases = (2..=6u32)
-        .map(|e| (10usize.pow(e), false))
-        .chain([(1_000_000, true)]);
+    let cases = (2..=6u32).map(|e| (10usize.pow(e), false)).chain([(1_000_000, true)]);
     for (n, shuffled) in cases {
         let (x, side) = fleet(n, shuffled);
         let graph = Graph::k_nearest(&x, 6).expect("graph");
@@ -78,28 +73,18 @@ fn bench_law(c: &mut Criterion) {
         let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, graph, None);
         let mut u = vec![Vec3::zeros(); n];
         group.throughput(Throughput::Elements(n as u64));
-        let name = if shuffled {
-            "vehicles-random-numbering"
-        } else {
-            "vehicles"
-        };
+        let name = if shuffled { "vehicles-random-numbering" } else { "vehicles" };
         group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
             b.iter(|| {
-                law.fleet_command(black_box(&x), &field, &mut u)
-                    .expect("outside zones");
+                law.fleet_command(black_box(&x), &field, &mut u).expect("outside zones");
                 black_box(&u);
             })
         });
         if n >= PARALLEL_MIN_VEHICLES {
-            let name = if shuffled {
-                "vehicles-random-numbering-2-threads"
-            } else {
-                "vehicles-2-threads"
-            };
+            let name = if shuffled { "vehicles-random-numbering-2-threads" } else { "vehicles-2-threads" };
             group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
                 b.iter(|| {
-                    law.fleet_command_parallel(black_box(&x), &field, &mut u, 2)
-                        .expect("outside zones");
+                    law.fleet_command_parallel(black_box(&x), &field, &mut u, 2).expect("outside zones");
                     black_box(&u);
                 })
             });

@@ -4,24 +4,55 @@
 //!
 //! ```
 //! let s = shoal::builtin_scenario().unwrap();
-//! assert_eq!(s.name, "paper-5-2");
+//! assert_eq!(s.name, "fleet-5-bluerov2");
+//! assert_eq!(shoal::paper_5_2().unwrap().name, "paper-5-2");
 //! ```
 #![warn(missing_docs)]
 
 pub use shoal_core as core;
 pub use shoal_law as law;
+pub use shoal_plant as plant;
 pub use shoal_scenario as scenario;
 pub use shoal_sim as sim;
 
 pub use shoal_scenario::{Scenario, ScenarioError};
 pub use shoal_sim::{RunOptions, Summary, Verdict, run};
 
-/// The scenario `shoal run` uses when given none: the paper's section 5.2.
-pub const BUILTIN_SCENARIO_TOML: &str = include_str!("../scenarios/paper-5-2.toml");
+/// The scenario `shoal run` uses when given none: the flagship, five BlueROV2 Heavy in the paper's
+/// section 5.2 geometry on the rigid plant.
+pub const BUILTIN_SCENARIO_TOML: &str = include_str!("../scenarios/fleet-5-bluerov2.toml");
 /// The name the built-in scenario is reported under.
-pub const BUILTIN_SCENARIO_ORIGIN: &str = "<built-in>/scenarios/paper-5-2.toml";
+pub const BUILTIN_SCENARIO_ORIGIN: &str = "<built-in>/scenarios/fleet-5-bluerov2.toml";
+/// The model file the built-in scenario uses, embedded so the binary needs no files beside it.
+pub const BUILTIN_MODEL_TOML: &str = include_str!("../models/bluerov2-heavy.toml");
+/// The paper's section 5.2 (ideal plant), embedded.
+pub const PAPER_5_2_TOML: &str = include_str!("../scenarios/paper-5-2.toml");
 
-/// The built-in scenario, validated.
+/// The built-in scenario, validated. Its model file is written to a private temporary folder
+/// first, so that the embedded copy is what runs wherever the binary is.
 pub fn builtin_scenario() -> Result<Scenario, ScenarioError> {
-    Scenario::from_toml_str(BUILTIN_SCENARIO_TOML, BUILTIN_SCENARIO_ORIGIN.as_ref())
+    let dir = std::env::temp_dir().join(format!("shoal-builtin-{}", std::process::id()));
+    let models = dir.join("models");
+    let scenarios = dir.join("scenarios");
+    let written = std::fs::create_dir_all(&models)
+        .and_then(|_| std::fs::create_dir_all(&scenarios))
+        .and_then(|_| std::fs::write(models.join("bluerov2-heavy.toml"), BUILTIN_MODEL_TOML));
+    if let Err(e) = written {
+        return Err(ScenarioError {
+            problems: vec![shoal_scenario::Problem {
+                file: models.join("bluerov2-heavy.toml"),
+                key: String::new(),
+                line_col: None,
+                reason: format!("cannot write the built-in model to a temporary folder: {e}"),
+            }],
+        });
+    }
+    let mut s = Scenario::from_toml_str(BUILTIN_SCENARIO_TOML, &scenarios.join("fleet-5-bluerov2.toml"))?;
+    s.source = BUILTIN_SCENARIO_ORIGIN.into();
+    Ok(s)
+}
+
+/// The paper's section 5.2 on the ideal plant, validated.
+pub fn paper_5_2() -> Result<Scenario, ScenarioError> {
+    Scenario::from_toml_str(PAPER_5_2_TOML, "<built-in>/scenarios/paper-5-2.toml".as_ref())
 }

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use shoal::scenario::PlantKind;
 use shoal::{RunOptions, Scenario, Summary, Verdict};
 
 /// Exit code of a run that passed.
@@ -35,13 +36,24 @@ struct Cli {
 enum PlantArg {
     /// Exact single-integrator kinematics (the paper's model).
     Ideal,
+    /// Rigid bodies with hydrodynamics and thrusters under a PD autopilot.
+    Rigid,
+}
+
+impl PlantArg {
+    fn kind(self) -> PlantKind {
+        match self {
+            PlantArg::Ideal => PlantKind::Ideal,
+            PlantArg::Rigid => PlantKind::Rigid,
+        }
+    }
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario and write its run directory (summary.json, trajectory.csv).
     Run {
-        /// Scenario file (default: the built-in paper scenario 5.2).
+        /// Scenario file (default: the built-in flagship, five BlueROV2 Heavy in the paper's 5.2).
         scenario: Option<PathBuf>,
         /// Plant that moves the vehicles (overrides the scenario).
         #[arg(long, value_enum)]
@@ -95,27 +107,13 @@ fn main() -> ExitCode {
         });
     }
     let code = match cli.command {
-        Command::Run {
-            scenario,
-            plant,
-            out,
-            seed,
-            quiet,
-        } => cmd_run(scenario, plant, out, seed, quiet, interrupt),
-        Command::Check {
-            scenarios,
-            junit,
-            quiet,
-        } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
+        Command::Run { scenario, plant, out, seed, quiet } => cmd_run(scenario, plant, out, seed, quiet, interrupt),
+        Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
         Command::Schema { model } => {
             print!(
                 "{}",
-                if model {
-                    shoal::scenario::model_schema_json()
-                } else {
-                    shoal::scenario::scenario_schema_json()
-                }
+                if model { shoal::scenario::model_schema_json() } else { shoal::scenario::scenario_schema_json() }
             );
             Ok(EXIT_PASS)
         }
@@ -146,12 +144,7 @@ struct Progress {
 
 impl Progress {
     fn new(duration: f64, enabled: bool) -> Self {
-        Self {
-            started: Instant::now(),
-            duration,
-            bar: None,
-            enabled,
-        }
+        Self { started: Instant::now(), duration, bar: None, enabled }
     }
 
     fn update(&mut self, t: f64) {
@@ -160,9 +153,7 @@ impl Progress {
         }
         if self.bar.is_none() && self.started.elapsed() > Duration::from_secs(1) {
             let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
-            if let Ok(style) =
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}")
-            {
+            if let Ok(style) = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}") {
                 bar.set_style(style);
             }
             self.bar = Some(bar);
@@ -188,25 +179,23 @@ fn cmd_run(
     quiet: bool,
     interrupt: Arc<AtomicBool>,
 ) -> anyhow::Result<u8> {
-    let s = match load(scenario.as_deref()) {
+    let loaded = load(scenario.as_deref()).and_then(|s| match plant {
+        Some(p) => s.with_plant(p.kind()),
+        None => Ok(s),
+    });
+    let s = match loaded {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
             return Ok(EXIT_BAD_INPUT);
         }
     };
-    let _ = plant.map(|PlantArg::Ideal| ()); // the ideal plant is the only one so far
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
     let mut progress = Progress::new(s.duration, !quiet);
     let mut cb = |t: f64| progress.update(t);
     let summary = shoal::run(
         &s,
-        RunOptions {
-            out_dir: Some(out.clone()),
-            seed,
-            interrupt: Some(interrupt),
-            progress: Some(&mut cb),
-        },
+        RunOptions { out_dir: Some(out.clone()), seed, interrupt: Some(interrupt), progress: Some(&mut cb) },
     )
     .with_context(|| format!("running {}", s.source.display()))?;
     progress.finish();
@@ -229,15 +218,9 @@ fn fmt_opt(v: Option<f64>, unit: &str) -> String {
 }
 
 fn print_summary(s: &Summary, out: &Path) {
-    println!(
-        "scenario   {} ({} plant, {})",
-        s.scenario, s.plant, s.integrator
-    );
+    println!("scenario   {} ({} plant, {})", s.scenario, s.plant, s.integrator);
     println!("verdict    {}  — {}", s.verdict.as_str(), s.stop_reason);
-    println!(
-        "simulated  {:.3} s in {} steps, {:.3} s wall",
-        s.duration_s, s.steps, s.wall_s
-    );
+    println!("simulated  {:.3} s in {} steps, {:.3} s wall", s.duration_s, s.steps, s.wall_s);
     let p = s.consensus.point;
     println!(
         "consensus  ({:.4}, {:.4}, {:.4}) m, spread {:.3e} m, time to consensus {}",
@@ -258,10 +241,7 @@ fn print_summary(s: &Summary, out: &Path) {
         );
     }
     for v in &s.violations {
-        println!(
-            "VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m",
-            v.t, v.vehicle, v.obstacle, v.kind, v.depth_m
-        );
+        println!("VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m", v.t, v.vehicle, v.obstacle, v.kind, v.depth_m);
     }
     if let Some(c) = &s.certificate {
         println!(
@@ -279,6 +259,19 @@ fn print_summary(s: &Summary, out: &Path) {
             if c.h_nonnegative { "held" } else { "VIOLATED" }
         );
     }
+    if let Some(r) = &s.rigid {
+        println!(
+            "rigid      {} Hz physics / {} Hz control; speed limit {}; law-level clipping {:.1} % of ticks, thruster saturation {:.2} % of steps; thruster energy {}",
+            r.physics_rate_hz,
+            r.control_rate_hz,
+            r.speed_limit_m_s.map_or("none".into(), |v| format!("{v} m/s")),
+            100.0 * r.law_saturation_fraction,
+            100.0 * r.thruster_saturation_fraction,
+            r.thruster_energy_j.map_or("unknown".into(), |e| format!("{e:.0} J (ideal actuator disc)"))
+        );
+        let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
+        println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
+    }
     for w in &s.warnings {
         println!("WARNING    {w}");
     }
@@ -291,43 +284,21 @@ struct CheckRow {
     outcome: Result<Summary, String>,
 }
 
-fn cmd_check(
-    paths: &[PathBuf],
-    junit: Option<&Path>,
-    quiet: bool,
-    interrupt: Arc<AtomicBool>,
-) -> anyhow::Result<u8> {
+fn cmd_check(paths: &[PathBuf], junit: Option<&Path>, quiet: bool, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let mut rows = Vec::new();
     for p in paths {
         let row = match Scenario::from_file(p) {
-            Err(e) => CheckRow {
-                file: p.clone(),
-                name: p.display().to_string(),
-                outcome: Err(e.to_string()),
-            },
+            Err(e) => CheckRow { file: p.clone(), name: p.display().to_string(), outcome: Err(e.to_string()) },
             Ok(s) => {
-                let r = shoal::run(
-                    &s,
-                    RunOptions {
-                        interrupt: Some(interrupt.clone()),
-                        ..Default::default()
-                    },
-                );
-                CheckRow {
-                    file: p.clone(),
-                    name: s.name.clone(),
-                    outcome: r.map_err(|e| e.to_string()),
-                }
+                let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
+                CheckRow { file: p.clone(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
             }
         };
         rows.push(row);
     }
     let mut code = EXIT_PASS;
     if !quiet {
-        println!(
-            "{:<28} {:<12} {:>16}  first violation",
-            "scenario", "verdict", "worst clearance"
-        );
+        println!("{:<28} {:<12} {:>16}  first violation", "scenario", "verdict", "worst clearance");
     }
     for r in &rows {
         match &r.outcome {
@@ -343,49 +314,30 @@ fn cmd_check(
                     code = code.max(exit_for(s.verdict).min(EXIT_FAIL));
                 }
                 if !quiet {
-                    let worst = s
-                        .obstacles
-                        .iter()
-                        .filter_map(|o| o.min_point_clearance_m)
-                        .fold(f64::INFINITY, f64::min);
-                    let first = s.violations.first().map_or("-".to_string(), |v| {
-                        format!("t = {:.4} s {} in {}", v.t, v.vehicle, v.obstacle)
-                    });
-                    let worst = if worst.is_finite() {
-                        format!("{worst:.4} m")
-                    } else {
-                        "-".into()
-                    };
-                    println!(
-                        "{:<28} {:<12} {:>16}  {}",
-                        s.scenario,
-                        s.verdict.as_str(),
-                        worst,
-                        first
-                    );
+                    let worst =
+                        s.obstacles.iter().filter_map(|o| o.min_point_clearance_m).fold(f64::INFINITY, f64::min);
+                    let first = s
+                        .violations
+                        .first()
+                        .map_or("-".to_string(), |v| format!("t = {:.4} s {} in {}", v.t, v.vehicle, v.obstacle));
+                    let worst = if worst.is_finite() { format!("{worst:.4} m") } else { "-".into() };
+                    println!("{:<28} {:<12} {:>16}  {}", s.scenario, s.verdict.as_str(), worst, first);
                 }
             }
         }
     }
     if let Some(path) = junit {
-        std::fs::write(path, junit_xml(&rows))
-            .with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, junit_xml(&rows)).with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(code)
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 fn junit_xml(rows: &[CheckRow]) -> String {
-    let failures = rows
-        .iter()
-        .filter(|r| matches!(&r.outcome, Ok(s) if s.verdict != Verdict::Pass))
-        .count();
+    let failures = rows.iter().filter(|r| matches!(&r.outcome, Ok(s) if s.verdict != Verdict::Pass)).count();
     let errors = rows.iter().filter(|r| r.outcome.is_err()).count();
     let mut x = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n<testsuite name=\"shoal check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\">\n",
@@ -399,20 +351,12 @@ fn junit_xml(rows: &[CheckRow]) -> String {
             xml_escape(&r.file.display().to_string())
         );
         match &r.outcome {
-            Err(e) => {
-                x += &format!(
-                    "    <error message=\"bad input\">{}</error>\n",
-                    xml_escape(e)
-                )
-            }
+            Err(e) => x += &format!("    <error message=\"bad input\">{}</error>\n", xml_escape(e)),
             Ok(s) => {
                 for v in &s.violations {
                     x += &format!(
                         "    <failure message=\"{}\" type=\"violation\">t = {} s: vehicle {} entered the collision zone of {} ({}), depth {} m</failure>\n",
-                        xml_escape(&format!(
-                            "{} in {} at t = {:.4} s",
-                            v.vehicle, v.obstacle, v.t
-                        )),
+                        xml_escape(&format!("{} in {} at t = {:.4} s", v.vehicle, v.obstacle, v.t)),
                         v.t,
                         xml_escape(&v.vehicle),
                         xml_escape(&v.obstacle),

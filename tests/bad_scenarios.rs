@@ -40,10 +40,7 @@ fn toml_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn file_name(path: &Path) -> String {
-    path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    )
+    path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 /// What a corpus file says it expects, from its leading comment lines.
@@ -75,21 +72,16 @@ fn parse_header(text: &str) -> Result<Expect, String> {
         } else if let Some(v) = body.strip_prefix("expect-file:") {
             file = Some(v.trim().to_string());
         } else if let Some(v) = body.strip_prefix("expect-line-col:") {
-            line_col =
-                Some(parse_line_col(v).ok_or_else(|| {
-                    format!("bad `# expect-line-col: {}` (want LINE:COL)", v.trim())
-                })?);
+            line_col = Some(
+                parse_line_col(v).ok_or_else(|| format!("bad `# expect-line-col: {}` (want LINE:COL)", v.trim()))?,
+            );
         }
     }
     let key = key.ok_or("no `# expect-key: <key path>` line at the top of the file")?;
     if key.is_empty() && line_col.is_none() {
         return Err("an empty expect-key needs `# expect-line-col: LINE:COL`".into());
     }
-    Ok(Expect {
-        key,
-        file,
-        line_col,
-    })
+    Ok(Expect { key, file, line_col })
 }
 
 /// Splits what follows the file name in a problem line into its position and the rest:
@@ -117,11 +109,7 @@ fn line_matches(line: &str, file: &str, want: &Expect) -> bool {
     if want.line_col.is_some() && line_col != want.line_col {
         return false;
     }
-    if want.key.is_empty() {
-        line_col.is_some()
-    } else {
-        body.starts_with(&format!("{}: ", want.key))
-    }
+    if want.key.is_empty() { line_col.is_some() } else { body.starts_with(&format!("{}: ", want.key)) }
 }
 
 fn shoal_validate(path: &Path) -> std::process::Output {
@@ -156,23 +144,11 @@ fn check_bad(path: &Path) -> Result<(), String> {
         why.push(format!("stderr does not mention the key `{}`", want.key));
     }
     if !stderr.lines().any(|l| line_matches(l, &file, &want)) {
-        let pos = want
-            .line_col
-            .map_or("[:LINE:COL]".to_string(), |(l, c)| format!(":{l}:{c}"));
-        let key = if want.key.is_empty() {
-            String::new()
-        } else {
-            format!(" {}:", want.key)
-        };
-        why.push(format!(
-            "no stderr line of the form `{file}{pos}:{key} REASON`"
-        ));
+        let pos = want.line_col.map_or("[:LINE:COL]".to_string(), |(l, c)| format!(":{l}:{c}"));
+        let key = if want.key.is_empty() { String::new() } else { format!(" {}:", want.key) };
+        why.push(format!("no stderr line of the form `{file}{pos}:{key} REASON`"));
     }
-    if why.is_empty() {
-        Ok(())
-    } else {
-        Err(format!("{}{printed}", why.join("; ")))
-    }
+    if why.is_empty() { Ok(()) } else { Err(format!("{}{printed}", why.join("; "))) }
 }
 
 #[test]
@@ -185,14 +161,8 @@ fn every_bad_scenario_is_rejected_naming_its_key() {
         dir.display(),
         files.len()
     );
-    let failures: Vec<String> = files
-        .iter()
-        .filter_map(|f| {
-            check_bad(f)
-                .err()
-                .map(|e| format!("tests/bad/{}: {e}", file_name(f)))
-        })
-        .collect();
+    let failures: Vec<String> =
+        files.iter().filter_map(|f| check_bad(f).err().map(|e| format!("tests/bad/{}: {e}", file_name(f)))).collect();
     assert!(
         failures.is_empty(),
         "{} of {} bad scenarios were not rejected as expected:\n{}",
@@ -205,10 +175,7 @@ fn every_bad_scenario_is_rejected_naming_its_key() {
 #[test]
 fn bad_model_files_are_rejected_by_load_model_naming_their_key() {
     let files = toml_files(&root().join("tests").join("bad").join("models"));
-    assert!(
-        !files.is_empty(),
-        "tests/bad/models/ holds no bad model file"
-    );
+    assert!(!files.is_empty(), "tests/bad/models/ holds no bad model file");
     let mut failures = Vec::new();
     for f in &files {
         let name = file_name(f);
@@ -221,15 +188,10 @@ fn bad_model_files_are_rejected_by_load_model_naming_their_key() {
             }
         };
         match shoal::scenario::load_model(f) {
-            Ok(m) => failures.push(format!(
-                "tests/bad/models/{name}: accepted (model {:?})",
-                m.name
-            )),
+            Ok(m) => failures.push(format!("tests/bad/models/{name}: accepted (model {:?})", m.name)),
             Err(e) => {
                 let hit = e.problems.iter().any(|p| {
-                    p.key == want.key
-                        && p.file == *f
-                        && want.line_col.is_none_or(|lc| p.line_col == Some(lc))
+                    p.key == want.key && p.file == *f && want.line_col.is_none_or(|lc| p.line_col == Some(lc))
                 });
                 if !hit {
                     failures.push(format!(
@@ -275,11 +237,7 @@ fn every_shipped_model_loads() {
     }
     let failures: Vec<String> = files
         .iter()
-        .filter_map(|f| {
-            shoal::scenario::load_model(f)
-                .err()
-                .map(|e| format!("models/{}:\n{e}", file_name(f)))
-        })
+        .filter_map(|f| shoal::scenario::load_model(f).err().map(|e| format!("models/{}:\n{e}", file_name(f))))
         .collect();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

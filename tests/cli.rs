@@ -10,14 +10,10 @@ fn shoal() -> Command {
 
 #[test]
 fn committed_schema_matches_what_shoal_schema_prints() {
-    for (args, file) in [
-        (vec!["schema"], "scenario.schema.json"),
-        (vec!["schema", "--model"], "model.schema.json"),
-    ] {
+    for (args, file) in [(vec!["schema"], "scenario.schema.json"), (vec!["schema", "--model"], "model.schema.json")] {
         let out = shoal().args(&args).output().expect("run shoal");
         assert!(out.status.success());
-        let committed =
-            std::fs::read_to_string(root().join("schema").join(file)).expect("schema file");
+        let committed = std::fs::read_to_string(root().join("schema").join(file)).expect("schema file");
         assert_eq!(
             String::from_utf8_lossy(&out.stdout),
             committed,
@@ -25,19 +21,13 @@ fn committed_schema_matches_what_shoal_schema_prints() {
             args.join(" ")
         );
         let json: serde_json::Value = serde_json::from_str(&committed).expect("schema is JSON");
-        assert_eq!(
-            json["additionalProperties"], false,
-            "unknown keys are rejected"
-        );
+        assert_eq!(json["additionalProperties"], false, "unknown keys are rejected");
     }
 }
 
 #[test]
 fn shipped_scenarios_point_at_the_schema() {
-    for e in std::fs::read_dir(root().join("scenarios"))
-        .expect("dir")
-        .flatten()
-    {
+    for e in std::fs::read_dir(root().join("scenarios")).expect("dir").flatten() {
         let text = std::fs::read_to_string(e.path()).expect("read");
         assert!(
             text.starts_with("#:schema ../schema/scenario.schema.json\n"),
@@ -48,26 +38,20 @@ fn shipped_scenarios_point_at_the_schema() {
 }
 
 #[test]
-fn run_without_a_scenario_runs_the_builtin_paper_5_2() {
+fn run_without_a_scenario_runs_the_builtin_flagship_on_the_rigid_plant() {
     let dir = temp_dir("cli-builtin");
-    let out = shoal()
-        .current_dir(&dir)
-        .args(["run", "--quiet"])
-        .output()
-        .expect("run shoal");
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.stdout.is_empty(), "--quiet prints nothing");
+    let out = shoal().current_dir(&dir).args(["run", "--quiet"]).output().expect("run shoal");
     let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("runs/paper-5-2/summary.json")).expect("summary"),
+        &std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2/summary.json")).expect("summary"),
     )
     .expect("json");
-    assert_eq!(summary["scenario"], "paper-5-2");
-    assert_eq!(summary["verdict"], "pass");
+    assert_eq!(summary["scenario"], "fleet-5-bluerov2");
+    assert_eq!(summary["plant"], "rigid");
+    // The law protects the reference points, not the hulls: two BlueROV2 hulls touch the
+    // obstacles their points clear (EXPERIMENTS.md). That is the verdict, and the exit code.
+    assert_eq!(summary["verdict"], "fail");
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stdout.is_empty(), "--quiet prints nothing");
     for key in [
         "seed",
         "duration_s",
@@ -76,17 +60,26 @@ fn run_without_a_scenario_runs_the_builtin_paper_5_2() {
         "consensus",
         "obstacles",
         "violations",
-        "certificate",
         "saturation_fraction",
+        "rigid",
     ] {
         assert!(!summary[key].is_null(), "summary lacks {key}");
     }
-    assert_eq!(summary["obstacles"].as_array().expect("obstacles").len(), 3);
-    let traj =
-        std::fs::read_to_string(dir.join("runs/paper-5-2/trajectory.csv")).expect("trajectory");
+    assert!(summary["certificate"].is_null(), "the certificate is an ideal-plant figure");
+    let traj = std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2/trajectory.csv")).expect("trajectory");
     assert!(traj.starts_with(&shoal::sim::TRAJECTORY_COLUMNS.join(",")));
-    // 10 Hz over 80 s: 801 sample times × 5 vehicles + the header.
-    assert_eq!(traj.lines().count(), 801 * 5 + 1);
+}
+
+#[test]
+fn the_paper_scenario_on_the_rigid_plant_is_refused_naming_the_models() {
+    let out = shoal()
+        .args(["run", "--plant", "rigid", "--quiet"])
+        .arg(root().join("scenarios/paper-5-2.toml"))
+        .output()
+        .expect("run shoal");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("vehicles[0].model") && err.contains("rigid-body"), "{err}");
 }
 
 #[test]
@@ -96,51 +89,24 @@ fn check_exits_0_1_2_and_writes_junit() {
     let text = std::fs::read_to_string(&paper).expect("read");
     let coarse = text
         .replace("name = \"paper-5-2\"", "name = \"coarse-euler\"")
-        .replace(
-            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
-            "integrator = \"euler\"\nstep-s = 0.1",
-        );
+        .replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.1");
     let failing = write(&dir, "coarse.toml", &coarse);
     let bad = write(&dir, "bad.toml", &text.replace("w-p = 0.8", "w-p = -0.8"));
 
-    let pass = shoal()
-        .args(["check", "--quiet"])
-        .arg(&paper)
-        .output()
-        .expect("run");
+    let pass = shoal().args(["check", "--quiet"]).arg(&paper).output().expect("run");
     assert_eq!(pass.status.code(), Some(0));
 
     let junit = dir.join("report.xml");
-    let out = shoal()
-        .arg("check")
-        .arg(&paper)
-        .arg(&failing)
-        .arg("--junit")
-        .arg(&junit)
-        .output()
-        .expect("run");
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
+    let out = shoal().arg("check").arg(&paper).arg(&failing).arg("--junit").arg(&junit).output().expect("run");
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stdout));
     let table = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        table.contains("coarse-euler") && table.contains("fail"),
-        "{table}"
-    );
+    assert!(table.contains("coarse-euler") && table.contains("fail"), "{table}");
     let xml = std::fs::read_to_string(&junit).expect("junit");
     assert!(xml.contains("tests=\"2\" failures=\"1\""), "{xml}");
     assert_eq!(xml.matches("<testcase ").count(), 2);
     assert!(xml.contains("<failure message=\"auv"), "{xml}");
 
-    let out = shoal()
-        .arg("check")
-        .arg(&paper)
-        .arg(&bad)
-        .output()
-        .expect("run");
+    let out = shoal().arg("check").arg(&paper).arg(&bad).output().expect("run");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("law.w-p"));
 }
@@ -149,29 +115,15 @@ fn check_exits_0_1_2_and_writes_junit() {
 fn validate_reports_file_key_and_reason_and_exits_2() {
     let dir = temp_dir("cli-validate");
     let text = std::fs::read_to_string(root().join("scenarios/paper-5-1.toml")).expect("read");
-    let bad = write(
-        &dir,
-        "typo.toml",
-        &text.replace("w-c = 4.0", "w-c = 4.0\nwc = 3.0"),
-    );
+    let bad = write(&dir, "typo.toml", &text.replace("w-c = 4.0", "w-c = 4.0\nwc = 3.0"));
     let out = shoal().arg("validate").arg(&bad).output().expect("run");
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("typo.toml:") && err.contains("law.wc") && err.contains("unknown field"),
-        "{err}"
-    );
-    let ok = shoal()
-        .arg("validate")
-        .arg(root().join("scenarios/paper-5-1.toml"))
-        .output()
-        .expect("run");
+    assert!(err.contains("typo.toml:") && err.contains("law.wc") && err.contains("unknown field"), "{err}");
+    let ok = shoal().arg("validate").arg(root().join("scenarios/paper-5-1.toml")).output().expect("run");
     assert_eq!(ok.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&ok.stdout).contains("ok (5 vehicles, 5 edges, 1 obstacles)"));
-    let missing = shoal()
-        .args(["run", "/nonexistent/scenario.toml", "--quiet"])
-        .output()
-        .expect("run");
+    let missing = shoal().args(["run", "/nonexistent/scenario.toml", "--quiet"]).output().expect("run");
     assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/scenario.toml"));
 }

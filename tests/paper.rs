@@ -36,33 +36,17 @@ fn paper_5_1_reproduces_its_consensus_point_to_2_cm() {
     assert_eq!(r.verdict, Verdict::Pass);
     let paper = [15.59, 18.8, 15.59];
     for k in 0..3 {
-        assert!(
-            (r.consensus.point[k] - paper[k]).abs() <= 0.02,
-            "axis {k}: {:?} vs {paper:?}",
-            r.consensus.point
-        );
+        assert!((r.consensus.point[k] - paper[k]).abs() <= 0.02, "axis {k}: {:?} vs {paper:?}", r.consensus.point);
     }
-    assert!(
-        r.consensus.spread_m < 1e-6,
-        "gathered: spread {}",
-        r.consensus.spread_m
-    );
+    assert!(r.consensus.spread_m < 1e-6, "gathered: spread {}", r.consensus.spread_m);
     // No vehicle comes near the obstacle, so h = 0 and J = V(X0) with J1 = J2 (LQR equality).
     let c = r.certificate.expect("certificate");
     assert_eq!(c.j3, 0.0);
-    assert!(
-        c.gap_rel.expect("defined") < 1e-8,
-        "certificate gap {:?}",
-        c.gap_rel
-    );
+    assert!(c.gap_rel.expect("defined") < 1e-8, "certificate gap {:?}", c.gap_rel);
     assert!((c.j1 - c.j2).abs() < 1e-6 * c.j1);
     assert!(r.warnings.is_empty(), "{:?}", r.warnings);
     // The first command of AUV 2 is the largest: |(−11.4, −8.8, −11.4)| = 18.37 m/s.
-    assert!(
-        (r.max_command_m_s - 337.36f64.sqrt()).abs() < 1e-9,
-        "{}",
-        r.max_command_m_s
-    );
+    assert!((r.max_command_m_s - 337.36f64.sqrt()).abs() < 1e-9, "{}", r.max_command_m_s);
     assert!(r.obstacles[0].min_point_clearance_m.expect("present") > 1.0);
 }
 
@@ -78,21 +62,11 @@ fn paper_5_2_avoids_every_obstacle_and_certifies_j_equals_v0() {
         assert!(o.reaction_entries >= 1, "{} entered", o.id);
         assert_eq!(o.penetrations, 0);
         let c = o.min_point_clearance_m.expect("present");
-        assert!(
-            c > 0.0 && c < o_diag(&s, j) - s.obstacles[j].collision_radius,
-            "{}: {c}",
-            o.id
-        );
+        assert!(c > 0.0 && c < o_diag(&s, j) - s.obstacles[j].collision_radius, "{}: {c}", o.id);
     }
     assert!(r.consensus.spread_m < 1e-6);
     let c = r.certificate.expect("certificate");
-    assert!(
-        c.gap_rel.expect("defined") < 1e-8,
-        "J = {} vs V0 = {}: gap {:?}",
-        c.j,
-        c.v0,
-        c.gap_rel
-    );
+    assert!(c.gap_rel.expect("defined") < 1e-8, "J = {} vs V0 = {}: gap {:?}", c.j, c.v0, c.gap_rel);
     // J1 = J / 2 exactly: U = −∇V/(2 w_c²) makes w_c²|U|² half of the running cost.
     assert!((c.j1 - 0.5 * c.j).abs() < 1e-8 * c.j);
     // At the paper's weights h goes negative (Remark 3's condition fails) — see EXPERIMENTS.md.
@@ -107,19 +81,12 @@ fn o_diag(s: &Scenario, j: usize) -> f64 {
 #[test]
 fn every_shipped_scenario_validates_and_runs() {
     let mut n = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(root().join("scenarios"))
-        .expect("dir")
-        .flatten()
-        .map(|e| e.path())
-        .collect();
+    let mut entries: Vec<_> =
+        std::fs::read_dir(root().join("scenarios")).expect("dir").flatten().map(|e| e.path()).collect();
     entries.sort();
-    for p in entries
-        .iter()
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-    {
+    for p in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
         let s = Scenario::from_file(p).unwrap_or_else(|e| panic!("{e}"));
-        let r = shoal::run(&s, RunOptions::default())
-            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let r = shoal::run(&s, RunOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert_ne!(r.verdict, Verdict::Interrupted, "{}", p.display());
         assert!(r.duration_s > 0.0);
         n += 1;
@@ -131,14 +98,7 @@ fn every_shipped_scenario_validates_and_runs() {
 fn v_decreases_along_the_ideal_trajectory() {
     let s = scenario("paper-5-2.toml");
     let dir = temp_dir("v-decreases");
-    shoal::run(
-        &s,
-        RunOptions {
-            out_dir: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .expect("run");
+    shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
     let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets()));
     let field = ObstacleField::active_at(&s.obstacles, 0.0);
     let mut rdr = csv::Reader::from_path(dir.join("trajectory.csv")).expect("csv");
@@ -150,23 +110,10 @@ fn v_decreases_along_the_ideal_trajectory() {
     for chunk in rows.chunks(n) {
         let x: Vec<Vec3> = chunk
             .iter()
-            .map(|r| {
-                Vec3::new(
-                    r[2].parse().expect("x"),
-                    r[3].parse().expect("y"),
-                    r[4].parse().expect("z"),
-                )
-            })
+            .map(|r| Vec3::new(r[2].parse().expect("x"), r[3].parse().expect("y"), r[4].parse().expect("z")))
             .collect();
-        let v = law
-            .cost_terms(&x, &field)
-            .expect("outside collision zones")
-            .v;
-        assert!(
-            v <= last * (1.0 + 1e-12) + 1e-12,
-            "V rose from {last} to {v} at t = {}",
-            &chunk[0][0]
-        );
+        let v = law.cost_terms(&x, &field).expect("outside collision zones").v;
+        assert!(v <= last * (1.0 + 1e-12) + 1e-12, "V rose from {last} to {v} at t = {}", &chunk[0][0]);
         last = v;
         checked += 1;
     }
@@ -176,18 +123,12 @@ fn v_decreases_along_the_ideal_trajectory() {
 #[test]
 fn consensus_point_is_stable_to_a_micrometre_under_tighter_tolerances() {
     let s = scenario("paper-5-2.toml");
-    let tight = with_text(&s, |t| {
-        t.replace("rtol = 1e-10", "rtol = 1e-12")
-            .replace("atol = 1e-10", "atol = 1e-12")
-    });
+    let tight = with_text(&s, |t| t.replace("rtol = 1e-10", "rtol = 1e-12").replace("atol = 1e-10", "atol = 1e-12"));
     let a = shoal::run(&s, RunOptions::default()).expect("run");
     let b = shoal::run(&tight, RunOptions::default()).expect("run");
     for k in 0..3 {
         let d = (a.consensus.point[k] - b.consensus.point[k]).abs();
-        assert!(
-            d < 1e-6,
-            "axis {k} moved {d} m between rtol 1e-10 and 1e-12"
-        );
+        assert!(d < 1e-6, "axis {k} moved {d} m between rtol 1e-10 and 1e-12");
     }
 }
 
@@ -196,15 +137,7 @@ fn same_scenario_and_seed_give_byte_identical_trajectories() {
     let s = scenario("paper-5-2.toml");
     let (d1, d2) = (temp_dir("det-1"), temp_dir("det-2"));
     for d in [&d1, &d2] {
-        shoal::run(
-            &s,
-            RunOptions {
-                out_dir: Some(d.clone()),
-                seed: Some(7),
-                ..Default::default()
-            },
-        )
-        .expect("run");
+        shoal::run(&s, RunOptions { out_dir: Some(d.clone()), seed: Some(7), ..Default::default() }).expect("run");
     }
     let a = std::fs::read(d1.join("trajectory.csv")).expect("a");
     let b = std::fs::read(d2.join("trajectory.csv")).expect("b");
@@ -216,56 +149,31 @@ fn same_scenario_and_seed_give_byte_identical_trajectories() {
 fn a_coarse_euler_step_that_lands_in_a_zone_is_a_violation_not_a_crash() {
     let s = scenario("paper-5-2.toml");
     let coarse = with_text(&s, |t| {
-        t.replace(
-            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
-            "integrator = \"euler\"\nstep-s = 0.1",
-        )
+        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.1")
     });
     let r = shoal::run(&coarse, RunOptions::default()).expect("run");
     assert_eq!(r.integrator, "euler");
-    assert_eq!(
-        r.verdict,
-        Verdict::Fail,
-        "a 0.1 s Euler step jumps the barrier: {}",
-        r.stop_reason
-    );
+    assert_eq!(r.verdict, Verdict::Fail, "a 0.1 s Euler step jumps the barrier: {}", r.stop_reason);
     let v = &r.violations[0];
     assert!(v.depth_m > 0.0 && v.depth_m.is_finite());
     assert!(v.t > 0.0 && v.t < 2.0, "{v:?}");
     assert_eq!(v.kind, "point");
-    assert!(
-        r.warnings
-            .iter()
-            .any(|w| w.contains("jump over a collision zone")),
-        "{:?}",
-        r.warnings
-    );
+    assert!(r.warnings.iter().any(|w| w.contains("jump over a collision zone")), "{:?}", r.warnings);
     let c = r.certificate.as_ref().expect("certificate");
     assert_eq!(c.v_end, None, "V is undefined inside a collision zone");
     assert_eq!(c.gap_rel, None);
     // A fine Euler step does not.
     let fine = with_text(&s, |t| {
-        t.replace(
-            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
-            "integrator = \"euler\"\nstep-s = 0.001",
-        )
+        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.001")
     });
-    assert_eq!(
-        shoal::run(&fine, RunOptions::default())
-            .expect("run")
-            .verdict,
-        Verdict::Pass
-    );
+    assert_eq!(shoal::run(&fine, RunOptions::default()).expect("run").verdict, Verdict::Pass);
 }
 
 #[test]
 fn rk4_and_dopri5_agree_at_a_fine_step() {
     let s = scenario("paper-5-2.toml");
     let rk4 = with_text(&s, |t| {
-        t.replace(
-            "integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10",
-            "integrator = \"rk4\"\nstep-s = 0.001",
-        )
+        t.replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"rk4\"\nstep-s = 0.001")
     });
     let a = shoal::run(&s, RunOptions::default()).expect("run");
     let b = shoal::run(&rk4, RunOptions::default()).expect("run");
@@ -292,12 +200,7 @@ fn an_interrupted_run_leaves_a_complete_summary_saying_so() {
     };
     let r = shoal::run(
         &s,
-        RunOptions {
-            out_dir: Some(dir.clone()),
-            interrupt: Some(flag),
-            progress: Some(&mut cb),
-            ..Default::default()
-        },
+        RunOptions { out_dir: Some(dir.clone()), interrupt: Some(flag), progress: Some(&mut cb), ..Default::default() },
     )
     .expect("run");
     assert_eq!(r.verdict, Verdict::Interrupted);
@@ -314,25 +217,15 @@ fn an_obstacle_that_appears_later_is_ignored_until_then() {
     // Obstacle 3 lies on AUV 1's path near t ≈ 0.5 s; appearing at 5 s it is never met, so the
     // trajectory equals the one without it up to its appearance.
     let s = scenario("paper-5-2.toml");
-    let late = with_text(&s, |t| {
-        t.replace(
-            "diagnostic-radius-m = 2.5",
-            "diagnostic-radius-m = 2.5\nappear-at-s = 5.0",
-        )
-    });
+    let late =
+        with_text(&s, |t| t.replace("diagnostic-radius-m = 2.5", "diagnostic-radius-m = 2.5\nappear-at-s = 5.0"));
     let r = shoal::run(&late, RunOptions::default()).expect("run");
     let o3 = &r.obstacles[2];
     assert_eq!(o3.appear_at_s, 5.0);
-    assert_eq!(
-        o3.reaction_entries, 0,
-        "AUV 1 has long passed (7,7,7) by t = 5 s"
-    );
+    assert_eq!(o3.reaction_entries, 0, "AUV 1 has long passed (7,7,7) by t = 5 s");
     assert!(o3.min_point_clearance_t_s.expect("present") >= 5.0);
     let early = shoal::run(&s, RunOptions::default()).expect("run");
-    assert!(
-        (r.consensus.point[0] - early.consensus.point[0]).abs() > 1e-3,
-        "the appear time changes the outcome"
-    );
+    assert!((r.consensus.point[0] - early.consensus.point[0]).abs() > 1e-3, "the appear time changes the outcome");
 }
 
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -345,23 +238,12 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 fn formation_scenario_gathers_into_its_offsets_and_stops_at_consensus() {
     let s = scenario("formation-k-nearest.toml");
     let dir = temp_dir("formation");
-    let r = shoal::run(
-        &s,
-        RunOptions {
-            out_dir: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .expect("run");
+    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
     assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
     assert!(r.stop_reason.starts_with("consensus"), "{}", r.stop_reason);
     let t_c = r.consensus.time_to_consensus_s.expect("gathered");
     // The run ends exactly hold-s after the located crossing of the tolerance.
-    assert!(
-        (r.duration_s - (t_c + s.consensus.hold)).abs() < 1e-9,
-        "{} vs {t_c}",
-        r.duration_s
-    );
+    assert!((r.duration_s - (t_c + s.consensus.hold)).abs() < 1e-9, "{} vs {t_c}", r.duration_s);
     assert!(r.consensus.spread_m <= s.consensus.tolerance);
     // The last rows: each vehicle sits at point + δ_i, so the fleet forms the 3 m ring.
     let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
@@ -369,30 +251,16 @@ fn formation_scenario_gathers_into_its_offsets_and_stops_at_consensus() {
         .lines()
         .rev()
         .take(8)
-        .map(|l| {
-            l.split(',')
-                .skip(2)
-                .take(3)
-                .map(|v| v.parse().expect("number"))
-                .collect()
-        })
+        .map(|l| l.split(',').skip(2).take(3).map(|v| v.parse().expect("number")).collect())
         .collect();
     for (row, v) in last.iter().rev().zip(&s.vehicles) {
         let p = Vec3::new(row[0], row[1], row[2]) - v.offset;
         let c = Vec3::from(r.consensus.point);
-        assert!(
-            (p - c).norm() <= s.consensus.tolerance,
-            "{}: {}",
-            v.id,
-            (p - c).norm()
-        );
+        assert!((p - c).norm() <= s.consensus.tolerance, "{}: {}", v.id, (p - c).norm());
     }
     // The hull is a 0.3 m sphere: hull clearance is point clearance less 0.3 m.
     for o in &r.obstacles {
-        let (p, h) = (
-            o.min_point_clearance_m.expect("present"),
-            o.min_hull_clearance_m.expect("present"),
-        );
+        let (p, h) = (o.min_point_clearance_m.expect("present"), o.min_hull_clearance_m.expect("present"));
         assert!((p - h - 0.3).abs() < 1e-12, "{}: {p} vs {h}", o.id);
     }
     // The late buoy appears with auv5 inside its reaction zone: V jumps and the certificate
@@ -411,14 +279,7 @@ fn an_obstacle_appearing_over_a_vehicle_is_a_violation() {
     // that point at that time.
     let dir = temp_dir("appear-over");
     let short = with_text(&s, |t| t.replace("duration-s = 80.0", "duration-s = 0.3"));
-    let r = shoal::run(
-        &short,
-        RunOptions {
-            out_dir: Some(dir.clone()),
-            ..Default::default()
-        },
-    )
-    .expect("run");
+    let r = shoal::run(&short, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
     assert_eq!(r.duration_s, 0.3);
     let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     let row: Vec<f64> = text
@@ -435,21 +296,13 @@ fn an_obstacle_appearing_over_a_vehicle_is_a_violation() {
     let over = with_text(&s, |t| {
         t.replace(
             "centre-m = [14.0, 17.0, 20.0]",
-            &format!(
-                "centre-m = [{}, {}, {}]\nappear-at-s = 0.3",
-                x.x,
-                x.y,
-                x.z + 0.2
-            ),
+            &format!("centre-m = [{}, {}, {}]\nappear-at-s = 0.3", x.x, x.y, x.z + 0.2),
         )
     });
     let r = shoal::run(&over, RunOptions::default()).expect("run");
     assert_eq!(r.verdict, Verdict::Fail);
     let v = &r.violations[0];
-    assert_eq!(
-        (v.vehicle.as_str(), v.obstacle.as_str(), v.t),
-        ("auv1", "obstacle-1", 0.3)
-    );
+    assert_eq!((v.vehicle.as_str(), v.obstacle.as_str(), v.t), ("auv1", "obstacle-1", 0.3));
     assert!((v.depth_m - 0.3).abs() < 1e-6, "depth {}", v.depth_m);
 }
 
@@ -463,18 +316,9 @@ fn v_along(s: &Scenario, dir: &Path) -> Vec<(f64, f64)> {
         .map(|chunk| {
             let x: Vec<Vec3> = chunk
                 .iter()
-                .map(|r| {
-                    Vec3::new(
-                        r[2].parse().expect("x"),
-                        r[3].parse().expect("y"),
-                        r[4].parse().expect("z"),
-                    )
-                })
+                .map(|r| Vec3::new(r[2].parse().expect("x"), r[3].parse().expect("y"), r[4].parse().expect("z")))
                 .collect();
-            (
-                chunk[0][0].parse().expect("t"),
-                law.cost_terms(&x, &field).expect("outside zones").v,
-            )
+            (chunk[0][0].parse().expect("t"), law.cost_terms(&x, &field).expect("outside zones").v)
         })
         .collect()
 }
@@ -491,7 +335,7 @@ proptest::proptest! {
         w_p in 0.1..2.0f64,
     ) {
         let mut text = format!(
-            "name = \"prop\"\nduration-s = 20.0\n[law]\nw-p = {w_p}\nw-c = 4.0\n[graph]\ntopology = \"ring\"\n\
+            "name = \"prop\"\nplant = \"ideal\"\nduration-s = 20.0\n[law]\nw-p = {w_p}\nw-c = 4.0\n[graph]\ntopology = \"ring\"\n\
              [[obstacles]]\nid = \"o\"\ncentre-m = [{}, {}, {}]\ncollision-radius-m = {r}\ndiagnostic-radius-m = {}\n",
             oc.0, oc.1, oc.2, 3.0 * r
         );
@@ -525,31 +369,15 @@ fn mid_run_the_summary_on_disk_is_a_complete_checkpoint_marked_interrupted() {
             seen = Some(serde_json::from_str(&text).expect("and it is complete JSON"));
         }
     };
-    let r = shoal::run(
-        &s,
-        RunOptions {
-            out_dir: Some(dir.clone()),
-            progress: Some(&mut cb),
-            ..Default::default()
-        },
-    )
-    .expect("run");
+    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), progress: Some(&mut cb), ..Default::default() })
+        .expect("run");
     let mid = seen.expect("checked mid-run");
     assert_eq!(mid["verdict"], "interrupted");
     let t = mid["duration_s"].as_f64().expect("t");
-    assert!(
-        (36.0..=41.0 + 4.0).contains(&t),
-        "last checkpoint at {t} s (every 4 s of 80)"
-    );
-    assert!(
-        mid["stop_reason"]
-            .as_str()
-            .expect("reason")
-            .contains("still running")
-    );
+    assert!((36.0..=41.0 + 4.0).contains(&t), "last checkpoint at {t} s (every 4 s of 80)");
+    assert!(mid["stop_reason"].as_str().expect("reason").contains("still running"));
     // And the final file carries the verdict.
     assert_eq!(r.verdict, Verdict::Pass);
-    let end: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).expect("summary")).expect("json");
+    let end: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).expect("summary")).expect("json");
     assert_eq!(end["verdict"], "pass");
 }

@@ -3,3 +3,4 @@
 mod bad_scenarios;
 mod cli;
 mod paper;
+mod rigid;

@@ -86,19 +86,8 @@ pub struct Obstacle {
 
 impl Obstacle {
     /// An obstacle present from t = 0.
-    pub fn new(
-        id: ObstacleId,
-        centre: Vec3,
-        collision_radius: f64,
-        diagnostic_radius: f64,
-    ) -> Self {
-        Self {
-            id,
-            centre,
-            collision_radius,
-            diagnostic_radius,
-            appear_at: 0.0,
-        }
+    pub fn new(id: ObstacleId, centre: Vec3, collision_radius: f64, diagnostic_radius: f64) -> Self {
+        Self { id, centre, collision_radius, diagnostic_radius, appear_at: 0.0 }
     }
 
     /// Whether the obstacle exists at simulated time `t`.
@@ -156,9 +145,7 @@ impl HullShape {
             HullShape::Point => 0.0,
             HullShape::Sphere { radius } => radius,
             HullShape::Capsule { radius, length } => radius + 0.5 * length,
-            HullShape::Cuboid {
-                half_extents: [a, b, c],
-            } => (a * a + b * b + c * c).sqrt(),
+            HullShape::Cuboid { half_extents: [a, b, c] } => (a * a + b * b + c * c).sqrt(),
         }
     }
 }
@@ -179,12 +166,7 @@ pub struct VehicleState {
 impl VehicleState {
     /// A vehicle at rest at `position`, level, with no command.
     pub fn at_rest(position: Vec3) -> Self {
-        Self {
-            position,
-            attitude: Quat::identity(),
-            velocity: Vec3::zeros(),
-            command: Vec3::zeros(),
-        }
+        Self { position, attitude: Quat::identity(), velocity: Vec3::zeros(), command: Vec3::zeros() }
     }
 }
 

@@ -43,11 +43,7 @@ pub struct ThrusterSpec {
 impl ThrusterSpec {
     /// The thrust limit in the direction of `f`'s sign.
     pub fn limit_for(&self, f: f64) -> f64 {
-        if f >= 0.0 {
-            self.max_forward
-        } else {
-            self.max_reverse
-        }
+        if f >= 0.0 { self.max_forward } else { self.max_reverse }
     }
 }
 

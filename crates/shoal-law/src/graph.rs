@@ -94,11 +94,7 @@ impl Graph {
         for (k, &(a, b, w)) in edges.iter().enumerate() {
             for index in [a, b] {
                 if index >= n {
-                    return Err(GraphError::UnknownVehicle {
-                        edge: k,
-                        index,
-                        vehicles: n,
-                    });
+                    return Err(GraphError::UnknownVehicle { edge: k, index, vehicles: n });
                 }
             }
             if a == b {
@@ -111,9 +107,7 @@ impl Graph {
             directed.push((b as u32, a as u32, w));
         }
         if n > u32::MAX as usize {
-            return Err(GraphError::Topology(format!(
-                "{n} vehicles is more than a u32 index holds"
-            )));
+            return Err(GraphError::Topology(format!("{n} vehicles is more than a u32 index holds")));
         }
         directed.sort_by_key(|&(a, b, _)| (a, b));
         for pair in directed.windows(2) {
@@ -125,11 +119,7 @@ impl Graph {
                     .filter(|(_, e)| (e.0 == a && e.1 == b) || (e.0 == b && e.1 == a))
                     .nth(1)
                     .map_or(0, |(k, _)| k);
-                return Err(GraphError::Duplicate {
-                    edge,
-                    a: a.min(b),
-                    b: a.max(b),
-                });
+                return Err(GraphError::Duplicate { edge, a: a.min(b), b: a.max(b) });
             }
         }
         Ok(Self::from_sorted_directed(n, &directed))
@@ -150,12 +140,7 @@ impl Graph {
         for &(a, _, w) in directed {
             degree[a as usize] += w;
         }
-        Self {
-            offsets,
-            neighbours,
-            weights,
-            degree,
-        }
+        Self { offsets, neighbours, weights, degree }
     }
 
     fn unit_edges(n: usize, pairs: impl Iterator<Item = (usize, usize)>) -> Self {
@@ -171,9 +156,7 @@ impl Graph {
 
     fn need(n: usize, min: usize, name: &str) -> Result<(), GraphError> {
         if n < min {
-            Err(GraphError::Topology(format!(
-                "a {name} needs at least {min} vehicles, got {n}"
-            )))
+            Err(GraphError::Topology(format!("a {name} needs at least {min} vehicles, got {n}")))
         } else {
             Ok(())
         }
@@ -195,23 +178,15 @@ impl Graph {
     pub fn star(n: usize, hub: usize) -> Result<Self, GraphError> {
         Self::need(n, 2, "star")?;
         if hub >= n {
-            return Err(GraphError::Topology(format!(
-                "star hub index {hub} out of range (n = {n})"
-            )));
+            return Err(GraphError::Topology(format!("star hub index {hub} out of range (n = {n})")));
         }
-        Ok(Self::unit_edges(
-            n,
-            (0..n).filter(|&i| i != hub).map(|i| (hub, i)),
-        ))
+        Ok(Self::unit_edges(n, (0..n).filter(|&i| i != hub).map(|i| (hub, i))))
     }
 
     /// Every pair linked.
     pub fn complete(n: usize) -> Result<Self, GraphError> {
         Self::need(n, 2, "complete graph")?;
-        Ok(Self::unit_edges(
-            n,
-            (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j))),
-        ))
+        Ok(Self::unit_edges(n, (0..n).flat_map(|i| (i + 1..n).map(move |j| (i, j)))))
     }
 
     /// Each vehicle linked to its `k` nearest others at `positions` (then symmetrised: an edge
@@ -221,24 +196,14 @@ impl Graph {
         let n = positions.len();
         Self::need(n, 2, "k-nearest graph")?;
         if k == 0 || k >= n {
-            return Err(GraphError::Topology(format!(
-                "k-nearest needs 1 <= k < n, got k = {k}, n = {n}"
-            )));
+            return Err(GraphError::Topology(format!("k-nearest needs 1 <= k < n, got k = {k}, n = {n}")));
         }
         let tree = RTree::bulk_load(
-            positions
-                .iter()
-                .enumerate()
-                .map(|(i, p)| GeomWithData::new([p.x, p.y, p.z], i))
-                .collect(),
+            positions.iter().enumerate().map(|(i, p)| GeomWithData::new([p.x, p.y, p.z], i)).collect(),
         );
         let mut pairs = Vec::with_capacity(n * k);
         for (i, p) in positions.iter().enumerate() {
-            let found = tree
-                .nearest_neighbor_iter([p.x, p.y, p.z])
-                .filter(|g| g.data != i)
-                .take(k)
-                .map(|g| g.data);
+            let found = tree.nearest_neighbor_iter([p.x, p.y, p.z]).filter(|g| g.data != i).take(k).map(|g| g.data);
             pairs.extend(found.map(|j| (i.min(j), i.max(j))));
         }
         Ok(Self::unit_edges(n, pairs.into_iter()))
@@ -278,11 +243,7 @@ impl Graph {
 
     /// Each undirected edge once, as `(a, b, weight)` with `a < b`, sorted.
     pub fn edges(&self) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
-        (0..self.len()).flat_map(move |i| {
-            self.neighbours(i)
-                .filter(move |&(j, _)| j > i)
-                .map(move |(j, w)| (i, j, w))
-        })
+        (0..self.len()).flat_map(move |i| self.neighbours(i).filter(move |&(j, _)| j > i).map(move |(j, w)| (i, j, w)))
     }
 
     /// Connected components as a label per vehicle (labels are 0.. in order of first vehicle).
@@ -362,18 +323,12 @@ impl Graph {
             let eig = SymmetricEigen::new(self.laplacian_dense());
             let mut values: Vec<f64> = eig.eigenvalues.iter().copied().collect();
             values.sort_by(f64::total_cmp);
-            return Some(Lambda2 {
-                value: values[1].max(0.0),
-                method: Lambda2Method::Dense,
-            });
+            return Some(Lambda2 { value: values[1].max(0.0), method: Lambda2Method::Dense });
         }
         if n > 100_000 {
             return None;
         }
-        Some(Lambda2 {
-            value: self.lanczos_lambda2(100.min(n - 1)),
-            method: Lambda2Method::Lanczos,
-        })
+        Some(Lambda2 { value: self.lanczos_lambda2(100.min(n - 1)), method: Lambda2Method::Lanczos })
     }
 
     fn lanczos_lambda2(&self, steps: usize) -> f64 {
@@ -388,9 +343,7 @@ impl Graph {
             norm
         };
         // A fixed, deterministic start vector with components along many eigenvectors.
-        let mut q: Vec<f64> = (0..n)
-            .map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5)
-            .collect();
+        let mut q: Vec<f64> = (0..n).map(|i| ((i as f64 + 1.0) * 0.618_033_988_749_895).fract() - 0.5).collect();
         project(&mut q);
         normalise(&mut q);
         let mut basis: Vec<Vec<f64>> = vec![q];
@@ -422,12 +375,7 @@ impl Graph {
                 t[(i + 1, i)] = beta[i];
             }
         }
-        SymmetricEigen::new(t)
-            .eigenvalues
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
-            .max(0.0)
+        SymmetricEigen::new(t).eigenvalues.iter().copied().fold(f64::INFINITY, f64::min).max(0.0)
     }
 }
 
@@ -472,33 +420,18 @@ mod tests {
 
     #[test]
     fn bad_edges_are_rejected() {
-        assert!(matches!(
-            Graph::from_edges(3, &[(0, 3, 1.0)]),
-            Err(GraphError::UnknownVehicle { index: 3, .. })
-        ));
-        assert!(matches!(
-            Graph::from_edges(3, &[(1, 1, 1.0)]),
-            Err(GraphError::SelfLoop { .. })
-        ));
+        assert!(matches!(Graph::from_edges(3, &[(0, 3, 1.0)]), Err(GraphError::UnknownVehicle { index: 3, .. })));
+        assert!(matches!(Graph::from_edges(3, &[(1, 1, 1.0)]), Err(GraphError::SelfLoop { .. })));
         assert!(matches!(
             Graph::from_edges(3, &[(0, 1, 1.0), (1, 0, 1.0)]),
-            Err(GraphError::Duplicate {
-                edge: 1,
-                a: 0,
-                b: 1
-            })
+            Err(GraphError::Duplicate { edge: 1, a: 0, b: 1 })
         ));
-        assert!(matches!(
-            Graph::from_edges(3, &[(0, 1, -1.0)]),
-            Err(GraphError::BadWeight { .. })
-        ));
+        assert!(matches!(Graph::from_edges(3, &[(0, 1, -1.0)]), Err(GraphError::BadWeight { .. })));
     }
 
     #[test]
     fn k_nearest_on_a_line_links_neighbours() {
-        let pts: Vec<Vec3> = (0..10)
-            .map(|i| Vec3::new(i as f64 * i as f64, 0.0, 0.0))
-            .collect();
+        let pts: Vec<Vec3> = (0..10).map(|i| Vec3::new(i as f64 * i as f64, 0.0, 0.0)).collect();
         let g = Graph::k_nearest(&pts, 1).unwrap();
         // Points at 0,1,4,9,...: each one's nearest is its left neighbour except 0 (whose is 1).
         assert!(g.is_connected());
@@ -514,10 +447,7 @@ mod tests {
         let g = Graph::ring(400).unwrap();
         let exact = 2.0 - 2.0 * (2.0 * std::f64::consts::PI / 400.0).cos();
         let est = g.lanczos_lambda2(100);
-        assert!(
-            est >= exact - 1e-9,
-            "Lanczos Ritz values bound λ2 from above: {est} vs {exact}"
-        );
+        assert!(est >= exact - 1e-9, "Lanczos Ritz values bound λ2 from above: {est} vs {exact}");
         let g = Graph::complete(50).unwrap();
         assert!((g.lanczos_lambda2(40) - 50.0).abs() < 1e-6);
     }

@@ -125,11 +125,7 @@ impl ConsensusLaw {
             assert_eq!(o.len(), graph.len(), "one formation offset per vehicle");
         }
         let offsets = offsets.filter(|o| o.iter().any(|d| *d != Vec3::zeros()));
-        Self {
-            params,
-            graph,
-            offsets,
-        }
+        Self { params, graph, offsets }
     }
 
     /// The weights.
@@ -156,12 +152,7 @@ impl ConsensusLaw {
     }
 
     /// Vehicle `i`'s command from the positions in `x` (its own and its neighbours').
-    pub fn command_for(
-        &self,
-        i: usize,
-        x: &[Vec3],
-        field: &ObstacleField,
-    ) -> Result<Vec3, LawError> {
+    pub fn command_for(&self, i: usize, x: &[Vec3], field: &ObstacleField) -> Result<Vec3, LawError> {
         let d = |j: usize| self.offset(j);
         let neighbours = self.graph.neighbours(i).map(|(j, w)| (w, x[j] - d(j)));
         local_command(&self.params, i, &x[i], &(x[i] - d(i)), neighbours, field)
@@ -170,12 +161,7 @@ impl ConsensusLaw {
     /// U = −(w_p/w_c)(L⊗I)Y − g'(X)/(2 w_c²) for the whole fleet (Eq. 24), written to `out`.
     /// On a collision-zone error `out` is partly written and must not be used; the error names
     /// the lowest-numbered vehicle inside a zone.
-    pub fn fleet_command(
-        &self,
-        x: &[Vec3],
-        field: &ObstacleField,
-        out: &mut [Vec3],
-    ) -> Result<(), LawError> {
+    pub fn fleet_command(&self, x: &[Vec3], field: &ObstacleField, out: &mut [Vec3]) -> Result<(), LawError> {
         assert_eq!(x.len(), self.graph.len());
         assert_eq!(out.len(), x.len());
         self.command_range(0, x, field, out)
@@ -193,11 +179,7 @@ impl ConsensusLaw {
     ) -> Result<(), LawError> {
         assert_eq!(x.len(), self.graph.len());
         assert_eq!(out.len(), x.len());
-        let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            threads
-        };
+        let threads = if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
         if threads <= 1 || x.len() < PARALLEL_MIN_VEHICLES {
             return self.command_range(0, x, field, out);
         }
@@ -208,22 +190,13 @@ impl ConsensusLaw {
                 .enumerate()
                 .map(|(k, part)| scope.spawn(move || self.command_range(k * chunk, x, field, part)))
                 .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-                .collect()
+            handles.into_iter().map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
         });
         results.into_iter().collect()
     }
 
     /// Commands of vehicles `first..first + out.len()`.
-    fn command_range(
-        &self,
-        first: usize,
-        x: &[Vec3],
-        field: &ObstacleField,
-        out: &mut [Vec3],
-    ) -> Result<(), LawError> {
+    fn command_range(&self, first: usize, x: &[Vec3], field: &ObstacleField, out: &mut [Vec3]) -> Result<(), LawError> {
         let kp = self.params.consensus_gain();
         let ka = self.params.avoidance_gain();
         let (offsets, nbr, weights) = self.graph.csr();
@@ -421,72 +394,36 @@ mod tests {
     #[test]
     fn parallel_fleet_command_is_bit_identical_to_serial() {
         let n = PARALLEL_MIN_VEHICLES + 1234;
-        let x: Vec<Vec3> = (0..n)
-            .map(|i| {
-                Vec3::new(
-                    (i as f64 * 0.37).sin() * 100.0,
-                    i as f64 * 0.01,
-                    (i % 17) as f64,
-                )
-            })
-            .collect();
-        let law = ConsensusLaw::new(
-            LawParams { w_p: 0.8, w_c: 4.0 },
-            Graph::ring(n).unwrap(),
-            None,
-        );
-        let obstacles = [Obstacle::new(
-            ObstacleId::new("o"),
-            Vec3::new(0.0, 5.0, 8.0),
-            0.1,
-            3.0,
-        )];
+        let x: Vec<Vec3> =
+            (0..n).map(|i| Vec3::new((i as f64 * 0.37).sin() * 100.0, i as f64 * 0.01, (i % 17) as f64)).collect();
+        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::ring(n).unwrap(), None);
+        let obstacles = [Obstacle::new(ObstacleId::new("o"), Vec3::new(0.0, 5.0, 8.0), 0.1, 3.0)];
         let field = ObstacleField::all(&obstacles);
         let (mut a, mut b) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
         law.fleet_command(&x, &field, &mut a).unwrap();
         for threads in [2, 3] {
-            law.fleet_command_parallel(&x, &field, &mut b, threads)
-                .unwrap();
+            law.fleet_command_parallel(&x, &field, &mut b, threads).unwrap();
             assert!(a == b, "{threads} threads");
         }
         // An error in the second half is reported as in the serial form.
         let mut bad = x.clone();
         bad[n - 10] = obstacles[0].centre;
         let e1 = law.fleet_command(&bad, &field, &mut a).unwrap_err();
-        let e2 = law
-            .fleet_command_parallel(&bad, &field, &mut b, 2)
-            .unwrap_err();
+        let e2 = law.fleet_command_parallel(&bad, &field, &mut b, 2).unwrap_err();
         assert_eq!(e1, e2);
     }
 
     #[test]
     fn inside_a_collision_zone_is_an_error_not_nan() {
         let obstacles = [Obstacle::new(ObstacleId::new("o"), Vec3::zeros(), 1.0, 2.0)];
-        let law = ConsensusLaw::new(
-            LawParams { w_p: 0.8, w_c: 4.0 },
-            Graph::line(2).unwrap(),
-            None,
-        );
+        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::line(2).unwrap(), None);
         let x = [Vec3::new(0.5, 0.0, 0.0), Vec3::new(5.0, 0.0, 0.0)];
         let mut u = [Vec3::zeros(); 2];
-        let err = law
-            .fleet_command(&x, &ObstacleField::all(&obstacles), &mut u)
-            .unwrap_err();
-        assert_eq!(
-            err,
-            LawError::InsideCollisionZone {
-                vehicle: 0,
-                obstacle: 0,
-                distance: 0.5,
-                radius: 1.0
-            }
-        );
+        let err = law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u).unwrap_err();
+        assert_eq!(err, LawError::InsideCollisionZone { vehicle: 0, obstacle: 0, distance: 0.5, radius: 1.0 });
         // Exactly on the boundary d = r the potential is infinite: also an error.
         let x = [Vec3::new(1.0, 0.0, 0.0), Vec3::new(5.0, 0.0, 0.0)];
-        assert!(
-            law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u)
-                .is_err()
-        );
+        assert!(law.fleet_command(&x, &ObstacleField::all(&obstacles), &mut u).is_err());
         assert!(law.cost_terms(&x, &ObstacleField::all(&obstacles)).is_err());
     }
 
@@ -499,11 +436,7 @@ mod tests {
             Vec3::new(15.0, 30.0, 25.0),
             Vec3::new(30.0, 18.0, 20.0),
         ];
-        let law = ConsensusLaw::new(
-            LawParams { w_p: 0.8, w_c: 4.0 },
-            Graph::ring(5).unwrap(),
-            None,
-        );
+        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::ring(5).unwrap(), None);
         let u = law.command_for(1, &x, &ObstacleField::default()).unwrap();
         assert!((u - Vec3::new(-11.4, -8.8, -11.4)).norm() < 1e-12);
         assert!((u.norm() - 18.37).abs() < 0.01);

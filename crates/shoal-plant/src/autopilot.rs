@@ -25,12 +25,7 @@ fn yaw_of(q: &Quat) -> f64 {
 impl Autopilot {
     /// An autopilot holding the heading of `q` at start.
     pub fn new(gains: AutopilotGains, yaw_mode: YawMode, q: &Quat) -> Self {
-        Self {
-            gains,
-            yaw_mode,
-            heading: yaw_of(q),
-            last_velocity: None,
-        }
+        Self { gains, yaw_mode, heading: yaw_of(q), last_velocity: None }
     }
 
     /// The heading it steers to, rad (world z up, from +x).
@@ -40,23 +35,13 @@ impl Autopilot {
 
     /// The desired body wrench to track `command` (world frame, m/s, over ground) from body
     /// velocity `nu` at attitude `q`, one physics step `dt` after the previous call.
-    pub fn wrench(
-        &mut self,
-        hydro: &Hydro,
-        q: &Quat,
-        nu: &Six,
-        command: &Vec3,
-        current_world: &Vec3,
-        dt: f64,
-    ) -> Six {
+    pub fn wrench(&mut self, hydro: &Hydro, q: &Quat, nu: &Six, command: &Vec3, current_world: &Vec3, dt: f64) -> Six {
         let g = &self.gains;
         let mass = hydro.effective_mass();
         let cmd_body = q.inverse_transform_vector(command);
         let error = cmd_body - nu.lin;
         // Derivative on the measurement (the body acceleration), so a command step gives no kick.
-        let accel = self
-            .last_velocity
-            .map_or(Vec3::zeros(), |v| (nu.lin - v) / dt.max(f64::MIN_POSITIVE));
+        let accel = self.last_velocity.map_or(Vec3::zeros(), |v| (nu.lin - v) / dt.max(f64::MIN_POSITIVE));
         self.last_velocity = Some(nu.lin);
         let desired = g.velocity_p * error - g.velocity_d * accel;
         // Feed-forward: the drag at the commanded velocity through the water, and what weight
@@ -74,17 +59,8 @@ impl Autopilot {
         let ang_desired = g.attitude_p * err_rot - g.attitude_d * nu.ang;
 
         Six::new(
-            Vec3::new(
-                mass[0] * desired.x,
-                mass[1] * desired.y,
-                mass[2] * desired.z,
-            ) + drag.lin
-                - restoring.lin,
-            Vec3::new(
-                mass[3] * ang_desired.x,
-                mass[4] * ang_desired.y,
-                mass[5] * ang_desired.z,
-            ) + drag.ang
+            Vec3::new(mass[0] * desired.x, mass[1] * desired.y, mass[2] * desired.z) + drag.lin - restoring.lin,
+            Vec3::new(mass[3] * ang_desired.x, mass[4] * ang_desired.y, mass[5] * ang_desired.z) + drag.ang
                 - restoring.ang,
         )
     }

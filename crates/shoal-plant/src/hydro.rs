@@ -25,17 +25,12 @@ impl Six {
 
     /// As an array (surge, sway, heave, roll, pitch, yaw).
     pub fn to_array(&self) -> [f64; 6] {
-        [
-            self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z,
-        ]
+        [self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z]
     }
 
     /// From an array.
     pub fn from_array(a: [f64; 6]) -> Self {
-        Self {
-            lin: Vec3::new(a[0], a[1], a[2]),
-            ang: Vec3::new(a[3], a[4], a[5]),
-        }
+        Self { lin: Vec3::new(a[0], a[1], a[2]), ang: Vec3::new(a[3], a[4], a[5]) }
     }
 }
 
@@ -59,11 +54,7 @@ pub struct Environment {
 
 impl Default for Environment {
     fn default() -> Self {
-        Self {
-            water_density: 1025.0,
-            gravity: 9.81,
-            current: Vec3::zeros(),
-        }
+        Self { water_density: 1025.0, gravity: 9.81, current: Vec3::zeros() }
     }
 }
 
@@ -83,24 +74,13 @@ impl Hydro {
     pub fn new(model: HydroModel, env: &Environment) -> Self {
         let weight = model.mass * env.gravity;
         let buoyancy = env.water_density * env.gravity * model.displaced_volume;
-        Self {
-            model,
-            weight,
-            buoyancy,
-        }
+        Self { model, weight, buoyancy }
     }
 
     /// Rigid-body plus added mass, diagonal: (m + X_u̇, …, I_zz + N_ṙ).
     pub fn effective_mass(&self) -> [f64; 6] {
         let m = &self.model;
-        let rb = [
-            m.mass,
-            m.mass,
-            m.mass,
-            m.inertia.x,
-            m.inertia.y,
-            m.inertia.z,
-        ];
+        let rb = [m.mass, m.mass, m.mass, m.inertia.x, m.inertia.y, m.inertia.z];
         std::array::from_fn(|k| rb[k] + m.added_mass[k])
     }
 
@@ -125,23 +105,14 @@ impl Hydro {
     /// ∂(D(ν)ν)/∂ν, diagonal: d_lin + 2 d_quad |ν|.
     fn damping_slope(&self, nu_r: &Six) -> [f64; 6] {
         let m = &self.model;
-        std::array::from_fn(|k| {
-            m.linear_damping[k] + 2.0 * m.quadratic_damping[k] * nu_r.get(k).abs()
-        })
+        std::array::from_fn(|k| m.linear_damping[k] + 2.0 * m.quadratic_damping[k] * nu_r.get(k).abs())
     }
 
     /// The body acceleration ν̇ under the applied wrench `tau` (thrust, body frame), at attitude
     /// `q`, body velocity `nu`, with the current `current_world`. Damping is taken implicitly
     /// over `dt` (linearised backward Euler: (M + dt ∂D/∂ν) ν̇ = rhs), so the result is stable
     /// for any step and any mass; `dt = 0` gives the exact instantaneous acceleration.
-    pub fn acceleration(
-        &self,
-        q: &Quat,
-        nu: &Six,
-        current_world: &Vec3,
-        tau: &Six,
-        dt: f64,
-    ) -> Six {
+    pub fn acceleration(&self, q: &Quat, nu: &Six, current_world: &Vec3, tau: &Six, dt: f64) -> Six {
         let m = &self.model;
         let (v, w) = (nu.lin, nu.ang);
         let vc = q.inverse_transform_vector(current_world);
@@ -152,10 +123,7 @@ impl Hydro {
         let av_vr = av.component_mul(&nu_r.lin);
         // C_RB(ν)ν (origin at the CG) and C_A(ν_r)ν_r for a diagonal M_A.
         let c_rb = Six::new(m.mass * w.cross(&v), w.cross(&inertia_w));
-        let c_a = Six::new(
-            w.cross(&av_vr),
-            nu_r.lin.cross(&av_vr) + w.cross(&aw.component_mul(&w)),
-        );
+        let c_a = Six::new(w.cross(&av_vr), nu_r.lin.cross(&av_vr) + w.cross(&aw.component_mul(&w)));
         // M_A ν̇_r = M_A ν̇ + [A_v (ω × v_c,b); 0]: the current seen from a turning body.
         let current_turn = av.component_mul(&w.cross(&vc));
         let d = self.damping(&nu_r);
@@ -163,11 +131,7 @@ impl Hydro {
         let slope = self.damping_slope(&nu_r);
         let mass = self.effective_mass();
         let rhs = |k: usize| {
-            tau.get(k) + g.get(k)
-                - c_rb.get(k)
-                - c_a.get(k)
-                - d.get(k)
-                - if k < 3 { current_turn[k] } else { 0.0 }
+            tau.get(k) + g.get(k) - c_rb.get(k) - c_a.get(k) - d.get(k) - if k < 3 { current_turn[k] } else { 0.0 }
         };
         Six::from_array(std::array::from_fn(|k| rhs(k) / (mass[k] + dt * slope[k])))
     }
@@ -192,13 +156,7 @@ mod tests {
     #[test]
     fn at_rest_level_only_net_buoyancy_acts() {
         let h = Hydro::new(bluerov2(), &Environment::default());
-        let a = h.acceleration(
-            &Quat::identity(),
-            &Six::default(),
-            &Vec3::zeros(),
-            &Six::default(),
-            0.0,
-        );
+        let a = h.acceleration(&Quat::identity(), &Six::default(), &Vec3::zeros(), &Six::default(), 0.0);
         let net = h.buoyancy - h.weight;
         assert!(net > 0.0, "slightly buoyant: {net} N");
         assert!((a.lin.z - net / (13.5 + 18.68)).abs() < 1e-12);
@@ -211,11 +169,7 @@ mod tests {
         let q = Quat::from_euler_angles(0.2, 0.0, 0.0);
         let g = h.restoring(&q);
         // CB above CG: the moment rolls back, −B·BG·sin φ about x.
-        assert!(
-            (g.ang.x + h.buoyancy * 0.01 * 0.2f64.sin()).abs() < 1e-12,
-            "{}",
-            g.ang.x
-        );
+        assert!((g.ang.x + h.buoyancy * 0.01 * 0.2f64.sin()).abs() < 1e-12, "{}", g.ang.x);
     }
 
     #[test]
@@ -236,13 +190,7 @@ mod tests {
         // A step of 10 s cannot reverse a surge velocity through damping alone (explicit Euler
         // would: 1.5 − 10·(13.7·1.5 + 141·1.5²)/19.86 < −170).
         let surge = Six::new(Vec3::new(1.5, 0.0, 0.0), Vec3::zeros());
-        let big = h.acceleration(
-            &Quat::identity(),
-            &surge,
-            &Vec3::zeros(),
-            &Six::default(),
-            10.0,
-        );
+        let big = h.acceleration(&Quat::identity(), &surge, &Vec3::zeros(), &Six::default(), 10.0);
         let after = 1.5 + 10.0 * big.lin.x;
         assert!((0.0..1.5).contains(&after), "{after}");
     }

@@ -1,8 +1,6 @@
 //! The plant against closed forms and independent integrations — never against itself.
 
-use shoal_core::{
-    AutopilotGains, HullShape, HydroModel, Quat, RigidModel, ThrusterSpec, Vec3, YawMode,
-};
+use shoal_core::{AutopilotGains, HullShape, HydroModel, Quat, RigidModel, ThrusterSpec, Vec3, YawMode};
 
 use crate::{Environment, RigidPlant, Six, VehicleSetup};
 
@@ -48,22 +46,10 @@ fn heavy_thrusters() -> Vec<ThrusterSpec> {
     ]
 }
 
-fn one(
-    hydro: HydroModel,
-    thrusters: Vec<ThrusterSpec>,
-    attitude: Quat,
-    env: Environment,
-    dt: f64,
-) -> RigidPlant {
+fn one(hydro: HydroModel, thrusters: Vec<ThrusterSpec>, attitude: Quat, env: Environment, dt: f64) -> RigidPlant {
     let setup = VehicleSetup {
-        hull: HullShape::Cuboid {
-            half_extents: [0.2285, 0.2875, 0.127],
-        },
-        model: Some(RigidModel {
-            hydro,
-            thrusters,
-            autopilot: AutopilotGains::default(),
-        }),
+        hull: HullShape::Cuboid { half_extents: [0.2285, 0.2875, 0.127] },
+        model: Some(RigidModel { hydro, thrusters, autopilot: AutopilotGains::default() }),
         anchored: false,
         position: Vec3::zeros(),
         attitude,
@@ -82,11 +68,7 @@ fn constant_surge_force_reaches_the_closed_form_terminal_speed_along_the_ode() {
     let h = neutral(&env);
     let (f, dt) = (20.0, 0.005);
     let mut plant = one(h.clone(), Vec::new(), Quat::identity(), env, dt);
-    let (dl, dq, m) = (
-        h.linear_damping[0],
-        h.quadratic_damping[0],
-        h.mass + h.added_mass[0],
-    );
+    let (dl, dq, m) = (h.linear_damping[0], h.quadratic_damping[0], h.mass + h.added_mass[0]);
     let terminal = (-dl + (dl * dl + 4.0 * dq * f).sqrt()) / (2.0 * dq);
     // Reference transient: m u̇ = F − d_l u − d_q u|u|, RK4 at 1e-4 s (independent of the plant).
     let rhs = |u: f64| (f - dl * u - dq * u * u.abs()) / m;
@@ -108,23 +90,10 @@ fn constant_surge_force_reaches_the_closed_form_terminal_speed_along_the_ode() {
         }
     }
     let u = plant.state(0).velocity.x;
-    eprintln!(
-        "surge: terminal {u:.6} vs {terminal:.6} m/s, worst transient deviation {:.3} %",
-        100.0 * worst
-    );
-    assert!(
-        (u - terminal).abs() <= 0.01 * terminal,
-        "terminal {u} vs closed form {terminal}"
-    );
-    assert!(
-        worst <= 0.02,
-        "transient deviates by {:.2} % from the ODE",
-        100.0 * worst
-    );
-    assert!(
-        plant.state(0).velocity.yz().norm() < 1e-9,
-        "a pure surge force gives pure surge"
-    );
+    eprintln!("surge: terminal {u:.6} vs {terminal:.6} m/s, worst transient deviation {:.3} %", 100.0 * worst);
+    assert!((u - terminal).abs() <= 0.01 * terminal, "terminal {u} vs closed form {terminal}");
+    assert!(worst <= 0.02, "transient deviates by {:.2} % from the ODE", 100.0 * worst);
+    assert!(plant.state(0).velocity.yz().norm() < 1e-9, "a pure surge force gives pure surge");
 }
 
 #[test]
@@ -137,10 +106,7 @@ fn added_mass_sets_the_initial_acceleration() {
     let a = plant.state(0).velocity.x / dt;
     let expected = f / (h.mass + h.added_mass[0]);
     eprintln!("added mass: a(0+) = {a:.6} vs F/(m + m_A) = {expected:.6} m/s²");
-    assert!(
-        (a - expected).abs() <= 0.01 * expected,
-        "{a} vs F/(m + m_A) = {expected}"
-    );
+    assert!((a - expected).abs() <= 0.01 * expected, "{a} vs F/(m + m_A) = {expected}");
     // And not F/m: the difference is large.
     assert!((a - f / h.mass).abs() > 0.2 * expected);
 }
@@ -150,13 +116,7 @@ fn a_roll_offset_oscillates_with_the_restoring_period() {
     let env = Environment::default();
     let h = neutral(&env);
     let dt = 0.002;
-    let mut plant = one(
-        h.clone(),
-        Vec::new(),
-        Quat::from_euler_angles(0.05, 0.0, 0.0),
-        env,
-        dt,
-    );
+    let mut plant = one(h.clone(), Vec::new(), Quat::from_euler_angles(0.05, 0.0, 0.0), env, dt);
     // Small angle: (I_xx + K_ṗ) φ̈ = −W·BG·φ (B = W here).
     let w = h.mass * env.gravity;
     let bg = h.centre_of_buoyancy.z;
@@ -175,10 +135,7 @@ fn a_roll_offset_oscillates_with_the_restoring_period() {
     assert!(crossings.len() >= 4, "{crossings:?}");
     let measured = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
     eprintln!("roll: period {measured:.4} s vs {period:.4} s");
-    assert!(
-        (measured - period).abs() <= 0.05 * period,
-        "period {measured} s vs {period} s"
-    );
+    assert!((measured - period).abs() <= 0.05 * period, "period {measured} s vs {period} s");
 }
 
 #[test]
@@ -193,28 +150,19 @@ fn an_idle_slightly_buoyant_vehicle_rises_at_its_heave_terminal_speed() {
     let (dl, dq) = (h.linear_damping[2], h.quadratic_damping[2]);
     let w = (-dl + (dl * dl + 4.0 * dq * net).sqrt()) / (2.0 * dq);
     let vz = plant.state(0).velocity.z;
-    assert!(
-        net > 0.0 && (vz - w).abs() <= 0.01 * w,
-        "rises at {vz} m/s, closed form {w}"
-    );
+    assert!(net > 0.0 && (vz - w).abs() <= 0.01 * w, "rises at {vz} m/s, closed form {w}");
 }
 
 #[test]
 fn a_neutral_idle_vehicle_drifts_with_a_constant_current() {
     let current = Vec3::new(0.4, -0.2, 0.0);
-    let env = Environment {
-        current,
-        ..Environment::default()
-    };
+    let env = Environment { current, ..Environment::default() };
     let mut plant = one(neutral(&env), Vec::new(), Quat::identity(), env, 0.005);
     for _ in 0..6000 {
         plant.step_with(&[Vec3::zeros()], Some(&[Six::default()]));
     }
     let v = plant.state(0).velocity;
-    assert!(
-        (v - current).norm() <= 0.01 * current.norm(),
-        "drifts at {v:?}, current {current:?}"
-    );
+    assert!((v - current).norm() <= 0.01 * current.norm(), "drifts at {v:?}, current {current:?}");
 }
 
 #[test]
@@ -243,27 +191,13 @@ fn autopilot_step_response_settles_within_the_model_promise() {
         gains.promised_settling_s
     );
     let overshoot = (peak - cmd.x) / cmd.x;
-    eprintln!(
-        "autopilot: 2 % settling {last_outside:.3} s, overshoot {:.3} %",
-        100.0 * overshoot
-    );
-    assert!(
-        overshoot <= gains.promised_overshoot,
-        "overshoot {:.2} %",
-        100.0 * overshoot
-    );
+    eprintln!("autopilot: 2 % settling {last_outside:.3} s, overshoot {:.3} %", 100.0 * overshoot);
+    assert!(overshoot <= gains.promised_overshoot, "overshoot {:.2} %", 100.0 * overshoot);
     assert_eq!(saturated, 0, "a 0.3 m/s step is within the thrusters");
     // Depth and attitude held while it goes.
-    assert!(
-        st.position.z.abs() < 0.02,
-        "depth drift {} m",
-        st.position.z
-    );
+    assert!(st.position.z.abs() < 0.02, "depth drift {} m", st.position.z);
     let (r, p, y) = st.attitude.euler_angles();
-    assert!(
-        r.abs() < 0.01 && p.abs() < 0.01 && y.abs() < 0.01,
-        "attitude {r} {p} {y}"
-    );
+    assert!(r.abs() < 0.01 && p.abs() < 0.01 && y.abs() < 0.01, "attitude {r} {p} {y}");
 }
 
 #[test]
@@ -279,8 +213,5 @@ fn a_huge_command_saturates_but_keeps_its_direction() {
     assert!(saturated > 1000);
     assert!(v.norm() < 2.5, "top speed {}", v.norm());
     let angle = (v.xy().normalize().dot(&cmd.xy().normalize())).acos();
-    assert!(
-        angle < 0.05,
-        "travels {angle} rad off the commanded direction"
-    );
+    assert!(angle < 0.05, "travels {angle} rad off the commanded direction");
 }

@@ -75,8 +75,8 @@ pub struct StepStats {
     pub saturated: usize,
     /// Ideal actuator-disc thruster energy spent this step, J (None if unknown).
     pub energy: Option<f64>,
-    /// Contacts that started this step.
-    pub contacts: Vec<Contact>,
+    /// Contacts that started this step, with the penetration depth rapier reports then, m.
+    pub contacts: Vec<(Contact, f64)>,
 }
 
 struct Driven {
@@ -128,9 +128,7 @@ fn collider_for(hull: &HullShape) -> Option<ColliderBuilder> {
         HullShape::Point => return None,
         HullShape::Sphere { radius } => ColliderBuilder::ball(radius),
         HullShape::Capsule { radius, length } => ColliderBuilder::capsule_x(0.5 * length, radius),
-        HullShape::Cuboid {
-            half_extents: [a, b, c],
-        } => ColliderBuilder::cuboid(a, b, c),
+        HullShape::Cuboid { half_extents: [a, b, c] } => ColliderBuilder::cuboid(a, b, c),
     })
 }
 
@@ -145,12 +143,7 @@ impl RigidPlant {
     ) -> Result<Self, PlantError> {
         // One substep: plain symplectic Euler per physics step, the scheme the hydrodynamic
         // forces are computed for; nothing moves fast enough to need CCD.
-        let params = IntegrationParameters {
-            dt,
-            num_solver_iterations: 1,
-            max_ccd_substeps: 0,
-            ..Default::default()
-        };
+        let params = IntegrationParameters { dt, num_solver_iterations: 1, max_ccd_substeps: 0, ..Default::default() };
         let (ctx, crx) = mpsc::channel();
         let (ftx, frx) = mpsc::channel();
         let (ttx, trx) = mpsc::channel();
@@ -208,27 +201,15 @@ impl RigidPlant {
                     .friction(0.3)
                     .restitution(0.1)
                     .build();
-                let ch = plant
-                    .colliders
-                    .insert_with_parent(co, handle, &mut plant.bodies);
+                let ch = plant.colliders.insert_with_parent(co, handle, &mut plant.bodies);
                 plant.owners.insert(ch, Owner::Vehicle(i));
             }
-            plant.vehicles.push(Vehicle {
-                body: handle,
-                driven,
-                command: Vec3::zeros(),
-            });
+            plant.vehicles.push(Vehicle { body: handle, driven, command: Vec3::zeros() });
         }
         for (j, o) in obstacles.iter().enumerate() {
-            let body = plant
-                .bodies
-                .insert(RigidBodyBuilder::fixed().translation(dv(&o.centre)));
-            let co = ColliderBuilder::ball(o.collision_radius)
-                .enabled(o.is_present(0.0))
-                .build();
-            let ch = plant
-                .colliders
-                .insert_with_parent(co, body, &mut plant.bodies);
+            let body = plant.bodies.insert(RigidBodyBuilder::fixed().translation(dv(&o.centre)));
+            let co = ColliderBuilder::ball(o.collision_radius).enabled(o.is_present(0.0)).build();
+            let ch = plant.colliders.insert_with_parent(co, body, &mut plant.bodies);
             plant.owners.insert(ch, Owner::Obstacle(j));
             plant.obstacle_colliders.push(ch);
         }
@@ -272,10 +253,7 @@ impl RigidPlant {
 
     /// Vehicle `i`'s current thrust per thruster, N.
     pub fn thrust(&self, i: usize) -> &[f64] {
-        self.vehicles[i]
-            .driven
-            .as_ref()
-            .map_or(&[], |d| &d.bank.thrust)
+        self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.bank.thrust)
     }
 
     /// Sets a body's velocity directly (tests, initial conditions).
@@ -294,34 +272,23 @@ impl RigidPlant {
     /// allocator and applies the given wrench directly (tests, external low-level control).
     pub fn step_with(&mut self, commands: &[Vec3], wrenches: Option<&[Six]>) -> StepStats {
         let dt = self.params.dt;
-        let mut stats = StepStats {
-            energy: Some(0.0),
-            ..Default::default()
-        };
+        let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
         for (i, v) in self.vehicles.iter_mut().enumerate() {
             v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
             let Some(d) = v.driven.as_mut() else { continue };
             let b = &mut self.bodies[v.body];
             let q = nq(b.rotation());
-            let nu = Six::new(
-                q.inverse_transform_vector(&nv(b.linvel())),
-                q.inverse_transform_vector(&nv(b.angvel())),
-            );
+            let nu = Six::new(q.inverse_transform_vector(&nv(b.linvel())), q.inverse_transform_vector(&nv(b.angvel())));
             let tau = match wrenches {
                 Some(w) => w[i],
                 None => {
-                    let desired =
-                        d.autopilot
-                            .wrench(&d.hydro, &q, &nu, &v.command, &self.env.current, dt);
+                    let desired = d.autopilot.wrench(&d.hydro, &q, &nu, &v.command, &self.env.current, dt);
                     let alloc = d.allocator.allocate(&desired);
                     if alloc.saturated() {
                         stats.saturated += 1;
                     }
                     d.bank.advance(d.allocator.specs(), &alloc.forces, dt);
-                    stats.energy = match (
-                        stats.energy,
-                        d.bank.power(d.allocator.specs(), self.env.water_density),
-                    ) {
+                    stats.energy = match (stats.energy, d.bank.power(d.allocator.specs(), self.env.water_density)) {
                         (Some(e), Some(p)) => Some(e + p * dt),
                         _ => None,
                     };
@@ -357,24 +324,24 @@ impl RigidPlant {
             if !ev.started() {
                 continue;
             }
-            let (a, b) = (
-                self.owners.get(&ev.collider1()).copied(),
-                self.owners.get(&ev.collider2()).copied(),
-            );
+            let (a, b) = (self.owners.get(&ev.collider1()).copied(), self.owners.get(&ev.collider2()).copied());
             let contact = match (a, b) {
-                (Some(Owner::Vehicle(x)), Some(Owner::Vehicle(y))) => {
-                    Some(Contact::Vehicles(x.min(y), x.max(y)))
-                }
+                (Some(Owner::Vehicle(x)), Some(Owner::Vehicle(y))) => Some(Contact::Vehicles(x.min(y), x.max(y))),
                 (Some(Owner::Vehicle(v)), Some(Owner::Obstacle(o)))
-                | (Some(Owner::Obstacle(o)), Some(Owner::Vehicle(v))) => Some(Contact::Obstacle {
-                    vehicle: v,
-                    obstacle: o,
-                }),
+                | (Some(Owner::Obstacle(o)), Some(Owner::Vehicle(v))) => {
+                    Some(Contact::Obstacle { vehicle: v, obstacle: o })
+                }
                 _ => None,
             };
-            stats.contacts.extend(contact);
+            // Penetration at the step the contact began, from rapier's contact manifolds.
+            let depth = self
+                .narrow_phase
+                .contact_pair(ev.collider1(), ev.collider2())
+                .map(|pair| pair.manifolds().iter().flat_map(|m| m.points.iter()).map(|p| -p.dist).fold(0.0, f64::max))
+                .unwrap_or(0.0);
+            stats.contacts.extend(contact.map(|c| (c, depth)));
         }
-        stats.contacts.sort_by_key(|c| match *c {
+        stats.contacts.sort_by_key(|(c, _)| match *c {
             Contact::Vehicles(a, b) => (0, a, b),
             Contact::Obstacle { vehicle, obstacle } => (1, vehicle, obstacle),
         });

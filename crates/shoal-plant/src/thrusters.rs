@@ -52,21 +52,12 @@ impl Allocator {
         let pinv = if k == 0 {
             DMatrix::zeros(0, 6)
         } else {
-            let w_inv_sqrt = DVector::from_iterator(
-                k,
-                (0..k).map(|i| 1.0 / weights.map_or(1.0, |w| w[i]).sqrt()),
-            );
+            let w_inv_sqrt = DVector::from_iterator(k, (0..k).map(|i| 1.0 / weights.map_or(1.0, |w| w[i]).sqrt()));
             let bw = &b * DMatrix::from_diagonal(&w_inv_sqrt);
-            let p = bw
-                .pseudo_inverse(1e-10)
-                .unwrap_or_else(|_| DMatrix::zeros(k, 6));
+            let p = bw.pseudo_inverse(1e-10).unwrap_or_else(|_| DMatrix::zeros(k, 6));
             DMatrix::from_diagonal(&w_inv_sqrt) * p
         };
-        Self {
-            specs: specs.to_vec(),
-            b,
-            pinv,
-        }
+        Self { specs: specs.to_vec(), b, pinv }
     }
 
     /// Number of thrusters.
@@ -87,10 +78,7 @@ impl Allocator {
     /// Forces for the desired wrench, saturated by the policy above.
     pub fn allocate(&self, tau: &Six) -> Allocation {
         if self.specs.is_empty() {
-            return Allocation {
-                forces: Vec::new(),
-                scale: 1.0,
-            };
+            return Allocation { forces: Vec::new(), scale: 1.0 };
         }
         let t = DVector::from_column_slice(&tau.to_array());
         let f = &self.pinv * t;
@@ -101,10 +89,7 @@ impl Allocator {
                 scale = scale.min(lim / fi.abs());
             }
         }
-        Allocation {
-            forces: f.iter().map(|x| x * scale).collect(),
-            scale,
-        }
+        Allocation { forces: f.iter().map(|x| x * scale).collect(), scale }
     }
 
     /// The body wrench produced by `forces`.
@@ -134,9 +119,7 @@ pub struct ThrusterBank {
 impl ThrusterBank {
     /// All thrusters idle.
     pub fn new(k: usize) -> Self {
-        Self {
-            thrust: vec![0.0; k],
-        }
+        Self { thrust: vec![0.0; k] }
     }
 
     /// Ideal actuator-disc power of the current thrust, W: Σ |T|^1.5 / sqrt(2 ρ A); `None` if a
@@ -154,11 +137,7 @@ impl ThrusterBank {
     /// Advances by `dt` toward `command`: f ← c + (f − c)·exp(−dt/τ).
     pub fn advance(&mut self, specs: &[ThrusterSpec], command: &[f64], dt: f64) {
         for ((f, c), s) in self.thrust.iter_mut().zip(command).zip(specs) {
-            *f = if s.time_constant <= 0.0 {
-                *c
-            } else {
-                c + (*f - c) * (-dt / s.time_constant).exp()
-            };
+            *f = if s.time_constant <= 0.0 { *c } else { c + (*f - c) * (-dt / s.time_constant).exp() };
         }
     }
 }
@@ -202,11 +181,7 @@ mod tests {
     #[test]
     fn a_feasible_wrench_is_reproduced_exactly() {
         let a = Allocator::new(&heavy(), None);
-        assert_eq!(
-            a.matrix().rank(1e-9),
-            6,
-            "the heavy layout actuates all 6 DOF"
-        );
+        assert_eq!(a.matrix().rank(1e-9), 6, "the heavy layout actuates all 6 DOF");
         for tau in [
             Six::new(Vec3::new(10.0, -5.0, 8.0), Vec3::new(0.3, -0.2, 0.5)),
             Six::new(Vec3::new(0.0, 0.0, -20.0), Vec3::zeros()),
@@ -229,25 +204,13 @@ mod tests {
         let r = a.allocate(&tau);
         assert!(r.saturated() && r.scale < 1.0);
         for (f, s) in r.forces.iter().zip(&specs) {
-            assert!(
-                *f <= s.max_forward * (1.0 + 1e-12) && -*f <= s.max_reverse * (1.0 + 1e-12),
-                "{f}"
-            );
+            assert!(*f <= s.max_forward * (1.0 + 1e-12) && -*f <= s.max_reverse * (1.0 + 1e-12), "{f}");
         }
-        assert!(
-            r.forces
-                .iter()
-                .zip(&specs)
-                .any(|(f, s)| (f.abs() - s.limit_for(*f)).abs() < 1e-9),
-            "one at its limit"
-        );
+        assert!(r.forces.iter().zip(&specs).any(|(f, s)| (f.abs() - s.limit_for(*f)).abs() < 1e-9), "one at its limit");
         let got = a.wrench(&r.forces).to_array();
         let want = tau.to_array();
         for k in 0..6 {
-            assert!(
-                (got[k] - r.scale * want[k]).abs() < 1e-9 * (1.0 + want[k].abs()),
-                "dof {k}"
-            );
+            assert!((got[k] - r.scale * want[k]).abs() < 1e-9 * (1.0 + want[k].abs()), "dof {k}");
         }
     }
 

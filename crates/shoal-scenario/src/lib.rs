@@ -27,7 +27,7 @@ mod validate;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId};
+use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId, YawMode};
 use shoal_law::{Graph, LawParams};
 
 pub use validate::load_model;
@@ -95,6 +95,8 @@ impl ScenarioError {
 pub enum PlantKind {
     /// Exact single-integrator kinematics (the paper's model).
     Ideal,
+    /// Rigid bodies under a PD autopilot (shoal-plant).
+    Rigid,
 }
 
 impl PlantKind {
@@ -102,8 +104,40 @@ impl PlantKind {
     pub fn name(&self) -> &'static str {
         match self {
             PlantKind::Ideal => "ideal",
+            PlantKind::Rigid => "rigid",
         }
     }
+}
+
+/// Settings of the rigid-body plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidConfig {
+    /// Physics rate, Hz.
+    pub physics_rate_hz: f64,
+    /// Control (law) rate, Hz; physics_rate_hz is a whole multiple of it.
+    pub control_rate_hz: f64,
+    /// Speed limit on the law's command, m/s.
+    pub speed_limit: Option<f64>,
+    /// Yaw steering.
+    pub yaw: YawMode,
+}
+
+impl RigidConfig {
+    /// Physics steps per control tick.
+    pub fn steps_per_tick(&self) -> u64 {
+        (self.physics_rate_hz / self.control_rate_hz).round() as u64
+    }
+}
+
+/// Water, gravity, current.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvironmentSpec {
+    /// Water density, kg/m³.
+    pub water_density: f64,
+    /// Gravity, m/s².
+    pub gravity: f64,
+    /// Constant current, world frame, m/s.
+    pub current: Vec3,
 }
 
 /// How the ideal plant integrates.
@@ -159,13 +193,7 @@ pub struct VehicleModel {
 impl VehicleModel {
     /// The paper's vehicle: a point.
     pub fn point() -> Self {
-        Self {
-            name: "point".into(),
-            hull: HullShape::Point,
-            rigid: None,
-            anchored: false,
-            source: None,
-        }
+        Self { name: "point".into(), hull: HullShape::Point, rigid: None, anchored: false, source: None }
     }
 }
 
@@ -178,6 +206,8 @@ pub struct VehicleSpec {
     pub position: Vec3,
     /// Formation offset δ_i, m.
     pub offset: Vec3,
+    /// Initial heading, rad.
+    pub heading: f64,
     /// Its model.
     pub model: VehicleModel,
 }
@@ -210,6 +240,10 @@ pub struct Scenario {
     pub plant: PlantKind,
     /// Ideal-plant integrator.
     pub integrator: Integrator,
+    /// Rigid-plant settings.
+    pub rigid: RigidConfig,
+    /// Water, gravity, current.
+    pub environment: EnvironmentSpec,
     /// Law weights.
     pub law: LawParams,
     /// The graph over vehicle indices (connected).
@@ -237,7 +271,40 @@ impl Scenario {
     /// Validates scenario text; `origin` names it in messages and anchors relative model paths.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, ScenarioError> {
         let raw: raw::RawScenario = validate::parse_toml(text, origin)?;
-        validate::scenario(raw, origin)
+        let s = validate::scenario(raw, origin)?;
+        s.check_plant(s.plant)?;
+        Ok(s)
+    }
+
+    /// Checks that the scenario can run on `plant` (the rigid plant needs a rigid-body model or
+    /// an anchored one for every vehicle), naming each vehicle that cannot.
+    pub fn check_plant(&self, plant: PlantKind) -> Result<(), ScenarioError> {
+        if plant == PlantKind::Ideal {
+            return Ok(());
+        }
+        let problems: Vec<Problem> = self
+            .vehicles
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.model.rigid.is_none() && !v.model.anchored)
+            .map(|(i, v)| Problem {
+                file: self.source.clone(),
+                key: format!("vehicles[{i}].model"),
+                line_col: None,
+                reason: format!(
+                    "vehicle \"{}\" uses model \"{}\", which has no [rigid-body] table (and is not anchored): the rigid plant cannot move it; give it a rigid model or run with --plant ideal",
+                    v.id, v.model.name
+                ),
+            })
+            .collect();
+        if problems.is_empty() { Ok(()) } else { Err(ScenarioError { problems }) }
+    }
+
+    /// The same scenario on another plant, checked.
+    pub fn with_plant(mut self, plant: PlantKind) -> Result<Self, ScenarioError> {
+        self.check_plant(plant)?;
+        self.plant = plant;
+        Ok(self)
     }
 
     /// Formation offsets δ_i in vehicle order.

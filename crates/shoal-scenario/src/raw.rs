@@ -18,12 +18,18 @@ pub struct RawScenario {
     /// Seed of every random stream of the run (default 0). `--seed` overrides it.
     #[serde(default)]
     pub seed: Option<u64>,
-    /// The plant that moves the vehicles (default "ideal"). `--plant` overrides it.
+    /// The plant that moves the vehicles (default "rigid"). `--plant` overrides it.
     #[serde(default)]
     pub plant: Option<RawPlantKind>,
     /// Settings of the ideal single-integrator plant.
     #[serde(default)]
     pub ideal: Option<RawIdeal>,
+    /// Settings of the rigid-body plant: rates, command shaping, yaw.
+    #[serde(default)]
+    pub rigid: Option<RawRigid>,
+    /// Water, gravity and current.
+    #[serde(default)]
+    pub environment: Option<RawEnvironment>,
     /// The law's weights.
     pub law: RawLaw,
     /// The undirected communication graph.
@@ -47,6 +53,52 @@ pub struct RawScenario {
 pub enum RawPlantKind {
     /// Exact single-integrator kinematics, ẋ_i = u_i (the paper's model).
     Ideal,
+    /// Rigid bodies with added mass, drag, buoyancy and thrusters under a PD autopilot.
+    Rigid,
+}
+
+/// How the autopilot steers yaw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawYaw {
+    /// Hold the initial heading.
+    Hold,
+    /// Turn toward the horizontal direction of the commanded velocity.
+    TowardTravel,
+}
+
+/// Settings of the rigid-body plant.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawRigid {
+    /// Physics (and autopilot) rate, Hz (default 200). Must be a whole multiple of the control rate.
+    #[serde(default)]
+    pub physics_rate_hz: Option<f64>,
+    /// Rate at which each vehicle evaluates the law, Hz (default 10); the command is held between.
+    #[serde(default)]
+    pub control_rate_hz: Option<f64>,
+    /// Speed limit applied to the law's command before the autopilot (norm clipped, direction
+    /// kept), m/s (default: none). Reported as law-level saturation.
+    #[serde(default)]
+    pub speed_limit_m_s: Option<f64>,
+    /// Yaw steering (default "hold").
+    #[serde(default)]
+    pub yaw: Option<RawYaw>,
+}
+
+/// Water, gravity and current.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawEnvironment {
+    /// Water density, kg/m³ (default 1025, sea water).
+    #[serde(default)]
+    pub water_density_kg_m3: Option<f64>,
+    /// Gravitational acceleration, m/s² (default 9.81).
+    #[serde(default)]
+    pub gravity_m_s2: Option<f64>,
+    /// Constant current, world frame, m/s (default zero).
+    #[serde(default)]
+    pub current_m_s: Option<[f64; 3]>,
 }
 
 /// How the ideal plant integrates ẋ = u(x).
@@ -94,12 +146,7 @@ pub struct RawLaw {
 
 /// The communication graph: a named topology or an explicit edge list.
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
-#[serde(
-    tag = "topology",
-    rename_all = "kebab-case",
-    rename_all_fields = "kebab-case",
-    deny_unknown_fields
-)]
+#[serde(tag = "topology", rename_all = "kebab-case", rename_all_fields = "kebab-case", deny_unknown_fields)]
 pub enum RawGraph {
     /// The cycle through the vehicles in file order (the paper's Eq. 45 for five vehicles).
     Ring {},
@@ -138,6 +185,9 @@ pub struct RawVehicle {
     /// Formation offset δ_i, m: consensus is reached on x_i − δ_i (default zero).
     #[serde(default)]
     pub offset_m: Option<[f64; 3]>,
+    /// Initial heading, degrees from +x toward +y (default 0; the vehicle starts level).
+    #[serde(default)]
+    pub heading_deg: Option<f64>,
     /// Vehicle model file, relative to this scenario file (default: a point, as in the paper).
     #[serde(default)]
     pub model: Option<String>,
@@ -282,12 +332,7 @@ pub struct RawAutopilot {
 
 /// A hull shape.
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
-#[serde(
-    tag = "shape",
-    rename_all = "kebab-case",
-    rename_all_fields = "kebab-case",
-    deny_unknown_fields
-)]
+#[serde(tag = "shape", rename_all = "kebab-case", rename_all_fields = "kebab-case", deny_unknown_fields)]
 pub enum RawHull {
     /// A point (the paper's vehicle).
     Point {},

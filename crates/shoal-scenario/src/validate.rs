@@ -5,14 +5,13 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 use shoal_core::{
-    AutopilotGains, HullShape, HydroModel, Obstacle, ObstacleId, RigidModel, ThrusterSpec, Vec3,
-    VehicleId,
+    AutopilotGains, HullShape, HydroModel, Obstacle, ObstacleId, RigidModel, ThrusterSpec, Vec3, VehicleId, YawMode,
 };
 use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
 use crate::{
-    ConsensusSpec, Integrator, PlantKind, Problem, Scenario, ScenarioError, VehicleModel,
+    ConsensusSpec, EnvironmentSpec, Integrator, PlantKind, Problem, RigidConfig, Scenario, ScenarioError, VehicleModel,
     VehicleSpec,
 };
 
@@ -24,58 +23,33 @@ const MAX_COORD_M: f64 = 1.0e7;
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before
-        .rfind('\n')
-        .map_or(before.len(), |p| before.len() - p - 1)
-        + 1;
+    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
     (line, col)
 }
 
 fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) -> Problem {
     let message = err.message().trim().to_string();
-    let mut key = if path == "." {
-        String::new()
-    } else {
-        path.to_string()
-    };
+    let mut key = if path == "." { String::new() } else { path.to_string() };
     // Name the key itself when the message is about one: the path may end at the table that
     // holds it (a missing key, or an unknown key of a tagged table) or already at the key.
     for prefix in ["unknown field `", "missing field `"] {
-        if let Some(field) = message
-            .strip_prefix(prefix)
-            .and_then(|rest| rest.split('`').next())
-        {
+        if let Some(field) = message.strip_prefix(prefix).and_then(|rest| rest.split('`').next()) {
             let already = key == field || key.ends_with(&format!(".{field}"));
             if !already {
-                key = if key.is_empty() {
-                    field.to_string()
-                } else {
-                    format!("{key}.{field}")
-                };
+                key = if key.is_empty() { field.to_string() } else { format!("{key}.{field}") };
             }
         }
     }
-    Problem {
-        file: origin.to_path_buf(),
-        key,
-        line_col: err.span().map(|s| line_col(text, s.start)),
-        reason: message,
-    }
+    Problem { file: origin.to_path_buf(), key, line_col: err.span().map(|s| line_col(text, s.start)), reason: message }
 }
 
 /// Parses TOML into a raw type, reporting the key path and position of the first error.
-pub(crate) fn parse_toml<T: DeserializeOwned>(
-    text: &str,
-    origin: &Path,
-) -> Result<T, ScenarioError> {
-    let de = toml::Deserializer::parse(text).map_err(|e| ScenarioError {
-        problems: vec![toml_problem(&e, "", text, origin)],
-    })?;
+pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, origin: &Path) -> Result<T, ScenarioError> {
+    let de = toml::Deserializer::parse(text)
+        .map_err(|e| ScenarioError { problems: vec![toml_problem(&e, "", text, origin)] })?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
-        ScenarioError {
-            problems: vec![toml_problem(e.inner(), &path, text, origin)],
-        }
+        ScenarioError { problems: vec![toml_problem(e.inner(), &path, text, origin)] }
     })
 }
 
@@ -120,10 +94,7 @@ impl Checker<'_> {
         if p.iter().any(|c| !c.is_finite()) {
             self.fail(key, format!("every coordinate must be finite, got {p:?}"));
         } else if p.iter().any(|c| c.abs() > MAX_COORD_M) {
-            self.fail(
-                key,
-                format!("coordinates must be within ±{MAX_COORD_M} m, got {p:?}"),
-            );
+            self.fail(key, format!("coordinates must be within ±{MAX_COORD_M} m, got {p:?}"));
         }
         Vec3::from(p)
     }
@@ -134,43 +105,30 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ScenarioError::one(path, "", format!("cannot read the model file: {e}")))?;
     let raw: raw::RawModel = parse_toml(&text, path)?;
-    let mut c = Checker {
-        file: path,
-        problems: Vec::new(),
-    };
+    let mut c = Checker { file: path, problems: Vec::new() };
     if raw.name.trim().is_empty() {
         c.fail("name", "must not be empty");
     }
     let hull = match raw.hull {
         RawHull::Point {} => HullShape::Point,
-        RawHull::Sphere { radius_m } => HullShape::Sphere {
-            radius: c.positive("hull.radius-m", radius_m, None),
-        },
+        RawHull::Sphere { radius_m } => HullShape::Sphere { radius: c.positive("hull.radius-m", radius_m, None) },
         RawHull::Capsule { radius_m, length_m } => {
             let radius = c.positive("hull.radius-m", radius_m, None);
             if c.finite("hull.length-m", length_m) && length_m < 0.0 {
                 c.fail("hull.length-m", format!("must be >= 0, got {length_m}"));
             }
-            HullShape::Capsule {
-                radius,
-                length: length_m,
-            }
+            HullShape::Capsule { radius, length: length_m }
         }
         RawHull::Cuboid { half_extents_m } => {
             for (k, v) in half_extents_m.iter().enumerate() {
                 c.positive(&format!("hull.half-extents-m[{k}]"), *v, None);
             }
-            HullShape::Cuboid {
-                half_extents: half_extents_m,
-            }
+            HullShape::Cuboid { half_extents: half_extents_m }
         }
     };
     let rigid = rigid_model(&mut c, &raw);
     if raw.anchored == Some(true) && !raw.thrusters.is_empty() {
-        c.fail(
-            "anchored",
-            "an anchored vehicle never moves, so it cannot have thrusters",
-        );
+        c.fail("anchored", "an anchored vehicle never moves, so it cannot have thrusters");
     }
     if c.problems.is_empty() {
         Ok(VehicleModel {
@@ -181,9 +139,7 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
             source: Some(path.to_path_buf()),
         })
     } else {
-        Err(ScenarioError {
-            problems: c.problems,
-        })
+        Err(ScenarioError { problems: c.problems })
     }
 }
 
@@ -197,10 +153,7 @@ fn non_negative(c: &mut Checker<'_>, key: &str, v: f64) -> f64 {
 fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
     let Some(rb) = &raw.rigid_body else {
         if !raw.thrusters.is_empty() {
-            c.fail(
-                "thrusters",
-                "thrusters need a [rigid-body] table (mass, inertia, hydrodynamics)",
-            );
+            c.fail("thrusters", "thrusters need a [rigid-body] table (mass, inertia, hydrodynamics)");
         }
         return None;
     };
@@ -208,11 +161,7 @@ fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
     for (k, v) in rb.inertia_kg_m2.iter().enumerate() {
         c.positive(&format!("rigid-body.inertia-kg-m2[{k}]"), *v, None);
     }
-    let volume = c.positive(
-        "rigid-body.displaced-volume-m3",
-        rb.displaced_volume_m3,
-        None,
-    );
+    let volume = c.positive("rigid-body.displaced-volume-m3", rb.displaced_volume_m3, None);
     let cb = c.point("rigid-body.centre-of-buoyancy-m", rb.centre_of_buoyancy_m);
     for (name, arr) in [
         ("added-mass", &rb.added_mass),
@@ -233,47 +182,18 @@ fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
         }
         let max_forward = c.positive(&format!("{key}.max-forward-n"), t.max_forward_n, None);
         let max_reverse = c.positive(&format!("{key}.max-reverse-n"), t.max_reverse_n, None);
-        let time_constant = non_negative(
-            c,
-            &format!("{key}.time-constant-s"),
-            t.time_constant_s.unwrap_or(0.1),
-        );
+        let time_constant = non_negative(c, &format!("{key}.time-constant-s"), t.time_constant_s.unwrap_or(0.1));
         let direction = if d.norm() > 0.0 { d.normalize() } else { d };
-        let disc_diameter = t
-            .disc_diameter_m
-            .map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
-        thrusters.push(ThrusterSpec {
-            position,
-            direction,
-            max_forward,
-            max_reverse,
-            time_constant,
-            disc_diameter,
-        });
+        let disc_diameter = t.disc_diameter_m.map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
+        thrusters.push(ThrusterSpec { position, direction, max_forward, max_reverse, time_constant, disc_diameter });
     }
     let a = raw.autopilot.clone().unwrap_or_default();
     let def = AutopilotGains::default();
     let autopilot = AutopilotGains {
-        velocity_p: c.positive(
-            "autopilot.velocity-p",
-            a.velocity_p.unwrap_or(def.velocity_p),
-            None,
-        ),
-        velocity_d: non_negative(
-            c,
-            "autopilot.velocity-d",
-            a.velocity_d.unwrap_or(def.velocity_d),
-        ),
-        attitude_p: c.positive(
-            "autopilot.attitude-p",
-            a.attitude_p.unwrap_or(def.attitude_p),
-            None,
-        ),
-        attitude_d: non_negative(
-            c,
-            "autopilot.attitude-d",
-            a.attitude_d.unwrap_or(def.attitude_d),
-        ),
+        velocity_p: c.positive("autopilot.velocity-p", a.velocity_p.unwrap_or(def.velocity_p), None),
+        velocity_d: non_negative(c, "autopilot.velocity-d", a.velocity_d.unwrap_or(def.velocity_d)),
+        attitude_p: c.positive("autopilot.attitude-p", a.attitude_p.unwrap_or(def.attitude_p), None),
+        attitude_d: non_negative(c, "autopilot.attitude-d", a.attitude_d.unwrap_or(def.attitude_d)),
         promised_settling_s: c.positive(
             "autopilot.promised-settling-s",
             a.promised_settling_s.unwrap_or(def.promised_settling_s),
@@ -301,18 +221,44 @@ fn rigid_model(c: &mut Checker<'_>, raw: &raw::RawModel) -> Option<RigidModel> {
 }
 
 pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
-    let mut c = Checker {
-        file: origin,
-        problems: Vec::new(),
-    };
+    let mut c = Checker { file: origin, problems: Vec::new() };
     if raw.name.trim().is_empty() {
         c.fail("name", "must not be empty");
     }
     let duration = c.positive("duration-s", raw.duration_s, Some(MAX_DURATION_S));
 
-    let plant = match raw.plant.unwrap_or(raw::RawPlantKind::Ideal) {
+    let plant = match raw.plant.unwrap_or(raw::RawPlantKind::Rigid) {
         raw::RawPlantKind::Ideal => PlantKind::Ideal,
+        raw::RawPlantKind::Rigid => PlantKind::Rigid,
     };
+    let rr = raw.rigid.clone().unwrap_or_default();
+    let physics_rate_hz = c.positive("rigid.physics-rate-hz", rr.physics_rate_hz.unwrap_or(200.0), Some(1.0e5));
+    let control_rate_hz = c.positive("rigid.control-rate-hz", rr.control_rate_hz.unwrap_or(10.0), None);
+    if physics_rate_hz.is_finite() && control_rate_hz.is_finite() && control_rate_hz > 0.0 {
+        let ratio = physics_rate_hz / control_rate_hz;
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
+            c.fail(
+                "rigid.control-rate-hz",
+                format!("physics-rate-hz ({physics_rate_hz}) must be a whole multiple of control-rate-hz ({control_rate_hz})"),
+            );
+        }
+    }
+    let speed_limit = rr.speed_limit_m_s.map(|v| c.positive("rigid.speed-limit-m-s", v, None));
+    let yaw = match rr.yaw.unwrap_or(raw::RawYaw::Hold) {
+        raw::RawYaw::Hold => YawMode::Hold,
+        raw::RawYaw::TowardTravel => YawMode::TowardTravel,
+    };
+    let re = raw.environment.clone().unwrap_or_default();
+    let environment = EnvironmentSpec {
+        water_density: c.positive(
+            "environment.water-density-kg-m3",
+            re.water_density_kg_m3.unwrap_or(1025.0),
+            Some(2000.0),
+        ),
+        gravity: c.positive("environment.gravity-m-s2", re.gravity_m_s2.unwrap_or(9.81), Some(100.0)),
+        current: c.point("environment.current-m-s", re.current_m_s.unwrap_or([0.0; 3])),
+    };
+    let rigid = RigidConfig { physics_rate_hz, control_rate_hz, speed_limit, yaw };
     let ideal = raw.ideal.unwrap_or_default();
     let step = ideal.step_s.unwrap_or(0.01);
     let integrator = match ideal.integrator.unwrap_or(RawIntegrator::Dopri5) {
@@ -324,22 +270,12 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
                 None => f64::INFINITY,
             };
             if ideal.step_s.is_some() {
-                c.fail(
-                    "ideal.step-s",
-                    "applies to euler and rk4 only; dopri5 chooses its own steps (see max-step-s)",
-                );
+                c.fail("ideal.step-s", "applies to euler and rk4 only; dopri5 chooses its own steps (see max-step-s)");
             }
             if rtol < 1e-14 && rtol > 0.0 {
-                c.fail(
-                    "ideal.rtol",
-                    format!("{rtol} is below what f64 arithmetic can honour (>= 1e-14)"),
-                );
+                c.fail("ideal.rtol", format!("{rtol} is below what f64 arithmetic can honour (>= 1e-14)"));
             }
-            Integrator::Dopri5 {
-                rtol,
-                atol,
-                max_step,
-            }
+            Integrator::Dopri5 { rtol, atol, max_step }
         }
         fixed @ (RawIntegrator::Euler | RawIntegrator::Rk4) => {
             for k in ["rtol", "atol", "max-step-s"] {
@@ -349,41 +285,23 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
                     _ => ideal.max_step_s.is_some(),
                 };
                 if given {
-                    c.fail(
-                        format!("ideal.{k}"),
-                        "applies to dopri5 only; a fixed-step integrator uses step-s",
-                    );
+                    c.fail(format!("ideal.{k}"), "applies to dopri5 only; a fixed-step integrator uses step-s");
                 }
             }
             let step = c.positive("ideal.step-s", step, None);
             if step.is_finite() && duration.is_finite() && step > duration {
-                c.fail(
-                    "ideal.step-s",
-                    format!("{step} s is longer than duration-s ({duration} s)"),
-                );
+                c.fail("ideal.step-s", format!("{step} s is longer than duration-s ({duration} s)"));
             }
-            if fixed == RawIntegrator::Euler {
-                Integrator::Euler { step }
-            } else {
-                Integrator::Rk4 { step }
-            }
+            if fixed == RawIntegrator::Euler { Integrator::Euler { step } } else { Integrator::Rk4 { step } }
         }
     };
 
-    let law = LawParams {
-        w_p: c.positive("law.w-p", raw.law.w_p, None),
-        w_c: c.positive("law.w-c", raw.law.w_c, None),
-    };
+    let law =
+        LawParams { w_p: c.positive("law.w-p", raw.law.w_p, None), w_c: c.positive("law.w-c", raw.law.w_c, None) };
 
     // Vehicles.
     if raw.vehicles.len() < 2 {
-        c.fail(
-            "vehicles",
-            format!(
-                "a fleet needs at least 2 vehicles, got {}",
-                raw.vehicles.len()
-            ),
-        );
+        c.fail("vehicles", format!("a fleet needs at least 2 vehicles, got {}", raw.vehicles.len()));
     }
     let base = origin.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut ids: HashMap<&str, usize> = HashMap::new();
@@ -394,16 +312,12 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         if v.id.trim().is_empty() {
             c.fail(format!("{key}.id"), "must not be empty");
         } else if let Some(first) = ids.insert(v.id.as_str(), i) {
-            c.fail(
-                format!("{key}.id"),
-                format!(
-                    "duplicate vehicle id \"{}\" (first used by vehicles[{first}])",
-                    v.id
-                ),
-            );
+            c.fail(format!("{key}.id"), format!("duplicate vehicle id \"{}\" (first used by vehicles[{first}])", v.id));
         }
         let position = c.point(&format!("{key}.position-m"), v.position_m);
         let offset = c.point(&format!("{key}.offset-m"), v.offset_m.unwrap_or([0.0; 3]));
+        let heading_deg = v.heading_deg.unwrap_or(0.0);
+        c.finite(&format!("{key}.heading-deg"), heading_deg);
         let model = match &v.model {
             None => VehicleModel::point(),
             Some(rel) => {
@@ -411,10 +325,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
                 if let Some(m) = models.get(&path) {
                     m.clone()
                 } else if !path.is_file() {
-                    c.fail(
-                        format!("{key}.model"),
-                        format!("model file not found: {}", path.display()),
-                    );
+                    c.fail(format!("{key}.model"), format!("model file not found: {}", path.display()));
                     VehicleModel::point()
                 } else {
                     match load_model(&path) {
@@ -434,6 +345,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             id: VehicleId::new(v.id.clone()),
             position,
             offset,
+            heading: heading_deg.to_radians(),
             model,
         });
     }
@@ -448,23 +360,12 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         } else if let Some(first) = obstacle_ids.insert(o.id.as_str(), j) {
             c.fail(
                 format!("{key}.id"),
-                format!(
-                    "duplicate obstacle id \"{}\" (first used by obstacles[{first}])",
-                    o.id
-                ),
+                format!("duplicate obstacle id \"{}\" (first used by obstacles[{first}])", o.id),
             );
         }
         let centre = c.point(&format!("{key}.centre-m"), o.centre_m);
-        let r = c.positive(
-            &format!("{key}.collision-radius-m"),
-            o.collision_radius_m,
-            None,
-        );
-        let big_r = c.positive(
-            &format!("{key}.diagnostic-radius-m"),
-            o.diagnostic_radius_m,
-            None,
-        );
+        let r = c.positive(&format!("{key}.collision-radius-m"), o.collision_radius_m, None);
+        let big_r = c.positive(&format!("{key}.diagnostic-radius-m"), o.diagnostic_radius_m, None);
         if r.is_finite() && big_r.is_finite() && big_r <= r {
             c.fail(
                 format!("{key}.diagnostic-radius-m"),
@@ -473,10 +374,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         }
         let appear_at = o.appear_at_s.unwrap_or(0.0);
         if c.finite(&format!("{key}.appear-at-s"), appear_at) && appear_at < 0.0 {
-            c.fail(
-                format!("{key}.appear-at-s"),
-                format!("must be >= 0, got {appear_at}"),
-            );
+            c.fail(format!("{key}.appear-at-s"), format!("must be >= 0, got {appear_at}"));
         }
         let mut ob = Obstacle::new(ObstacleId::new(o.id.clone()), centre, r, big_r);
         ob.appear_at = appear_at;
@@ -543,46 +441,28 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             let mut list = Vec::with_capacity(edges.len());
             let mut ok = true;
             if let Some(w) = weights.as_ref().filter(|w| w.len() != edges.len()) {
-                c.fail(
-                    "graph.weights",
-                    format!("has {} entries for {} edges", w.len(), edges.len()),
-                );
+                c.fail("graph.weights", format!("has {} entries for {} edges", w.len(), edges.len()));
                 ok = false;
             }
             for (k, [a, b]) in edges.iter().enumerate() {
-                let w = weights
-                    .as_ref()
-                    .and_then(|w| w.get(k))
-                    .copied()
-                    .unwrap_or(1.0);
+                let w = weights.as_ref().and_then(|w| w.get(k)).copied().unwrap_or(1.0);
                 match (index_of(a), index_of(b)) {
                     (Some(ia), Some(ib)) => list.push((ia, ib, w)),
                     (ia, ib) => {
                         ok = false;
                         for (name, found) in [(a, ia), (b, ib)] {
                             if found.is_none() {
-                                c.fail(
-                                    format!("graph.edges[{k}]"),
-                                    format!("names unknown vehicle \"{name}\""),
-                                );
+                                c.fail(format!("graph.edges[{k}]"), format!("names unknown vehicle \"{name}\""));
                             }
                         }
                     }
                 }
             }
-            let g = if ok {
-                Graph::from_edges(n, &list)
-            } else {
-                Err(GraphError::Topology(String::new()))
-            };
+            let g = if ok { Graph::from_edges(n, &list) } else { Err(GraphError::Topology(String::new())) };
             (g, "edges".to_string())
         }
     };
-    let name_of = |i: usize| {
-        vehicles
-            .get(i)
-            .map_or("?".to_string(), |v| v.id.to_string())
-    };
+    let name_of = |i: usize| vehicles.get(i).map_or("?".to_string(), |v| v.id.to_string());
     let graph = match graph {
         Ok(g) => {
             if !g.is_connected() && n >= 2 {
@@ -594,13 +474,14 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
                     }
                     groups[l].push(name_of(i));
                 }
-                let parts: Vec<String> = groups
-                    .iter()
-                    .map(|g| format!("{{{}}}", g.join(", ")))
-                    .collect();
+                let parts: Vec<String> = groups.iter().map(|g| format!("{{{}}}", g.join(", "))).collect();
                 c.fail(
                     "graph",
-                    format!("the graph is not connected ({} components: {}); the law needs a connected graph", groups.len(), parts.join(" ")),
+                    format!(
+                        "the graph is not connected ({} components: {}); the law needs a connected graph",
+                        groups.len(),
+                        parts.join(" ")
+                    ),
                 );
             }
             Some(g)
@@ -611,28 +492,18 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             None
         }
         Err(GraphError::SelfLoop { edge, index }) => {
-            c.fail(
-                format!("graph.edges[{edge}]"),
-                format!("links vehicle \"{}\" to itself", name_of(index)),
-            );
+            c.fail(format!("graph.edges[{edge}]"), format!("links vehicle \"{}\" to itself", name_of(index)));
             None
         }
         Err(GraphError::Duplicate { edge, a, b }) => {
             c.fail(
                 format!("graph.edges[{edge}]"),
-                format!(
-                    "repeats the edge between \"{}\" and \"{}\"",
-                    name_of(a),
-                    name_of(b)
-                ),
+                format!("repeats the edge between \"{}\" and \"{}\"", name_of(a), name_of(b)),
             );
             None
         }
         Err(GraphError::BadWeight { edge, weight }) => {
-            c.fail(
-                format!("graph.weights[{edge}]"),
-                format!("must be finite and > 0, got {weight}"),
-            );
+            c.fail(format!("graph.weights[{edge}]"), format!("must be finite and > 0, got {weight}"));
             None
         }
         Err(e @ GraphError::UnknownVehicle { .. }) => {
@@ -643,11 +514,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
 
     let cons = raw.consensus.unwrap_or_default();
     let consensus = ConsensusSpec {
-        tolerance: c.positive(
-            "consensus.tolerance-m",
-            cons.tolerance_m.unwrap_or(0.01),
-            None,
-        ),
+        tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),
         stop: cons.stop.unwrap_or(false),
         hold: {
             let h = cons.hold_s.unwrap_or(1.0);
@@ -657,11 +524,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             h
         },
     };
-    let output_rate_hz = c.positive(
-        "output.rate-hz",
-        raw.output.and_then(|o| o.rate_hz).unwrap_or(10.0),
-        Some(1.0e6),
-    );
+    let output_rate_hz = c.positive("output.rate-hz", raw.output.and_then(|o| o.rate_hz).unwrap_or(10.0), Some(1.0e6));
 
     match graph {
         Some(graph) if c.problems.is_empty() => Ok(Scenario {
@@ -672,6 +535,8 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             seed: raw.seed.unwrap_or(0),
             plant,
             integrator,
+            rigid,
+            environment,
             law,
             graph,
             topology,
@@ -684,9 +549,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             if c.problems.is_empty() {
                 c.fail("graph", "could not be built");
             }
-            Err(ScenarioError {
-                problems: c.problems,
-            })
+            Err(ScenarioError { problems: c.problems })
         }
     }
 }

@@ -141,11 +141,7 @@ impl Dopri5 {
     }
 
     fn rms(&self, v: &[f64], reference: &[f64]) -> f64 {
-        let s: f64 = v
-            .iter()
-            .zip(reference)
-            .map(|(x, r)| (x / self.sc(*r, *r)).powi(2))
-            .sum();
+        let s: f64 = v.iter().zip(reference).map(|(x, r)| (x / self.sc(*r, *r)).powi(2)).sum();
         (s / v.len().max(1) as f64).sqrt()
     }
 
@@ -156,11 +152,7 @@ impl Dopri5 {
     {
         let d0 = self.rms(&self.y, &self.y);
         let d1 = self.rms(&self.k[0], &self.y);
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
+        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
         h0 = h0.min(span).min(self.max_step);
         for i in 0..self.y.len() {
             self.ytmp[i] = self.y[i] + h0 * self.k[0][i];
@@ -170,18 +162,10 @@ impl Dopri5 {
         if f(self.t + h0, &self.ytmp, &mut self.k[1]).is_err() {
             return Ok(h0 * 0.01);
         }
-        let diff: Vec<f64> = self.k[1]
-            .iter()
-            .zip(&self.k[0])
-            .map(|(a, b)| (a - b) / h0)
-            .collect();
+        let diff: Vec<f64> = self.k[1].iter().zip(&self.k[0]).map(|(a, b)| (a - b) / h0).collect();
         let d2 = self.rms(&diff, &self.y);
         let dmax = d1.max(d2);
-        let h1 = if dmax <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / dmax).powf(0.2)
-        };
+        let h1 = if dmax <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / dmax).powf(0.2) };
         Ok((100.0 * h0).min(h1).min(span).min(self.max_step))
     }
 
@@ -196,9 +180,7 @@ impl Dopri5 {
             f(self.t, &self.y, &mut self.k[0]).map_err(StepError::Rhs)?;
             self.fsal = true;
             if self.h <= 0.0 {
-                self.h = self
-                    .initial_step(f, t_limit - self.t)
-                    .map_err(StepError::Rhs)?;
+                self.h = self.initial_step(f, t_limit - self.t).map_err(StepError::Rhs)?;
             }
         }
         let mut last_err = None;
@@ -212,10 +194,7 @@ impl Dopri5 {
                 last = true;
             }
             if h < min_step {
-                return Err(StepError::StepUnderflow {
-                    t: self.t,
-                    last: last_err,
-                });
+                return Err(StepError::StepUnderflow { t: self.t, last: last_err });
             }
             match self.trial(f, h) {
                 Err(e) => {
@@ -276,24 +255,13 @@ impl Dopri5 {
         stage!(4, C5, A51 => 0, A52 => 1, A53 => 2, A54 => 3);
         stage!(5, 1.0, A61 => 0, A62 => 1, A63 => 2, A64 => 3, A65 => 4);
         for i in 0..n {
-            self.ynew[i] = y[i]
-                + h * (A71 * k[0][i]
-                    + A73 * k[2][i]
-                    + A74 * k[3][i]
-                    + A75 * k[4][i]
-                    + A76 * k[5][i]);
+            self.ynew[i] = y[i] + h * (A71 * k[0][i] + A73 * k[2][i] + A74 * k[3][i] + A75 * k[4][i] + A76 * k[5][i]);
         }
         self.evaluations += 1;
         f(t + h, &self.ynew, &mut k[6])?;
         let mut s = 0.0;
         for i in 0..n {
-            let e = h
-                * (E1 * k[0][i]
-                    + E3 * k[2][i]
-                    + E4 * k[3][i]
-                    + E5 * k[4][i]
-                    + E6 * k[5][i]
-                    + E7 * k[6][i]);
+            let e = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
             let sc = self.atol + self.rtol * y[i].abs().max(self.ynew[i].abs());
             s += (e / sc).powi(2);
         }
@@ -309,13 +277,8 @@ impl Dopri5 {
             self.rcont[1][i] = ydiff;
             self.rcont[2][i] = bspl;
             self.rcont[3][i] = ydiff - h * k[6][i] - bspl;
-            self.rcont[4][i] = h
-                * (D1 * k[0][i]
-                    + D3 * k[2][i]
-                    + D4 * k[3][i]
-                    + D5 * k[4][i]
-                    + D6 * k[5][i]
-                    + D7 * k[6][i]);
+            self.rcont[4][i] =
+                h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
         }
         self.t_prev = self.t;
         self.t += h;
@@ -384,10 +347,7 @@ mod tests {
         };
         let (e1, e2) = (run(0.1), run(0.05));
         let order = (e1 / e2).log2();
-        assert!(
-            order > 4.5 && order < 6.5,
-            "observed order {order} ({e1} -> {e2})"
-        );
+        assert!(order > 4.5 && order < 6.5, "observed order {order} ({e1} -> {e2})");
     }
 
     #[test]
@@ -408,10 +368,7 @@ mod tests {
         }
         assert!(matches!(
             result,
-            Err(StepError::StepUnderflow {
-                last: Some("outside"),
-                ..
-            }) | Err(StepError::Rhs("outside"))
+            Err(StepError::StepUnderflow { last: Some("outside"), .. }) | Err(StepError::Rhs("outside"))
         ));
         assert!(s.t() <= 1.5 && s.t() > 1.49, "stopped at {}", s.t());
     }

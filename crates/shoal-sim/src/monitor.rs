@@ -45,11 +45,7 @@ impl Monitor {
             n,
             obstacles: s.obstacles.clone(),
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
-            hull_radius: s
-                .vehicles
-                .iter()
-                .map(|v| v.model.hull.bounding_radius())
-                .collect(),
+            hull_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).collect(),
             offsets: s.offsets(),
             zone: vec![Zone::Safe; n * m],
             min_clear: vec![None; m],
@@ -67,17 +63,8 @@ impl Monitor {
 
     /// Spread of x − δ about its mean, and the mean.
     pub fn spread(&self, x: &[Vec3]) -> (f64, Vec3) {
-        let mean = x
-            .iter()
-            .zip(&self.offsets)
-            .map(|(x, d)| x - d)
-            .sum::<Vec3>()
-            / self.n as f64;
-        let spread = x
-            .iter()
-            .zip(&self.offsets)
-            .map(|(x, d)| (x - d - mean).norm())
-            .fold(0.0, f64::max);
+        let mean = x.iter().zip(&self.offsets).map(|(x, d)| x - d).sum::<Vec3>() / self.n as f64;
+        let spread = x.iter().zip(&self.offsets).map(|(x, d)| (x - d - mean).norm()).fold(0.0, f64::max);
         (spread, mean)
     }
 
@@ -90,11 +77,7 @@ impl Monitor {
             for (i, xi) in x.iter().enumerate() {
                 let c = o.point_clearance(xi);
                 if self.min_clear[j].is_none_or(|m| c < m.value) {
-                    self.min_clear[j] = Some(MinClear {
-                        value: c,
-                        t,
-                        vehicle: i,
-                    });
+                    self.min_clear[j] = Some(MinClear { value: c, t, vehicle: i });
                 }
                 let hc = c - self.hull_radius[i];
                 if self.min_hull[j].is_none_or(|m| hc < m) {
@@ -126,11 +109,7 @@ impl Monitor {
         for j in 0..m {
             let present = self.obstacles[j].is_present(t);
             for i in 0..self.n {
-                let z = if present {
-                    self.obstacles[j].zone_of(&x[i])
-                } else {
-                    Zone::Safe
-                };
+                let z = if present { self.obstacles[j].zone_of(&x[i]) } else { Zone::Safe };
                 let k = i * m + j;
                 let before = self.zone[k];
                 if z != before {
@@ -210,11 +189,7 @@ impl Monitor {
         }
         let (i, collision) = ((c % per_obstacle) / 2, c % 2 == 1);
         let d2 = (x[i] - o.centre).norm_squared();
-        d2 - if collision {
-            o.collision_radius.powi(2)
-        } else {
-            o.diagnostic_radius.powi(2)
-        }
+        d2 - if collision { o.collision_radius.powi(2) } else { o.diagnostic_radius.powi(2) }
     }
 
     /// Whether some vehicle may come within a present obstacle's diagnostic zone during a step
@@ -222,9 +197,7 @@ impl Monitor {
     pub fn near_any_zone(&self, t: f64, x0: &[Vec3], x1: &[Vec3], reach: f64) -> bool {
         self.obstacles.iter().filter(|o| o.is_present(t)).any(|o| {
             let lim = o.diagnostic_radius + reach;
-            x0.iter()
-                .chain(x1)
-                .any(|x| (x - o.centre).norm_squared() <= lim * lim)
+            x0.iter().chain(x1).any(|x| (x - o.centre).norm_squared() <= lim * lim)
         })
     }
 
@@ -257,16 +230,11 @@ mod tests {
     #[test]
     fn single_boundary_value_matches_the_vector() {
         let text = std::fs::read_to_string("../../scenarios/paper-5-2.toml").unwrap();
-        let mut text = text.replace(
-            "diagnostic-radius-m = 2.5",
-            "diagnostic-radius-m = 2.5\nappear-at-s = 3.0",
-        );
+        let mut text = text.replace("diagnostic-radius-m = 2.5", "diagnostic-radius-m = 2.5\nappear-at-s = 3.0");
         text.push('\n');
         let s = Scenario::from_toml_str(&text, "../../scenarios/x.toml".as_ref()).unwrap();
         let m = Monitor::new(&s);
-        let x: Vec<Vec3> = (0..5)
-            .map(|i| Vec3::new(7.0 + i as f64, 7.5, 23.0 - i as f64))
-            .collect();
+        let x: Vec<Vec3> = (0..5).map(|i| Vec3::new(7.0 + i as f64, 7.5, 23.0 - i as f64)).collect();
         for t in [0.0, 5.0] {
             let mut all = Vec::new();
             m.boundary_values(t, &x, &mut all);

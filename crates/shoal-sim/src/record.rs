@@ -7,9 +7,9 @@ use std::path::Path;
 use shoal_core::{Quat, Vec3};
 
 /// Column names of trajectory.csv, in order.
-pub const TRAJECTORY_COLUMNS: [&str; 15] = [
-    "t_s", "vehicle", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "vx_m_s", "vy_m_s", "vz_m_s",
-    "ux_m_s", "uy_m_s", "uz_m_s",
+pub const TRAJECTORY_COLUMNS: [&str; 16] = [
+    "t_s", "vehicle", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "vx_m_s", "vy_m_s", "vz_m_s", "ux_m_s", "uy_m_s",
+    "uz_m_s", "thrust_n",
 ];
 
 pub(crate) struct Trajectory {
@@ -25,12 +25,8 @@ fn num(v: f64) -> String {
 impl Trajectory {
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
-        w.write_record(TRAJECTORY_COLUMNS)
-            .map_err(std::io::Error::other)?;
-        Ok(Self {
-            w,
-            row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()),
-        })
+        w.write_record(TRAJECTORY_COLUMNS).map_err(std::io::Error::other)?;
+        Ok(Self { w, row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()) })
     }
 
     pub fn rows(
@@ -41,6 +37,7 @@ impl Trajectory {
         q: &[Quat],
         v: &[Vec3],
         u: &[Vec3],
+        thrust: &[f64],
     ) -> std::io::Result<()> {
         for i in 0..x.len() {
             self.row.clear();
@@ -51,9 +48,8 @@ impl Trajectory {
             self.row.extend([qi.w, qi.i, qi.j, qi.k].map(num));
             self.row.extend(v[i].iter().map(|c| num(*c)));
             self.row.extend(u[i].iter().map(|c| num(*c)));
-            self.w
-                .write_record(&self.row)
-                .map_err(std::io::Error::other)?;
+            self.row.push(num(thrust[i]));
+            self.w.write_record(&self.row).map_err(std::io::Error::other)?;
         }
         Ok(())
     }

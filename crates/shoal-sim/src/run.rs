@@ -7,18 +7,21 @@ use std::time::Instant;
 
 use shoal_core::{Quat, Vec3};
 use shoal_law::{ConsensusLaw, CostTerms, LawError, ObstacleField};
-use shoal_scenario::{Integrator, Scenario};
+use shoal_scenario::{Integrator, PlantKind, Scenario};
 
 use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
-use crate::summary::{
-    self, Certificate, ConsensusSummary, GraphSummary, Summary, Verdict, Violation,
-};
+use crate::summary::{self, Certificate, ConsensusSummary, GraphSummary, RigidSummary, Summary, Verdict, Violation};
+
+mod rigid;
 
 /// A run's output could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// The rigid plant could not be built (a scenario that validated should never cause this).
+    #[error("cannot build the rigid plant: {0}")]
+    Plant(String),
     /// Creating or writing a file of the run directory failed.
     #[error("cannot write {}: {source}", path.display())]
     Output {
@@ -76,6 +79,7 @@ struct Ctx<'s, 'o> {
     max_command: f64,
     fixed_step: Option<f64>,
     max_step_move: f64,
+    rigid: Option<RigidSummary>,
     // scratch
     u: Vec<Vec3>,
     quat: Vec<Quat>,
@@ -89,19 +93,32 @@ fn unpack(y: &[f64], x: &mut [Vec3]) {
 
 impl Ctx<'_, '_> {
     fn io<T>(&self, path: &Path, r: std::io::Result<T>) -> Result<T, SimError> {
-        r.map_err(|source| SimError::Output {
-            path: path.to_path_buf(),
-            source,
-        })
+        r.map_err(|source| SimError::Output { path: path.to_path_buf(), source })
     }
 
     fn sample_time(&self, k: u64) -> f64 {
         k as f64 / self.s.output_rate_hz
     }
 
+    /// Rows of the ideal plant: level attitude, velocity = command, no thrust.
     fn write_rows(&mut self, t: f64, x: &[Vec3], u: &[Vec3]) -> Result<(), SimError> {
+        let (q, zero) = (std::mem::take(&mut self.quat), vec![0.0; x.len()]);
+        let r = self.write_full_rows(t, x, &q, u, u, &zero);
+        self.quat = q;
+        r
+    }
+
+    fn write_full_rows(
+        &mut self,
+        t: f64,
+        x: &[Vec3],
+        q: &[Quat],
+        v: &[Vec3],
+        u: &[Vec3],
+        thrust: &[f64],
+    ) -> Result<(), SimError> {
         if let Some(tr) = self.traj.as_mut() {
-            let r = tr.rows(t, &self.ids, x, &self.quat, u, u);
+            let r = tr.rows(t, &self.ids, x, q, v, u, thrust);
             let path = self.traj_path.clone();
             self.io(&path, r)?;
         }
@@ -138,11 +155,7 @@ impl Ctx<'_, '_> {
             self.next_checkpoint += self.s.duration / CHECKPOINTS;
             self.checkpoint()?;
         }
-        if self
-            .interrupt
-            .as_ref()
-            .is_some_and(|f| f.load(Ordering::Relaxed))
-        {
+        if self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
             self.interrupted = true;
             self.stop_reason = "interrupted by the user (SIGINT) before the end".into();
             return Ok(true);
@@ -169,12 +182,7 @@ impl Ctx<'_, '_> {
     fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
         if let Some(h) = self.fixed_step {
-            let r_min = self
-                .s
-                .obstacles
-                .iter()
-                .map(|o| o.collision_radius)
-                .fold(f64::INFINITY, f64::min);
+            let r_min = self.s.obstacles.iter().map(|o| o.collision_radius).fold(f64::INFINITY, f64::min);
             if self.max_step_move > r_min {
                 w.push(format!(
                     "a single {h} s step moved a vehicle {:.3} m, more than the smallest collision radius ({r_min} m): \
@@ -226,17 +234,16 @@ impl Ctx<'_, '_> {
                 h_nonnegative: !self.h_negative,
             }
         });
-        let time_to_consensus_s = if spread <= s.consensus.tolerance {
-            self.monitor.gathered_since
-        } else {
-            None
-        };
+        let time_to_consensus_s = if spread <= s.consensus.tolerance { self.monitor.gathered_since } else { None };
         Summary {
             shoal_version: env!("CARGO_PKG_VERSION").to_string(),
             scenario: s.name.clone(),
             scenario_file: s.source.display().to_string(),
             plant: s.plant.name().to_string(),
-            integrator: s.integrator.name().to_string(),
+            integrator: match s.plant {
+                PlantKind::Ideal => s.integrator.name().to_string(),
+                PlantKind::Rigid => "rapier-symplectic-euler".to_string(),
+            },
             seed: self.seed,
             verdict,
             stop_reason: self.stop_reason.clone(),
@@ -266,7 +273,8 @@ impl Ctx<'_, '_> {
             max_command_m_s: self.max_command,
             warnings: self.warnings(),
             certificate,
-            saturation_fraction: 0.0,
+            saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
+            rigid: self.rigid.clone(),
         }
     }
 
@@ -283,8 +291,7 @@ impl Ctx<'_, '_> {
         let terms = self.law_at(&x, &new);
         let inside = self.monitor.observe(t, &x, terms.as_ref());
         if inside {
-            self.stop_reason =
-                format!("an obstacle appeared at t = {t} s over a vehicle (see violations)");
+            self.stop_reason = format!("an obstacle appeared at t = {t} s over a vehicle (see violations)");
         }
         (new, !inside)
     }
@@ -293,19 +300,10 @@ impl Ctx<'_, '_> {
     /// (`kind` "point") or at an intermediate RK4 stage (`kind` "stage", a point the vehicle
     /// never occupied but that the scheme needs, so the run cannot go on).
     fn law_violation(&mut self, t: f64, e: LawError, at: &str, kind: &str) {
-        let LawError::InsideCollisionZone {
-            vehicle,
-            obstacle,
-            distance,
-            radius,
-        } = e;
+        let LawError::InsideCollisionZone { vehicle, obstacle, distance, radius } = e;
         let (vid, oid) = (
             self.ids.get(vehicle).cloned().unwrap_or_default(),
-            self.s
-                .obstacles
-                .get(obstacle)
-                .map(|o| o.id.to_string())
-                .unwrap_or_default(),
+            self.s.obstacles.get(obstacle).map(|o| o.id.to_string()).unwrap_or_default(),
         );
         self.monitor.violations.push(Violation {
             t,
@@ -314,9 +312,8 @@ impl Ctx<'_, '_> {
             kind: kind.into(),
             depth_m: radius - distance,
         });
-        self.stop_reason = format!(
-            "{at}: vehicle {vid} inside the collision zone of {oid} at t = {t} s; the law is undefined there"
-        );
+        self.stop_reason =
+            format!("{at}: vehicle {vid} inside the collision zone of {oid} at t = {t} s; the law is undefined there");
     }
 }
 
@@ -357,6 +354,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
             Integrator::Dopri5 { .. } => None,
         },
         max_step_move: 0.0,
+        rigid: None,
         u: vec![Vec3::zeros(); n],
         quat: vec![Quat::identity(); n],
     };
@@ -371,36 +369,38 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     }
     ctx.next_checkpoint = s.duration / CHECKPOINTS;
 
-    // t = 0: V(X0), first observation and first rows.
     let field0 = ObstacleField::active_at(&s.obstacles, 0.0);
-    let x0 = ctx.x.clone();
-    let terms0 = ctx.law_at(&x0, &field0);
-    ctx.v0 = terms0.map(|t| t.v);
-    if let Some(t) = &terms0 {
-        ctx.note_terms(t);
-    }
-    ctx.monitor.observe(0.0, &x0, terms0.as_ref());
-    let u0 = ctx.u.clone();
-    ctx.write_rows(0.0, &x0, &u0)?;
-    ctx.sample_k = 1;
-
-    match s.integrator {
-        Integrator::Dopri5 {
-            rtol,
-            atol,
-            max_step,
-        } => run_dopri(&mut ctx, field0, rtol, atol, max_step)?,
-        Integrator::Euler { step } => run_fixed(&mut ctx, field0, step, false)?,
-        Integrator::Rk4 { step } => run_fixed(&mut ctx, field0, step, true)?,
-    }
-
-    // Final row if the end is not on the sampling grid.
-    if ctx.last_sample_t != ctx.t {
-        let x = ctx.x.clone();
-        let field = ObstacleField::active_at(&s.obstacles, ctx.t);
-        ctx.law_at(&x, &field);
-        let u = ctx.u.clone();
-        ctx.write_rows(ctx.t, &x, &u)?;
+    match s.plant {
+        PlantKind::Ideal => {
+            // t = 0: V(X0), first observation and first rows.
+            let x0 = ctx.x.clone();
+            let terms0 = ctx.law_at(&x0, &field0);
+            ctx.v0 = terms0.map(|t| t.v);
+            if let Some(t) = &terms0 {
+                ctx.note_terms(t);
+            }
+            ctx.monitor.observe(0.0, &x0, terms0.as_ref());
+            let u0 = ctx.u.clone();
+            ctx.write_rows(0.0, &x0, &u0)?;
+            ctx.sample_k = 1;
+            match s.integrator {
+                Integrator::Dopri5 { rtol, atol, max_step } => run_dopri(&mut ctx, field0, rtol, atol, max_step)?,
+                Integrator::Euler { step } => run_fixed(&mut ctx, field0, step, false)?,
+                Integrator::Rk4 { step } => run_fixed(&mut ctx, field0, step, true)?,
+            }
+            // Final row if the end is not on the sampling grid.
+            if ctx.last_sample_t != ctx.t {
+                let x = ctx.x.clone();
+                let field = ObstacleField::active_at(&s.obstacles, ctx.t);
+                ctx.law_at(&x, &field);
+                let u = ctx.u.clone();
+                ctx.write_rows(ctx.t, &x, &u)?;
+            }
+        }
+        PlantKind::Rigid => {
+            ctx.fixed_step = None;
+            rigid::run_rigid(&mut ctx, field0)?;
+        }
     }
     let verdict = if ctx.interrupted {
         Verdict::Interrupted
@@ -426,12 +426,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
 
 /// Appear times strictly inside (0, duration), sorted, deduplicated.
 fn appear_times(s: &Scenario) -> Vec<f64> {
-    let mut v: Vec<f64> = s
-        .obstacles
-        .iter()
-        .map(|o| o.appear_at)
-        .filter(|&t| t > 0.0 && t < s.duration)
-        .collect();
+    let mut v: Vec<f64> = s.obstacles.iter().map(|o| o.appear_at).filter(|&t| t > 0.0 && t < s.duration).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();
     v
@@ -477,11 +472,7 @@ fn run_dopri(
         if let Some(&ta) = appear.peek() {
             t_limit = t_limit.min(ta);
         }
-        let stop_at = if s.consensus.stop {
-            ctx.monitor.gathered_since.map(|g| g + s.consensus.hold)
-        } else {
-            None
-        };
+        let stop_at = if s.consensus.stop { ctx.monitor.gathered_since.map(|g| g + s.consensus.hold) } else { None };
         if let Some(ts) = stop_at {
             t_limit = t_limit.min(ts.max(t));
         }
@@ -536,12 +527,7 @@ fn run_dopri(
             }
             Err(StepError::StepUnderflow { t: tu, last }) => {
                 match last {
-                    Some(e) => ctx.law_violation(
-                        tu,
-                        e,
-                        "dopri5 step underflow at a collision-zone boundary",
-                        "point",
-                    ),
+                    Some(e) => ctx.law_violation(tu, e, "dopri5 step underflow at a collision-zone boundary", "point"),
                     None => ctx.stop_reason = format!("dopri5 step size underflow at t = {tu} s"),
                 }
                 return Ok(());
@@ -552,27 +538,16 @@ fn run_dopri(
         // Look for zone-boundary and consensus crossings at interior points of the step. Only
         // steps that may bring a vehicle near a zone are sampled inside: a vehicle moves at most
         // about h·max|u| in a step, and 2·h·max(|u(t0)|, |u(t1)|) is a generous bound on that.
-        let vmax = |d: &[f64]| {
-            (0..n)
-                .map(|i| Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]).norm())
-                .fold(0.0, f64::max)
-        };
+        let vmax =
+            |d: &[f64]| (0..n).map(|i| Vec3::new(d[3 * i], d[3 * i + 1], d[3 * i + 2]).norm()).fold(0.0, f64::max);
         let reach = 2.0 * (t1 - t0) * vmax(stepper.dy()).max(vmax(stepper.dy_prev()));
         unpack(stepper.y(), &mut xs);
-        let samples = if ctx.monitor.near_any_zone(t1, &ctx.x, &xs, reach) {
-            INTERIOR
-        } else {
-            1
-        };
+        let samples = if ctx.monitor.near_any_zone(t1, &ctx.x, &xs, reach) { INTERIOR } else { 1 };
         let mut end = t1;
         let mut event = false;
         let mut t_lo = t0;
         for k in 1..=samples {
-            let tk = if k == samples {
-                t1
-            } else {
-                t0 + (t1 - t0) * k as f64 / samples as f64
-            };
+            let tk = if k == samples { t1 } else { t0 + (t1 - t0) * k as f64 / samples as f64 };
             stepper.dense(tk, &mut ys);
             unpack(&ys, &mut xs);
             ctx.monitor.boundary_values(tk, &xs, &mut b_cur);
@@ -583,9 +558,7 @@ fn run_dopri(
                 t_lo = tk;
                 continue;
             }
-            let changed: Vec<usize> = (0..b_cur.len())
-                .filter(|&c| sign_changed(b_prev[c], b_cur[c]))
-                .collect();
+            let changed: Vec<usize> = (0..b_cur.len()).filter(|&c| sign_changed(b_prev[c], b_cur[c])).collect();
             if !changed.is_empty() {
                 // Bisect each changed function on [t_lo, tk]; keep the earliest crossing.
                 let mut best = tk;
@@ -660,12 +633,7 @@ fn run_dopri(
     }
 }
 
-fn run_fixed(
-    ctx: &mut Ctx<'_, '_>,
-    mut field: ObstacleField,
-    h: f64,
-    rk4: bool,
-) -> Result<(), SimError> {
+fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool) -> Result<(), SimError> {
     let s = ctx.s;
     let n = s.vehicles.len();
     let steps = (s.duration / h - 1e-9).ceil().max(1.0) as u64;
@@ -683,8 +651,7 @@ fn run_fixed(
         let dt = t_next - t;
         let x = ctx.x.clone();
         let stage = |law: &ConsensusLaw, x: &[Vec3], out: &mut [Vec3]| {
-            law.evaluate(x, &field, Some(out))
-                .map(|t| [t.effort_rate, t.consensus_rate, t.h])
+            law.evaluate(x, &field, Some(out)).map(|t| [t.effort_rate, t.consensus_rate, t.h])
         };
         let r = stage(&ctx.law, &x, &mut k_stage[0]);
         ctx.evaluations += 1;
@@ -713,16 +680,11 @@ fn run_fixed(
                 }
             }
             for i in 0..n {
-                ctx.x[i] = x[i]
-                    + dt / 6.0
-                        * (k_stage[0][i]
-                            + 2.0 * k_stage[1][i]
-                            + 2.0 * k_stage[2][i]
-                            + k_stage[3][i]);
+                ctx.x[i] =
+                    x[i] + dt / 6.0 * (k_stage[0][i] + 2.0 * k_stage[1][i] + 2.0 * k_stage[2][i] + k_stage[3][i]);
             }
             for c in 0..3 {
-                ctx.j[c] +=
-                    dt / 6.0 * (rates[0][c] + 2.0 * rates[1][c] + 2.0 * rates[2][c] + rates[3][c]);
+                ctx.j[c] += dt / 6.0 * (rates[0][c] + 2.0 * rates[1][c] + 2.0 * rates[2][c] + rates[3][c]);
             }
         } else {
             for i in 0..n {
@@ -732,11 +694,7 @@ fn run_fixed(
                 ctx.j[c] += dt * rates[0][c];
             }
         }
-        let moved = x
-            .iter()
-            .zip(&ctx.x)
-            .map(|(a, b)| (b - a).norm())
-            .fold(0.0, f64::max);
+        let moved = x.iter().zip(&ctx.x).map(|(a, b)| (b - a).norm()).fold(0.0, f64::max);
         ctx.max_step_move = ctx.max_step_move.max(moved);
         ctx.t = t_next;
         ctx.steps += 1;
@@ -775,10 +733,8 @@ fn run_fixed(
             let u = ctx.u.clone();
             ctx.write_rows(t_next, &xn, &u)?;
         }
-        if let Some(g) = ctx
-            .monitor
-            .gathered_since
-            .filter(|g| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9 * h)
+        if let Some(g) =
+            ctx.monitor.gathered_since.filter(|g| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9 * h)
         {
             ctx.stop_reason = format!(
                 "consensus: spread stayed under {} m for {} s (from t = {g} s)",

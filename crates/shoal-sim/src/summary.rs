@@ -198,8 +198,10 @@ pub struct Summary {
     /// The optimality certificate (null if the law could not be evaluated at the start).
     pub certificate: Option<Certificate>,
     /// Fraction of vehicle-steps with a saturated actuator (0 on the ideal plant: nothing
-    /// saturates).
+    /// saturates). On the rigid plant: thruster-level, as `rigid.thruster_saturation_fraction`.
     pub saturation_fraction: f64,
+    /// Rigid-plant figures (null on the ideal plant).
+    pub rigid: Option<RigidSummary>,
 }
 
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees
@@ -214,4 +216,48 @@ pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
         f.sync_all()?;
     }
     std::fs::rename(&tmp, path)
+}
+
+/// One vehicle's top speed.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleSpeed {
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Largest speed over ground, m/s.
+    pub max_speed_m_s: f64,
+}
+
+/// A contact rapier reported between two hulls.
+#[derive(Debug, Clone, Serialize)]
+pub struct ContactRecord {
+    /// Simulated time, s.
+    pub t: f64,
+    /// One vehicle.
+    pub a: String,
+    /// The other vehicle, or the obstacle.
+    pub b: String,
+    /// "vehicle-vehicle" or "vehicle-obstacle".
+    pub kind: String,
+}
+
+/// Figures only the rigid plant has.
+#[derive(Debug, Clone, Serialize)]
+pub struct RigidSummary {
+    /// Physics rate, Hz.
+    pub physics_rate_hz: f64,
+    /// Control (law) rate, Hz.
+    pub control_rate_hz: f64,
+    /// The speed limit applied to the law's command, m/s (null: none).
+    pub speed_limit_m_s: Option<f64>,
+    /// Fraction of vehicle control ticks whose command the speed limit clipped (law level).
+    pub law_saturation_fraction: f64,
+    /// Fraction of vehicle physics steps whose allocation hit a thruster limit (thruster level).
+    pub thruster_saturation_fraction: f64,
+    /// Thruster energy by ideal actuator-disc theory, J (a lower bound on shaft energy; null
+    /// when a model gives no disc diameter).
+    pub thruster_energy_j: Option<f64>,
+    /// Per vehicle, the largest speed over ground.
+    pub max_speed: Vec<VehicleSpeed>,
+    /// Hull contacts rapier reported (each is also a violation).
+    pub contacts: Vec<ContactRecord>,
 }

@@ -1,0 +1,173 @@
+//! The multi-rate loop of the rigid plant (DESIGN.md §3): the law at the control rate from the
+//! vehicles' states, the command shaped and held; the autopilot, thrusters, hydrodynamics and one
+//! rapier step at the physics rate; the monitor every physics step.
+
+use shoal_core::{Quat, Vec3};
+use shoal_law::ObstacleField;
+use shoal_plant::{Contact, Environment, RigidPlant, VehicleSetup};
+
+use super::{Ctx, SimError};
+use crate::summary::{ContactRecord, RigidSummary, VehicleSpeed, Violation};
+
+/// Clips `u` to `limit` keeping its direction; returns whether it was clipped.
+fn shape(u: &mut Vec3, limit: Option<f64>) -> bool {
+    match limit {
+        Some(l) if u.norm() > l => {
+            *u *= l / u.norm();
+            true
+        }
+        _ => false,
+    }
+}
+
+pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Result<(), SimError> {
+    let s = ctx.s;
+    let cfg = s.rigid;
+    let n = s.vehicles.len();
+    let dt = 1.0 / cfg.physics_rate_hz;
+    let per_tick = cfg.steps_per_tick().max(1);
+    let setups: Vec<VehicleSetup> = s
+        .vehicles
+        .iter()
+        .map(|v| VehicleSetup {
+            hull: v.model.hull,
+            model: v.model.rigid.clone(),
+            anchored: v.model.anchored,
+            position: v.position,
+            attitude: Quat::from_euler_angles(0.0, 0.0, v.heading),
+            yaw_mode: cfg.yaw,
+        })
+        .collect();
+    let env = Environment {
+        water_density: s.environment.water_density,
+        gravity: s.environment.gravity,
+        current: s.environment.current,
+    };
+    let mut plant = RigidPlant::new(&setups, &s.obstacles, env, dt).map_err(|e| SimError::Plant(e.to_string()))?;
+    let driven: Vec<bool> = s.vehicles.iter().map(|v| !v.model.anchored && v.model.rigid.is_some()).collect();
+    let n_driven = driven.iter().filter(|d| **d).count() as u64;
+    let steps = (s.duration / dt - 1e-9).ceil().max(1.0) as u64;
+    let mut appear: Vec<(f64, usize)> =
+        s.obstacles.iter().enumerate().filter(|(_, o)| o.appear_at > 0.0).map(|(j, o)| (o.appear_at, j)).collect();
+    appear.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut next_appear = 0;
+
+    let mut summary = RigidSummary {
+        physics_rate_hz: cfg.physics_rate_hz,
+        control_rate_hz: cfg.control_rate_hz,
+        speed_limit_m_s: cfg.speed_limit,
+        law_saturation_fraction: 0.0,
+        thruster_saturation_fraction: 0.0,
+        thruster_energy_j: Some(0.0),
+        max_speed: s.vehicles.iter().map(|v| VehicleSpeed { vehicle: v.id.to_string(), max_speed_m_s: 0.0 }).collect(),
+        contacts: Vec::new(),
+    };
+    let (mut ticks, mut clipped, mut saturated_steps) = (0u64, 0u64, 0u64);
+    let mut commands = vec![Vec3::zeros(); n];
+    let mut u = vec![Vec3::zeros(); n];
+    let mut x = vec![Vec3::zeros(); n];
+    let mut q = vec![Quat::identity(); n];
+    let mut v = vec![Vec3::zeros(); n];
+    let mut thrust = vec![0.0; n];
+    let read = |plant: &RigidPlant, x: &mut [Vec3], q: &mut [Quat], v: &mut [Vec3], thrust: &mut [f64]| {
+        for i in 0..x.len() {
+            let st = plant.state(i);
+            (x[i], q[i], v[i]) = (st.position, st.attitude, st.velocity);
+            thrust[i] = plant.thrust(i).iter().map(|f| f.abs()).sum();
+        }
+    };
+    read(&plant, &mut x, &mut q, &mut v, &mut thrust);
+    ctx.monitor.observe(0.0, &x, None);
+
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if k % per_tick == 0 {
+            // Control tick: every vehicle runs the law from the fleet's current states.
+            if let Err(e) = ctx.law.fleet_command(&x, &field, &mut u) {
+                ctx.law_violation(t, e, "rigid control tick", "point");
+                break;
+            }
+            for i in 0..n {
+                if !driven[i] {
+                    commands[i] = Vec3::zeros();
+                    continue;
+                }
+                ctx.max_command = ctx.max_command.max(u[i].norm());
+                let mut c = u[i];
+                ticks += 1;
+                if shape(&mut c, cfg.speed_limit) {
+                    clipped += 1;
+                }
+                commands[i] = c;
+            }
+            if k == 0 {
+                ctx.write_full_rows(0.0, &x, &q, &v, &commands, &thrust)?;
+                ctx.sample_k = 1;
+            }
+        }
+        let stats = plant.step(&commands);
+        ctx.steps += 1;
+        saturated_steps += stats.saturated as u64;
+        summary.thruster_energy_j = summary.thruster_energy_j.zip(stats.energy).map(|(a, b)| a + b);
+        let t_next = ((k + 1) as f64 * dt).min(s.duration);
+        for &(c, depth) in &stats.contacts {
+            let (a, b, kind) = match c {
+                Contact::Vehicles(a, b) => (ctx.ids[a].clone(), ctx.ids[b].clone(), "vehicle-vehicle"),
+                Contact::Obstacle { vehicle, obstacle } => {
+                    (ctx.ids[vehicle].clone(), s.obstacles[obstacle].id.to_string(), "vehicle-obstacle")
+                }
+            };
+            ctx.monitor.violations.push(Violation {
+                t: t_next,
+                vehicle: a.clone(),
+                obstacle: b.clone(),
+                kind: if kind == "vehicle-vehicle" { "contact".into() } else { "hull".into() },
+                depth_m: depth,
+            });
+            summary.contacts.push(ContactRecord { t: t_next, a, b, kind: kind.into() });
+        }
+        while next_appear < appear.len() && appear[next_appear].0 <= t_next {
+            plant.show_obstacle(appear[next_appear].1);
+            next_appear += 1;
+            field = ObstacleField::active_at(&s.obstacles, t_next);
+        }
+        read(&plant, &mut x, &mut q, &mut v, &mut thrust);
+        for (i, vi) in v.iter().enumerate() {
+            let m = &mut summary.max_speed[i].max_speed_m_s;
+            *m = m.max(vi.norm());
+        }
+        ctx.t = t_next;
+        ctx.x.copy_from_slice(&x);
+        ctx.monitor.observe(t_next, &x, None);
+        if t_next >= ctx.sample_time(ctx.sample_k) - 1e-9 * dt {
+            while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * dt {
+                ctx.sample_k += 1;
+            }
+            ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
+        }
+        if let Some(g) =
+            ctx.monitor.gathered_since.filter(|g| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9)
+        {
+            ctx.stop_reason = format!(
+                "consensus: spread stayed under {} m for {} s (from t = {g} s)",
+                s.consensus.tolerance, s.consensus.hold
+            );
+            break;
+        }
+        summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
+        summary.thruster_saturation_fraction = saturated_steps as f64 / (ctx.steps * n_driven).max(1) as f64;
+        if ctx.t >= ctx.next_checkpoint {
+            ctx.rigid = Some(summary.clone());
+        }
+        if ctx.tick()? {
+            break;
+        }
+    }
+    summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
+    summary.thruster_saturation_fraction = saturated_steps as f64 / (ctx.steps * n_driven).max(1) as f64;
+    ctx.rigid = Some(summary);
+    if ctx.last_sample_t != ctx.t {
+        ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust)?;
+    }
+    Ok(())
+}

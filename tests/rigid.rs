@@ -1,0 +1,143 @@
+//! The rigid plant through the simulation loop: the flagship, command shaping, the multi-rate
+//! loop, an anchored station, and the shipped model's autopilot promise.
+
+use shoal::core::{Quat, Vec3, YawMode};
+use shoal::plant::{Environment, RigidPlant, VehicleSetup};
+use shoal::{RunOptions, Scenario};
+
+use crate::paper::{root, scenario, temp_dir};
+
+fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
+    let path = root().join("scenarios").join(name);
+    let text = std::fs::read_to_string(&path).expect("read");
+    Scenario::from_toml_str(&edit(text), &path).expect("edited scenario validates")
+}
+
+#[test]
+fn flagship_gathers_without_vehicle_contacts_deterministically() {
+    let s = scenario("fleet-5-bluerov2.toml");
+    let (d1, d2) = (temp_dir("flagship-1"), temp_dir("flagship-2"));
+    let r = shoal::run(&s, RunOptions { out_dir: Some(d1.clone()), ..Default::default() }).expect("run");
+    assert!(r.consensus.spread_m <= s.consensus.tolerance, "spread {}", r.consensus.spread_m);
+    assert!(r.stop_reason.starts_with("consensus"), "{}", r.stop_reason);
+    let rigid = r.rigid.as_ref().expect("rigid figures");
+    assert!(rigid.contacts.iter().all(|c| c.kind != "vehicle-vehicle"), "{:?}", rigid.contacts);
+    assert!(r.violations.iter().all(|v| v.kind != "contact"));
+    // Reference points never enter a collision zone (the law's guarantee survives the plant)…
+    assert!(r.obstacles.iter().all(|o| o.penetrations == 0));
+    // …and the speed limit is what bounds the speed.
+    let limit = s.rigid.speed_limit.expect("limit");
+    assert!(rigid.max_speed.iter().all(|v| v.max_speed_m_s <= limit * 1.05), "{:?}", rigid.max_speed);
+    assert!(rigid.law_saturation_fraction > 0.1);
+    shoal::run(&s, RunOptions { out_dir: Some(d2.clone()), ..Default::default() }).expect("run");
+    let a = std::fs::read(d1.join("trajectory.csv")).expect("a");
+    let b = std::fs::read(d2.join("trajectory.csv")).expect("b");
+    assert!(a.len() > 10_000 && a == b, "two runs of the flagship differ");
+}
+
+#[test]
+fn without_a_speed_limit_the_thrusters_saturate_instead() {
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replace("speed-limit-m-s = 0.6\n", "").replace("duration-s = 240.0", "duration-s = 20.0")
+    });
+    let r = shoal::run(&s, RunOptions::default()).expect("run");
+    let rigid = r.rigid.expect("rigid");
+    assert_eq!(rigid.speed_limit_m_s, None);
+    assert_eq!(rigid.law_saturation_fraction, 0.0);
+    assert!(rigid.thruster_saturation_fraction > 0.3, "{}", rigid.thruster_saturation_fraction);
+    assert_eq!(r.saturation_fraction, rigid.thruster_saturation_fraction);
+    assert!(r.max_command_m_s > 15.0, "the law asks for ~18 m/s at first: {}", r.max_command_m_s);
+    assert!(rigid.max_speed.iter().all(|v| v.max_speed_m_s < 1.2), "{:?}", rigid.max_speed);
+}
+
+#[test]
+fn commands_are_held_between_control_ticks() {
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replace("[output]\nrate-hz = 10.0\n", "[output]\nrate-hz = 200.0\n")
+            .replace("duration-s = 240.0", "duration-s = 2.0")
+    });
+    assert_eq!((s.output_rate_hz, s.rigid.control_rate_hz), (200.0, 10.0));
+    let dir = temp_dir("held");
+    shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let mut rdr = csv::Reader::from_path(dir.join("trajectory.csv")).expect("csv");
+    let mut changes = std::collections::BTreeSet::new();
+    let mut last: std::collections::HashMap<String, [String; 3]> = Default::default();
+    for r in rdr.records() {
+        let r = r.expect("row");
+        let u = [r[12].to_string(), r[13].to_string(), r[14].to_string()];
+        if last.insert(r[1].to_string(), u.clone()).is_some_and(|prev| prev != u) {
+            changes.insert(r[0].to_string());
+        }
+    }
+    // 10 Hz control: the command changes only at t = 0.1, 0.2, … (rows are written after the
+    // step that ends there, whose command was set at its start: t = k·0.1 + 0.005).
+    assert!(changes.len() >= 15, "{changes:?}");
+    for t in &changes {
+        let t: f64 = t.parse().expect("t");
+        let phase = ((t - 0.005) / 0.1).round() * 0.1 + 0.005 - t;
+        assert!(phase.abs() < 1e-9, "command changed at t = {t}");
+    }
+}
+
+#[test]
+fn an_anchored_station_never_moves_and_still_gathers_the_fleet() {
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replacen("model = \"../models/bluerov2-heavy.toml\"", "model = \"../models/station.toml\"", 1)
+            .replace("duration-s = 240.0", "duration-s = 30.0")
+    });
+    assert!(s.vehicles[0].model.anchored);
+    let dir = temp_dir("station");
+    shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let start = s.vehicles[0].position;
+    let mut rows = 0;
+    for line in text.lines().filter(|l| l.contains(",auv1,")) {
+        let p: Vec<f64> = line.split(',').skip(2).take(3).map(|v| v.parse().expect("number")).collect();
+        assert_eq!(Vec3::new(p[0], p[1], p[2]), start, "{line}");
+        rows += 1;
+    }
+    assert!(rows > 200);
+    // The others head toward it: auv2 starts 40 m away and closes in.
+    let first = text.lines().find(|l| l.contains(",auv2,")).expect("row");
+    let last = text.lines().rev().find(|l| l.contains(",auv2,")).expect("row");
+    let d = |l: &str| {
+        let p: Vec<f64> = l.split(',').skip(2).take(3).map(|v| v.parse().expect("number")).collect();
+        (Vec3::new(p[0], p[1], p[2]) - start).norm()
+    };
+    assert!(d(last) < d(first) - 10.0, "{} → {}", d(first), d(last));
+}
+
+#[test]
+fn the_shipped_bluerov2_keeps_its_autopilot_promise() {
+    let m = shoal::scenario::load_model(&root().join("models/bluerov2-heavy.toml")).expect("model");
+    let rigid = m.rigid.clone().expect("rigid body");
+    let promise = rigid.autopilot.clone();
+    let setup = VehicleSetup {
+        hull: m.hull,
+        model: Some(rigid),
+        anchored: false,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
+        yaw_mode: YawMode::Hold,
+    };
+    let dt = 1.0 / 200.0;
+    for cmd in
+        [Vec3::new(0.4, 0.0, 0.0), Vec3::new(0.0, -0.3, 0.0), Vec3::new(0.0, 0.0, 0.25), Vec3::new(0.3, 0.3, -0.1)]
+    {
+        let mut plant = RigidPlant::new(std::slice::from_ref(&setup), &[], Environment::default(), dt).expect("plant");
+        let mut peak: f64 = 0.0;
+        let mut last_outside = 0.0;
+        for k in 1..=2000 {
+            plant.step(&[cmd]);
+            let v = plant.state(0).velocity;
+            let along = v.dot(&cmd) / cmd.norm();
+            peak = peak.max(along);
+            if (v - cmd).norm() > 0.02 * cmd.norm() {
+                last_outside = k as f64 * dt;
+            }
+        }
+        assert!(last_outside <= promise.promised_settling_s, "{cmd:?}: settles at {last_outside} s");
+        let overshoot = (peak - cmd.norm()) / cmd.norm();
+        assert!(overshoot <= promise.promised_overshoot, "{cmd:?}: overshoot {overshoot}");
+    }
+}
