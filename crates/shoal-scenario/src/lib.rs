@@ -5,6 +5,7 @@
 //! ```
 //! let text = r#"
 //! name = "two"
+//! plant = "ideal"
 //! duration-s = 10.0
 //! law = { w-p = 0.8, w-c = 4.0 }
 //! graph = { topology = "line" }
