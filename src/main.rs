@@ -80,6 +80,17 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Run a scenario on both plants from the same initial state and compare (compare.json).
+    Compare {
+        /// Scenario file (default: the built-in flagship).
+        scenario: Option<PathBuf>,
+        /// Run directory (default: runs/<scenario name>-compare): ideal/, rigid/, compare.json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seed of the random streams (overrides the scenario).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Check scenario files without running them (exit 0 valid, 2 invalid).
     Validate {
         /// Scenario files.
@@ -110,6 +121,7 @@ fn main() -> ExitCode {
         Command::Run { scenario, plant, out, seed, quiet } => cmd_run(scenario, plant, out, seed, quiet, interrupt),
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
+        Command::Compare { scenario, out, seed } => cmd_compare(scenario, out, seed),
         Command::Schema { model } => {
             print!(
                 "{}",
@@ -376,6 +388,49 @@ fn junit_xml(rows: &[CheckRow]) -> String {
     }
     x += "</testsuite>\n</testsuites>\n";
     x
+}
+
+fn cmd_compare(scenario: Option<PathBuf>, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::Result<u8> {
+    let s = match load(scenario.as_deref()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-compare", s.name)));
+    let c = match shoal::sim::compare(&s, &out, seed) {
+        Ok(c) => c,
+        Err(shoal::sim::CompareError::Scenario(e)) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let opt = |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |v| format!("{v:.3} {unit}"));
+    println!("scenario            {}  ({} common samples)", c.scenario, c.samples);
+    println!(
+        "deviation rigid−ideal: max {:.3} m ({} at t = {:.1} s), RMS {:.3} m; consensus point shift {:.3} m",
+        c.max_deviation_m, c.max_deviation_at.0, c.max_deviation_at.1, c.rms_deviation_m, c.consensus_shift_m
+    );
+    println!("{:<22} {:>14} {:>14}", "", "ideal", "rigid");
+    let row = |name: &str, a: String, b: String| println!("{name:<22} {a:>14} {b:>14}");
+    row("verdict", c.ideal.verdict.clone(), c.rigid.verdict.clone());
+    let p = |f: &shoal::sim::PlantFigures| {
+        format!("({:.2}, {:.2}, {:.2})", f.consensus_point[0], f.consensus_point[1], f.consensus_point[2])
+    };
+    row("consensus point (m)", p(&c.ideal), p(&c.rigid));
+    row("time to consensus", opt(c.ideal.time_to_consensus_s, "s"), opt(c.rigid.time_to_consensus_s, "s"));
+    row("min point clearance", opt(c.ideal.min_point_clearance_m, "m"), opt(c.rigid.min_point_clearance_m, "m"));
+    row("min hull clearance", opt(c.ideal.min_hull_clearance_m, "m"), opt(c.rigid.min_hull_clearance_m, "m"));
+    row(
+        "saturation",
+        format!("{:.2} %", 100.0 * c.ideal.saturation_fraction),
+        format!("{:.2} %", 100.0 * c.rigid.saturation_fraction),
+    );
+    row("thruster energy", opt(c.ideal.thruster_energy_j, "J"), opt(c.rigid.thruster_energy_j, "J"));
+    println!("written             {}", out.join("compare.json").display());
+    Ok(EXIT_PASS)
 }
 
 fn cmd_validate(paths: &[PathBuf]) -> u8 {

@@ -127,3 +127,29 @@ fn validate_reports_file_key_and_reason_and_exits_2() {
     assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/scenario.toml"));
 }
+
+#[test]
+fn compare_runs_both_plants_and_reports_the_deviation() {
+    let dir = temp_dir("cli-compare");
+    let out = shoal()
+        .arg("compare")
+        .arg(root().join("scenarios/fleet-5-bluerov2.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).expect("compare.json")).expect("json");
+    assert_eq!(c["ideal"]["plant"], "ideal");
+    assert_eq!(c["rigid"]["plant"], "rigid");
+    let (max, rms) = (c["max_deviation_m"].as_f64().expect("max"), c["rms_deviation_m"].as_f64().expect("rms"));
+    // The speed-limited BlueROV2s lag far behind the 18 m/s the ideal vehicles fly at first.
+    assert!(max > 5.0 && rms > 1.0 && rms <= max, "max {max}, rms {rms}");
+    assert!(c["samples"].as_u64().expect("samples") > 100);
+    assert!(c["rigid"]["thruster_energy_j"].as_f64().expect("energy") > 0.0);
+    assert!(c["ideal"]["thruster_energy_j"].is_null());
+    assert!(dir.join("ideal/summary.json").exists() && dir.join("rigid/trajectory.csv").exists());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("consensus point shift") && table.contains("time to consensus"), "{table}");
+}

@@ -14,12 +14,14 @@
 //! ```
 #![warn(missing_docs)]
 
+mod compare;
 pub mod dopri;
 mod monitor;
 mod record;
 mod run;
 pub mod summary;
 
+pub use compare::{CompareError, Comparison, PlantFigures, compare};
 pub use record::TRAJECTORY_COLUMNS;
 pub use run::{RunOptions, SimError, run};
 pub use summary::{Summary, Verdict};
