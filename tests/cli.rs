@@ -14,9 +14,8 @@ fn committed_schema_matches_what_shoal_schema_prints() {
         let out = shoal().args(&args).output().expect("run shoal");
         assert!(out.status.success());
         let committed = std::fs::read_to_string(root().join("schema").join(file)).expect("schema file");
-        assert_eq!(
-            String::from_utf8_lossy(&out.stdout),
-            committed,
+        assert!(
+            String::from_utf8_lossy(&out.stdout) == committed,
             "schema/{file} is stale: regenerate with `cargo run -- {}`",
             args.join(" ")
         );

@@ -113,7 +113,7 @@ fn the_shipped_bluerov2_keeps_its_autopilot_promise() {
     let rigid = m.rigid.clone().expect("rigid body");
     let promise = rigid.autopilot.clone();
     let setup = VehicleSetup {
-        hull: m.hull,
+        hull: m.hull.clone(),
         model: Some(rigid),
         anchored: false,
         position: Vec3::zeros(),
@@ -140,4 +140,39 @@ fn the_shipped_bluerov2_keeps_its_autopilot_promise() {
         let overshoot = (peak - cmd.norm()) / cmd.norm();
         assert!(overshoot <= promise.promised_overshoot, "{cmd:?}: overshoot {overshoot}");
     }
+}
+
+#[test]
+fn a_convex_hull_mesh_from_models_becomes_the_collider() {
+    let dir = temp_dir("mesh-model");
+    let text = std::fs::read_to_string(root().join("models/bluerov2-heavy.toml")).expect("model");
+    let start = text.find("[hull]").expect("hull table");
+    let end = text[start..].find("[rigid-body]").expect("next table") + start;
+    let mesh = root().join("models/meshes/bluerov2-heavy-hull.obj");
+    let edited =
+        format!("{}[hull]\nshape = \"convex-hull\"\nmesh = \"{}\"\n\n{}", &text[..start], mesh.display(), &text[end..]);
+    std::fs::write(dir.join("mesh.toml"), edited).expect("write");
+    let m = shoal::scenario::load_model(&dir.join("mesh.toml")).expect("mesh model loads");
+    let shoal::core::HullShape::ConvexHull { points } = &m.hull else { panic!("{:?}", m.hull) };
+    assert_eq!(points.len(), 16);
+    // Chamfered corners: the bounding radius is below the box's 0.389 m.
+    let r = m.hull.bounding_radius();
+    assert!(r > 0.3 && r < 0.389, "{r}");
+    let setup = VehicleSetup {
+        hull: m.hull.clone(),
+        model: m.rigid.clone(),
+        anchored: false,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
+        yaw_mode: YawMode::Hold,
+    };
+    // Two such vehicles driven into each other touch: the mesh collider is live.
+    let mut other = setup.clone();
+    other.position = Vec3::new(1.0, 0.0, 0.0);
+    let mut plant = RigidPlant::new(&[setup, other], &[], Environment::default(), 0.005).expect("plant");
+    let mut contacts = 0;
+    for _ in 0..1000 {
+        contacts += plant.step(&[Vec3::new(0.4, 0.0, 0.0), Vec3::new(-0.4, 0.0, 0.0)]).contacts.len();
+    }
+    assert!(contacts >= 1, "no contact between two hulls driven together");
 }

@@ -114,8 +114,7 @@ impl Obstacle {
 }
 
 /// A vehicle's hull, in its body frame (x forward), centred on its reference point.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "shape", rename_all = "kebab-case")]
+#[derive(Debug, Clone, PartialEq)]
 pub enum HullShape {
     /// A point: the paper's vehicle.
     Point,
@@ -136,6 +135,11 @@ pub enum HullShape {
         /// Half extents, m.
         half_extents: [f64; 3],
     },
+    /// The convex hull of a point set (a mesh's vertices), body frame, m.
+    ConvexHull {
+        /// The points (at least four, not coplanar).
+        points: std::sync::Arc<[[f64; 3]]>,
+    },
 }
 
 impl HullShape {
@@ -146,6 +150,9 @@ impl HullShape {
             HullShape::Sphere { radius } => radius,
             HullShape::Capsule { radius, length } => radius + 0.5 * length,
             HullShape::Cuboid { half_extents: [a, b, c] } => (a * a + b * b + c * c).sqrt(),
+            HullShape::ConvexHull { ref points } => {
+                points.iter().map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()).fold(0.0, f64::max)
+            }
         }
     }
 }

@@ -129,6 +129,10 @@ fn collider_for(hull: &HullShape) -> Option<ColliderBuilder> {
         HullShape::Sphere { radius } => ColliderBuilder::ball(radius),
         HullShape::Capsule { radius, length } => ColliderBuilder::capsule_x(0.5 * length, radius),
         HullShape::Cuboid { half_extents: [a, b, c] } => ColliderBuilder::cuboid(a, b, c),
+        HullShape::ConvexHull { ref points } => {
+            let pts: Vec<DVec3> = points.iter().map(|p| DVec3::new(p[0], p[1], p[2])).collect();
+            return ColliderBuilder::convex_hull(&pts);
+        }
     })
 }
 
@@ -194,6 +198,9 @@ impl RigidPlant {
                 (body, Some(driven))
             };
             let handle = plant.bodies.insert(body);
+            if matches!(v.hull, HullShape::ConvexHull { .. }) && collider_for(&v.hull).is_none() {
+                return Err(PlantError::BadHull(i));
+            }
             if let Some(cb) = collider_for(&v.hull) {
                 let co = cb
                     .density(0.0)

@@ -353,4 +353,10 @@ pub enum RawHull {
         /// Half extents along body x, y, z, m.
         half_extents_m: [f64; 3],
     },
+    /// The convex hull of a mesh's vertices (a Wavefront OBJ file; its `v x y z` lines are
+    /// read, in metres, body frame x forward, y left, z up, origin at the CG).
+    ConvexHull {
+        /// The OBJ file, relative to the model file.
+        mesh: String,
+    },
 }

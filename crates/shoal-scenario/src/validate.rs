@@ -100,6 +100,47 @@ impl Checker<'_> {
     }
 }
 
+/// The vertices of a Wavefront OBJ file (`v x y z` lines; everything else is ignored).
+fn read_obj_vertices(path: &Path) -> Result<Vec<[f64; 3]>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read the mesh: {e}"))?;
+    let mut points = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let mut it = line.split_whitespace();
+        if it.next() != Some("v") {
+            continue;
+        }
+        let coords: Vec<f64> = it
+            .take(3)
+            .map(|v| v.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("line {}: {e}", n + 1))?;
+        match coords[..] {
+            [x, y, z] if x.is_finite() && y.is_finite() && z.is_finite() => points.push([x, y, z]),
+            _ => return Err(format!("line {}: a vertex needs three finite coordinates", n + 1)),
+        }
+    }
+    Ok(points)
+}
+
+/// Whether the points span three dimensions (so that their convex hull has a volume).
+fn spans_3d(points: &[[f64; 3]]) -> Result<(), String> {
+    let v: Vec<Vec3> = points.iter().map(|p| Vec3::from(*p)).collect();
+    let far = |from: &dyn Fn(&Vec3) -> f64| v.iter().copied().max_by(|a, b| from(a).total_cmp(&from(b)));
+    let (Some(a), true) = (v.first().copied(), v.len() >= 4) else {
+        return Err(format!("a convex hull needs at least 4 vertices, found {}", v.len()));
+    };
+    let b = far(&|p| (p - a).norm()).unwrap_or(a);
+    let ab = (b - a).normalize();
+    let c = far(&|p| ((p - a) - ab * ab.dot(&(p - a))).norm()).unwrap_or(a);
+    let n = ab.cross(&(c - a));
+    let d = far(&|p| (p - a).dot(&n).abs()).unwrap_or(a);
+    let scale = (b - a).norm().max(1e-12);
+    if (b - a).norm() < 1e-9 || n.norm() < 1e-9 * scale || (d - a).dot(&n).abs() < 1e-9 * scale * n.norm() {
+        return Err("the vertices are coplanar: their convex hull has no volume".into());
+    }
+    Ok(())
+}
+
 /// Reads and validates a vehicle model file.
 pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     let text = std::fs::read_to_string(path)
@@ -109,7 +150,7 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     if raw.name.trim().is_empty() {
         c.fail("name", "must not be empty");
     }
-    let hull = match raw.hull {
+    let hull = match raw.hull.clone() {
         RawHull::Point {} => HullShape::Point,
         RawHull::Sphere { radius_m } => HullShape::Sphere { radius: c.positive("hull.radius-m", radius_m, None) },
         RawHull::Capsule { radius_m, length_m } => {
@@ -124,6 +165,21 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
                 c.positive(&format!("hull.half-extents-m[{k}]"), *v, None);
             }
             HullShape::Cuboid { half_extents: half_extents_m }
+        }
+        RawHull::ConvexHull { mesh } => {
+            let file = path.parent().map(Path::to_path_buf).unwrap_or_default().join(&mesh);
+            match read_obj_vertices(&file) {
+                Ok(points) => {
+                    if let Err(why) = spans_3d(&points) {
+                        c.fail("hull.mesh", format!("{}: {why}", file.display()));
+                    }
+                    HullShape::ConvexHull { points: points.into() }
+                }
+                Err(why) => {
+                    c.fail("hull.mesh", format!("{}: {why}", file.display()));
+                    HullShape::Point
+                }
+            }
         }
     };
     let rigid = rigid_model(&mut c, &raw);

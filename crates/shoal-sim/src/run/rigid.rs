@@ -30,7 +30,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         .vehicles
         .iter()
         .map(|v| VehicleSetup {
-            hull: v.model.hull,
+            hull: v.model.hull.clone(),
             model: v.model.rigid.clone(),
             anchored: v.model.anchored,
             position: v.position,
