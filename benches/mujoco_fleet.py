@@ -10,9 +10,10 @@ Options: `--n N` (one fleet size; default: all of 5, 100, 1000, 10000) and `--st
 physics steps; default 2000 for N <= 100, 400 for N = 1000, 100 for N = 10000; a warm-up of
 S/10 steps, at least 10, runs first).  Prints one JSON line per N on stdout:
 {"n", "steps", "us_per_step", "vehicle_steps_per_s", "mj_step_fraction", "numpy_fraction",
-"mj_step_us_per_step", "numpy_us_per_step", "mujoco", "numpy", "python"}.  Set
-OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE are reported too (nothing here calls BLAS, but they are
-recorded so runs can be compared).
+"mj_step_us_per_step", "numpy_us_per_step", "mujoco", "numpy", "python", "OPENBLAS_CORETYPE",
+"OPENBLAS_L2_SIZE"} (the last two: those environment variables, null when unset; nothing here
+calls BLAS, but they are recorded so runs can be compared).  The NumPy part includes the
+consensus ticks.
 
 The job, per physics step (200 Hz, dt = 0.005 s), for N BlueROV2-Heavy-like vehicles:
 
@@ -20,11 +21,19 @@ The job, per physics step (200 Hz, dt = 0.005 s), for N BlueROV2-Heavy-like vehi
   (0.2285, 0.2875, 0.127) m, mass 13.5 kg, diagonal inertia (0.26, 0.23, 0.37) kg m^2, CoM at
   the body origin.  MuJoCo's gravity is off (weight and buoyancy are applied below) and contacts
   are disabled (flag contact="disable", contype = conaffinity = 0): shoal's fleet benchmark has
-  no contacts either.  Vehicles start level, heading 0, at rest on a cubic grid 10 m apart,
-  numbered row-major.  Integrator: MuJoCo's default semi-implicit Euler, one mj_step per
-  physics step (shoal: rapier, one substep of symplectic Euler).
+  no contacts either.  The other stages this job does not use are switched off too (constraint,
+  spring, damper, actuation, sensor, eulerdamp: ~15 % off mj_step at 10^3-10^4 bodies, the same
+  trajectory to the bit), so MuJoCo does only what the job needs.  Vehicles start level,
+  heading 0, at rest on a cubic grid 10 m apart, numbered row-major (so the ring's first
+  command is zero for a vehicle inside a grid row; no cost here depends on the values).
+  Integrator: MuJoCo's default semi-implicit Euler, one mj_step per physics step (shoal:
+  rapier, one substep of symplectic Euler).
 * Every physics step, vectorised over all vehicles with NumPy, a body-frame wrench is formed
-  and written to data.xfrc_applied (world-frame force and torque at the CoM):
+  and written to data.xfrc_applied (world-frame force and torque at the CoM).  The NumPy code
+  works on (3, N) / (6, N) structure-of-arrays buffers (broadcasting a (N, 6) array against a
+  (6,) row runs ~3x slower at N = 10^4 than the same work along rows of length N), so MuJoCo's
+  (N, 7) qpos and (N, 6) qvel are transposed on the way in and the wrench on the way out; that
+  copying is counted in the NumPy time.
     - PD velocity autopilot (shoal's autopilot.rs, gains velocity_p = 2, attitude_p = 16,
       attitude_d = 8): desired body accel a = 2 (v_cmd_body - v_body);
       tau_lin = (m + m_A) a + D_lin(v_cmd_body) - g_lin;
@@ -102,6 +111,8 @@ BUOYANCY = RHO * G * VOLUME
 M_RB = np.array([MASS, MASS, MASS, *INERTIA])
 M_EFF = M_RB + ADDED  # rigid-body plus added mass, per axis
 SCALE = M_RB / M_EFF  # what MuJoCo must be given, per unit of Fossen force
+# As (6, 1) columns, to broadcast along the vehicles.
+M_EFF_C, SCALE_C, D_LIN_C, D_QUAD_C = (a.reshape(6, 1) for a in (M_EFF, SCALE, D_LIN, D_QUAD))
 
 DEFAULT_NS = (5, 100, 1000, 10000)
 
@@ -128,8 +139,15 @@ def build_model(n):
         f'<inertial pos="0 0 0" mass="{MASS}" diaginertia="{ix} {iy} {iz}"/></body>'
         for i, p in enumerate(pos)
     )
+    # MuJoCo's default arena is sized for contacts and is too large to allocate at n = 10^4;
+    # without contacts or constraints a free body needs ~360 bytes of it.
+    memory_mb = 4 + n // 1000
     xml = f"""<mujoco model="fleet-{n}">
-  <option timestep="{DT}" gravity="0 0 0"><flag contact="disable" gravity="disable"/></option>
+  <option timestep="{DT}" gravity="0 0 0">
+    <flag contact="disable" gravity="disable" constraint="disable" spring="disable" damper="disable"
+          actuation="disable" sensor="disable" eulerdamp="disable"/>
+  </option>
+  <size memory="{memory_mb}M"/>
   <worldbody>
 {bodies}
   </worldbody>
@@ -151,85 +169,92 @@ class Fleet:
         self.qpos = self.data.qpos.reshape(n, 7)
         self.qvel = self.data.qvel.reshape(n, 6)
         self.xfrc = self.data.xfrc_applied[1:]  # (n, 6), world force then world torque
-        # Ring neighbours and the held world-frame velocity command.
-        self.nxt = np.roll(np.arange(n), -1)
-        self.prv = np.roll(np.arange(n), 1)
-        self.command = np.zeros((n, 3))
+        # The held velocity command (ring neighbours of i: i - 1 and i + 1 mod n).
+        self.command = np.zeros((3, n))  # world frame, (3, n)
         # Target attitude: level at the initial heading (yaw of the initial quaternion).
         q = self.qpos[:, 3:7]
         yaw = np.arctan2(2.0 * (q[:, 0] * q[:, 3] + q[:, 1] * q[:, 2]), 1.0 - 2.0 * (q[:, 2] ** 2 + q[:, 3] ** 2))
         self.tgt_c = np.cos(0.5 * yaw)  # q_target = (cos(yaw/2), 0, 0, sin(yaw/2))
         self.tgt_s = np.sin(0.5 * yaw)
-        self.rot = np.empty((n, 3, 3))
+        # Work buffers, (rows, n).
+        self.rot = np.empty((3, 3, n))
+        self.nu = np.empty((6, n))
+        self.nu_ff = np.empty((6, n))
+        self.g6 = np.zeros((6, n))
+        self.acc = np.empty((6, n))
 
     def control_tick(self):
         """Consensus on the ring, clipped to SPEED_LIMIT in norm, held as the command."""
-        x = self.qpos[:, 0:3]
-        u = -(W_P / W_C) * (2.0 * x - x[self.nxt] - x[self.prv])
-        norm = np.sqrt(np.einsum("ni,ni->n", u, u))
+        x = self.qpos[:, 0:3].T.copy()  # (3, n)
+        u = -(W_P / W_C) * (2.0 * x - np.roll(x, -1, axis=1) - np.roll(x, 1, axis=1))
+        norm = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
         scale = np.minimum(1.0, SPEED_LIMIT / np.maximum(norm, 1e-300))
-        np.multiply(u, scale[:, None], out=self.command)
+        np.multiply(u, scale, out=self.command)
 
     def wrench(self):
-        """Autopilot + hydrodynamics for every vehicle, written to xfrc_applied."""
-        q = self.qpos[:, 3:7]
-        w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-        # Rotation matrix body -> world (rows i, columns j: world_i = R_ij body_j).
+        """Autopilot + hydrodynamics for every vehicle, written to xfrc_applied.
+
+        Structure-of-arrays layout ((3, n) and (6, n) arrays, constants as (6, 1) columns) so
+        every NumPy loop runs along the vehicles; MuJoCo's (n, 7) / (n, 6) rows are transposed
+        on the way in and out.
+        """
+        w, x, y, z = self.qpos[:, 3:7].T.copy()  # quaternion (w, x, y, z), body -> world
+        vel = self.qvel.T.copy()  # (6, n): world linear velocity, body angular velocity
+        # r[i, j] = R_ij, body -> world (world_i = sum_j R_ij body_j).
         r = self.rot
         xx, yy, zz = x * x, y * y, z * z
         xy, xz, yz = x * y, x * z, y * z
         wx, wy, wz = w * x, w * y, w * z
-        r[:, 0, 0] = 1.0 - 2.0 * (yy + zz)
-        r[:, 0, 1] = 2.0 * (xy - wz)
-        r[:, 0, 2] = 2.0 * (xz + wy)
-        r[:, 1, 0] = 2.0 * (xy + wz)
-        r[:, 1, 1] = 1.0 - 2.0 * (xx + zz)
-        r[:, 1, 2] = 2.0 * (yz - wx)
-        r[:, 2, 0] = 2.0 * (xz - wy)
-        r[:, 2, 1] = 2.0 * (yz + wx)
-        r[:, 2, 2] = 1.0 - 2.0 * (xx + yy)
+        r[0, 0] = 1.0 - 2.0 * (yy + zz)
+        r[0, 1] = 2.0 * (xy - wz)
+        r[0, 2] = 2.0 * (xz + wy)
+        r[1, 0] = 2.0 * (xy + wz)
+        r[1, 1] = 1.0 - 2.0 * (xx + zz)
+        r[1, 2] = 2.0 * (yz - wx)
+        r[2, 0] = 2.0 * (xz - wy)
+        r[2, 1] = 2.0 * (yz + wx)
+        r[2, 2] = 1.0 - 2.0 * (xx + yy)
 
-        # Body-frame twist nu = (v_b, w_b) and the command in the body frame (R^T a).
-        v_b = np.einsum("nji,nj->ni", r, self.qvel[:, 0:3])
-        w_b = self.qvel[:, 3:6]
-        cmd_b = np.einsum("nji,nj->ni", r, self.command)
+        # Body-frame twist nu = (v_b, w_b), v_b = R^T v_world (row j of R is r[j]), and the
+        # feed-forward twist (v_cmd_body, w_b), at which shoal takes the drag (no current).
+        v = vel[0:3]
+        c = self.command
+        nu = self.nu
+        nu[0:3] = r[0] * v[0] + r[1] * v[1] + r[2] * v[2]
+        nu[3:6] = vel[3:6]
+        nu_ff = self.nu_ff
+        nu_ff[0:3] = r[0] * c[0] + r[1] * c[1] + r[2] * c[2]
+        nu_ff[3:6] = vel[3:6]
 
         # Restoring g(eta) as a force on the vehicle: world down (0, 0, -1) in the body frame is
-        # -(third row of R); weight along it at the CG, buoyancy against it at the CB.
-        down = -r[:, 2, :]
-        g6 = np.empty((self.n, 6))
-        g6[:, 0:3] = (WEIGHT - BUOYANCY) * down
-        # r_B x f_B with r_B = (0, 0, ZB), f_B = -BUOYANCY down: (-ZB f_y, ZB f_x, 0).
-        g6[:, 3] = ZB * BUOYANCY * down[:, 1]
-        g6[:, 4] = -ZB * BUOYANCY * down[:, 0]
-        g6[:, 5] = 0.0
+        # -(third row of R); weight along it at the CG, buoyancy against it at the CB:
+        # r_B x f_B with r_B = (0, 0, ZB), f_B = -BUOYANCY down is (-ZB f_By, ZB f_Bx, 0).
+        g6 = self.g6
+        g6[0:3] = (BUOYANCY - WEIGHT) * r[2]
+        g6[3] = -ZB * BUOYANCY * r[2, 1]
+        g6[4] = ZB * BUOYANCY * r[2, 0]
+        # g6[5] stays 0.
 
-        nu = np.concatenate([v_b, w_b], axis=1)
-        # Feed-forward drag is taken at (v_cmd_body, w_body), as in shoal (no current).
-        nu_ff = np.concatenate([cmd_b, w_b], axis=1)
-
-        # Attitude error: 2 * vector part of q^-1 (x) q_target, q_target = (c, 0, 0, s).
-        c, s = self.tgt_c, self.tgt_s
-        e_w = w * c + z * s
-        sign = np.where(e_w < 0.0, -2.0, 2.0)
-        e_rot = np.empty((self.n, 3))
-        e_rot[:, 0] = sign * (-c * x - s * y)
-        e_rot[:, 1] = sign * (-c * y + s * x)
-        e_rot[:, 2] = sign * (w * s - c * z)
-
-        # Autopilot: desired body wrench.
-        accel = np.empty((self.n, 6))
-        accel[:, 0:3] = VEL_P * (cmd_b - v_b)
-        accel[:, 3:6] = ATT_P * e_rot - ATT_D * w_b
-        tau = M_EFF * accel + (D_LIN + D_QUAD * np.abs(nu_ff)) * nu_ff - g6
+        # Attitude error: 2 * vector part of q^-1 (x) q_target, q_target = (ct, 0, 0, st), with
+        # the sign that makes the scalar part (w ct + z st) non-negative.
+        ct, st = self.tgt_c, self.tgt_s
+        two = np.copysign(2.0, w * ct + z * st)
+        acc = self.acc
+        # Autopilot: desired body accelerations, then the desired body wrench.
+        acc[0:3] = VEL_P * (nu_ff[0:3] - nu[0:3])
+        acc[3] = ATT_P * two * (-ct * x - st * y) - ATT_D * nu[3]
+        acc[4] = ATT_P * two * (st * x - ct * y) - ATT_D * nu[4]
+        acc[5] = ATT_P * two * (st * w - ct * z) - ATT_D * nu[5]
+        tau = M_EFF_C * acc + (D_LIN_C + D_QUAD_C * np.abs(nu_ff)) * nu_ff - g6
 
         # Fossen (diagonal M, no Coriolis, explicit damping): nu_dot = F / (M_RB + M_A); MuJoCo
-        # gets M_RB nu_dot = SCALE * F.
-        f_b = SCALE * (tau + g6 - (D_LIN + D_QUAD * np.abs(nu)) * nu)
+        # is given M_RB nu_dot = SCALE * F.
+        f = SCALE_C * (tau + g6 - (D_LIN_C + D_QUAD_C * np.abs(nu)) * nu)
 
-        # Body -> world, into xfrc_applied (force, torque at the CoM).
-        self.xfrc[:, 0:3] = np.einsum("nij,nj->ni", r, f_b[:, 0:3])
-        self.xfrc[:, 3:6] = np.einsum("nij,nj->ni", r, f_b[:, 3:6])
+        # Body -> world (column j of R is r[:, j]), into xfrc_applied (force, torque at CoM).
+        fl, fa = f[0:3], f[3:6]
+        self.xfrc[:, 0:3] = (r[:, 0] * fl[0] + r[:, 1] * fl[1] + r[:, 2] * fl[2]).T
+        self.xfrc[:, 3:6] = (r[:, 0] * fa[0] + r[:, 1] * fa[1] + r[:, 2] * fa[2]).T
 
     def run(self, steps, start):
         """`steps` physics steps from global step index `start`; returns the next index."""
@@ -267,6 +292,7 @@ def bench(n, steps):
     elapsed = time.perf_counter() - t0
     k, t_np, t_mj = fleet.run_split(steps, k)
     assert np.all(np.isfinite(fleet.data.qpos)) and np.all(np.isfinite(fleet.data.qvel))
+    assert all(w.number == 0 for w in fleet.data.warning), "MuJoCo raised warnings"
     us = 1e6 * elapsed / steps
     parts = t_np + t_mj
     return {

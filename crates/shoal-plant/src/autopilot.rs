@@ -12,6 +12,7 @@ pub struct Autopilot {
     gains: AutopilotGains,
     yaw_mode: YawMode,
     heading: f64,
+    target: Quat,
     last_velocity: Option<Vec3>,
 }
 
@@ -25,7 +26,8 @@ fn yaw_of(q: &Quat) -> f64 {
 impl Autopilot {
     /// An autopilot holding the heading of `q` at start.
     pub fn new(gains: AutopilotGains, yaw_mode: YawMode, q: &Quat) -> Self {
-        Self { gains, yaw_mode, heading: yaw_of(q), last_velocity: None }
+        let heading = yaw_of(q);
+        Self { gains, yaw_mode, heading, target: Quat::from_euler_angles(0.0, 0.0, heading), last_velocity: None }
     }
 
     /// The heading it steers to, rad (world z up, from +x).
@@ -51,11 +53,18 @@ impl Autopilot {
         let restoring = hydro.restoring(q);
 
         if self.yaw_mode == YawMode::TowardTravel && command.xy().norm() > TRAVEL_MIN_SPEED {
-            self.heading = command.y.atan2(command.x);
+            let heading = command.y.atan2(command.x);
+            if heading != self.heading {
+                self.heading = heading;
+                self.target = Quat::from_euler_angles(0.0, 0.0, heading);
+            }
         }
-        let target = Quat::from_euler_angles(0.0, 0.0, self.heading);
-        // Rotation from the body to the target, as a body-frame rotation vector.
-        let err_rot = (q.inverse() * target).scaled_axis();
+        let target = self.target;
+        // Rotation from the body to the target as a body-frame error vector: twice the vector
+        // part of the error quaternion on the short way round (= the rotation vector to first
+        // order, and smooth through 180°, unlike the exact axis-angle).
+        let e = (q.inverse() * target).into_inner();
+        let err_rot = 2.0 * e.w.signum() * e.imag();
         let ang_desired = g.attitude_p * err_rot - g.attitude_d * nu.ang;
 
         Six::new(

@@ -18,7 +18,8 @@ fn nv(v: DVec3) -> Vec3 {
 }
 
 fn nq(q: &DQuat) -> Quat {
-    Quat::new_normalize(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z))
+    // rapier keeps its rotations normalised.
+    Quat::new_unchecked(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z))
 }
 
 fn dq(q: &Quat) -> DQuat {
@@ -79,13 +80,56 @@ pub struct StepStats {
     pub contacts: Vec<(Contact, f64)>,
 }
 
-struct Driven {
+/// What vehicles of one model share (read-only in the step loop): one copy, however many
+/// vehicles, so a large fleet's step stays in cache.
+struct Shared {
+    model: RigidModel,
     hydro: Hydro,
     allocator: Allocator,
+}
+
+struct Driven {
+    shared: std::sync::Arc<Shared>,
     bank: ThrusterBank,
     autopilot: Autopilot,
     mass: f64,
     inertia: Vec3,
+    command: Vec<f64>,
+}
+
+/// One vehicle's contribution to a step.
+struct Forces {
+    force: DVec3,
+    torque: DVec3,
+    saturated: bool,
+    energy: Option<f64>,
+}
+
+impl Driven {
+    /// Autopilot → allocation → thrust lag → Fossen acceleration → the world force and torque
+    /// rapier must apply (or, with `wrench`, that body wrench instead of autopilot and thrusters).
+    fn forces(&mut self, b: &RigidBody, command: &Vec3, wrench: Option<Six>, env: &Environment, dt: f64) -> Forces {
+        let q = nq(b.rotation());
+        let nu = Six::new(q.inverse_transform_vector(&nv(b.linvel())), q.inverse_transform_vector(&nv(b.angvel())));
+        let (mut saturated, mut energy) = (false, Some(0.0));
+        let tau = match wrench {
+            Some(w) => w,
+            None => {
+                let sh = &*self.shared;
+                let desired = self.autopilot.wrench(&sh.hydro, &q, &nu, command, &env.current, dt);
+                saturated = sh.allocator.allocate_into(&desired, &mut self.command) < 1.0;
+                self.bank.advance(sh.allocator.specs(), &self.command, dt);
+                energy = self.bank.power(sh.allocator.specs(), env.water_density).map(|p| p * dt);
+                sh.allocator.wrench(&self.bank.thrust)
+            }
+        };
+        let acc = self.shared.hydro.acceleration(&q, &nu, &env.current, &tau, dt);
+        // What rapier must integrate so that its v and ω follow Fossen's ν̇ exactly:
+        // d(R v_b)/dt = R (v̇_b + ω_b × v_b) and d(R ω_b)/dt = R ω̇_b.
+        let a_world = q.transform_vector(&(acc.lin + nu.ang.cross(&nu.lin)));
+        let torque_world = q.transform_vector(&self.inertia.component_mul(&acc.ang));
+        Forces { force: dv(&(self.mass * a_world)), torque: dv(&torque_world), saturated, energy }
+    }
 }
 
 struct Vehicle {
@@ -172,6 +216,7 @@ impl RigidPlant {
             _forces: frx,
             _tears: trx,
         };
+        let mut shared_models: Vec<std::sync::Arc<Shared>> = Vec::new();
         for (i, v) in vehicles.iter().enumerate() {
             let pose = Pose::from_parts(dv(&v.position), dq(&v.attitude));
             let (body, driven) = if v.anchored {
@@ -187,13 +232,25 @@ impl RigidPlant {
                     .gyroscopic_forces_enabled(false)
                     .can_sleep(false)
                     .build();
+                let shared = match shared_models.iter().find(|s| s.model == *model) {
+                    Some(s) => s.clone(),
+                    None => {
+                        let s = std::sync::Arc::new(Shared {
+                            model: model.clone(),
+                            hydro: Hydro::new(h.clone(), &env),
+                            allocator: Allocator::new(&model.thrusters, None),
+                        });
+                        shared_models.push(s.clone());
+                        s
+                    }
+                };
                 let driven = Driven {
-                    hydro: Hydro::new(h.clone(), &env),
-                    allocator: Allocator::new(&model.thrusters, None),
+                    shared,
                     bank: ThrusterBank::new(model.thrusters.len()),
                     autopilot: Autopilot::new(model.autopilot.clone(), v.yaw_mode, &v.attitude),
                     mass: h.mass,
                     inertia: h.inertia,
+                    command: Vec::with_capacity(model.thrusters.len()),
                 };
                 (body, Some(driven))
             };
@@ -279,38 +336,26 @@ impl RigidPlant {
     /// allocator and applies the given wrench directly (tests, external low-level control).
     pub fn step_with(&mut self, commands: &[Vec3], wrenches: Option<&[Six]>) -> StepStats {
         let dt = self.params.dt;
-        let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
-        for (i, v) in self.vehicles.iter_mut().enumerate() {
+        let env = self.env;
+        let bodies = &self.bodies;
+        let work = |(i, v): (usize, &mut Vehicle)| {
             v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
-            let Some(d) = v.driven.as_mut() else { continue };
+            let d = v.driven.as_mut()?;
+            Some(d.forces(&bodies[v.body], &v.command, wrenches.map(|w| w[i]), &env, dt))
+        };
+        // Serial on purpose: spreading the force models over both cores with rayon measured no
+        // faster at 10^3–10^4 vehicles (BENCHMARKS.md) — the step is bound by memory and rapier.
+        let outs: Vec<Option<Forces>> = self.vehicles.iter_mut().enumerate().map(work).collect();
+        let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
+        for (v, out) in self.vehicles.iter().zip(&outs) {
+            let Some(out) = out else { continue };
+            stats.saturated += usize::from(out.saturated);
+            stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);
             let b = &mut self.bodies[v.body];
-            let q = nq(b.rotation());
-            let nu = Six::new(q.inverse_transform_vector(&nv(b.linvel())), q.inverse_transform_vector(&nv(b.angvel())));
-            let tau = match wrenches {
-                Some(w) => w[i],
-                None => {
-                    let desired = d.autopilot.wrench(&d.hydro, &q, &nu, &v.command, &self.env.current, dt);
-                    let alloc = d.allocator.allocate(&desired);
-                    if alloc.saturated() {
-                        stats.saturated += 1;
-                    }
-                    d.bank.advance(d.allocator.specs(), &alloc.forces, dt);
-                    stats.energy = match (stats.energy, d.bank.power(d.allocator.specs(), self.env.water_density)) {
-                        (Some(e), Some(p)) => Some(e + p * dt),
-                        _ => None,
-                    };
-                    d.allocator.wrench(&d.bank.thrust)
-                }
-            };
-            let acc = d.hydro.acceleration(&q, &nu, &self.env.current, &tau, dt);
-            // What rapier must integrate so that its v and ω follow Fossen's ν̇ exactly:
-            // d(R v_b)/dt = R (v̇_b + ω_b × v_b) and d(R ω_b)/dt = R ω̇_b.
-            let a_world = q.transform_vector(&(acc.lin + nu.ang.cross(&nu.lin)));
-            let torque_world = q.transform_vector(&d.inertia.component_mul(&acc.ang));
             b.reset_forces(false);
             b.reset_torques(false);
-            b.add_force(dv(&(d.mass * a_world)), true);
-            b.add_torque(dv(&torque_world), true);
+            b.add_force(out.force, true);
+            b.add_torque(out.torque, true);
         }
         self.pipeline.step(
             DVec3::ZERO,

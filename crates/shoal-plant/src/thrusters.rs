@@ -16,7 +16,9 @@ use crate::Six;
 pub struct Allocator {
     specs: Vec<ThrusterSpec>,
     b: DMatrix<f64>,
-    pinv: DMatrix<f64>,
+    /// Columns of the pseudo-inverse (6 of length k) and of B (k of length 6), for the step loop.
+    pinv_cols: Vec<Vec<f64>>,
+    b_cols: Vec<[f64; 6]>,
 }
 
 /// The result of one allocation.
@@ -57,7 +59,9 @@ impl Allocator {
             let p = bw.pseudo_inverse(1e-10).unwrap_or_else(|_| DMatrix::zeros(k, 6));
             DMatrix::from_diagonal(&w_inv_sqrt) * p
         };
-        Self { specs: specs.to_vec(), b, pinv }
+        let pinv_cols = (0..6).map(|r| (0..k).map(|i| pinv[(i, r)]).collect()).collect();
+        let b_cols = (0..k).map(|i| std::array::from_fn(|r| b[(r, i)])).collect();
+        Self { specs: specs.to_vec(), b, pinv_cols, b_cols }
     }
 
     /// Number of thrusters.
@@ -77,27 +81,41 @@ impl Allocator {
 
     /// Forces for the desired wrench, saturated by the policy above.
     pub fn allocate(&self, tau: &Six) -> Allocation {
-        if self.specs.is_empty() {
-            return Allocation { forces: Vec::new(), scale: 1.0 };
+        let mut forces = Vec::with_capacity(self.len());
+        let scale = self.allocate_into(tau, &mut forces);
+        Allocation { forces, scale }
+    }
+
+    /// [`Self::allocate`] into a reused buffer (no allocation); returns the saturation scale.
+    pub fn allocate_into(&self, tau: &Six, forces: &mut Vec<f64>) -> f64 {
+        let t = tau.to_array();
+        forces.clear();
+        forces.resize(self.specs.len(), 0.0);
+        // Column by column: the inner loop runs over thrusters and vectorises.
+        for (col, tr) in self.pinv_cols.iter().zip(&t) {
+            for (f, p) in forces.iter_mut().zip(col) {
+                *f += p * tr;
+            }
         }
-        let t = DVector::from_column_slice(&tau.to_array());
-        let f = &self.pinv * t;
         let mut scale: f64 = 1.0;
-        for (fi, s) in f.iter().zip(&self.specs) {
+        for (fi, s) in forces.iter().zip(&self.specs) {
             let lim = s.limit_for(*fi);
             if fi.abs() > lim {
                 scale = scale.min(lim / fi.abs());
             }
         }
-        Allocation { forces: f.iter().map(|x| x * scale).collect(), scale }
+        if scale < 1.0 {
+            forces.iter_mut().for_each(|f| *f *= scale);
+        }
+        scale
     }
 
     /// The body wrench produced by `forces`.
     pub fn wrench(&self, forces: &[f64]) -> Six {
         let mut w = [0.0; 6];
-        for (i, f) in forces.iter().enumerate() {
-            for (r, wr) in w.iter_mut().enumerate() {
-                *wr += self.b[(r, i)] * f;
+        for (col, f) in self.b_cols.iter().zip(forces) {
+            for (wr, b) in w.iter_mut().zip(col) {
+                *wr += b * f;
             }
         }
         Six::from_array(w)
@@ -114,12 +132,14 @@ impl Allocator {
 pub struct ThrusterBank {
     /// Current thrust of each thruster, N.
     pub thrust: Vec<f64>,
+    decay: Vec<f64>,
+    decay_dt: f64,
 }
 
 impl ThrusterBank {
     /// All thrusters idle.
     pub fn new(k: usize) -> Self {
-        Self { thrust: vec![0.0; k] }
+        Self { thrust: vec![0.0; k], decay: Vec::new(), decay_dt: f64::NAN }
     }
 
     /// Ideal actuator-disc power of the current thrust, W: Σ |T|^1.5 / sqrt(2 ρ A); `None` if a
@@ -129,15 +149,22 @@ impl ThrusterBank {
         for (f, s) in self.thrust.iter().zip(specs) {
             let d = s.disc_diameter?;
             let area = std::f64::consts::PI * 0.25 * d * d;
-            p += f.abs().powf(1.5) / (2.0 * water_density * area).sqrt();
+            p += f.abs() * f.abs().sqrt() / (2.0 * water_density * area).sqrt();
         }
         Some(p)
     }
 
     /// Advances by `dt` toward `command`: f ← c + (f − c)·exp(−dt/τ).
     pub fn advance(&mut self, specs: &[ThrusterSpec], command: &[f64], dt: f64) {
-        for ((f, c), s) in self.thrust.iter_mut().zip(command).zip(specs) {
-            *f = if s.time_constant <= 0.0 { *c } else { c + (*f - c) * (-dt / s.time_constant).exp() };
+        if self.decay_dt != dt || self.decay.len() != specs.len() {
+            self.decay = specs
+                .iter()
+                .map(|s| if s.time_constant <= 0.0 { 0.0 } else { (-dt / s.time_constant).exp() })
+                .collect();
+            self.decay_dt = dt;
+        }
+        for ((f, c), a) in self.thrust.iter_mut().zip(command).zip(&self.decay) {
+            *f = c + (*f - c) * a;
         }
     }
 }

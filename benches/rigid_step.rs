@@ -1,0 +1,147 @@
+//! µs per co-simulation step of the rigid plant (hydrodynamics + thruster allocation and lag +
+//! autopilot + one rapier step, and the law at 10 Hz amortised over the 20 physics steps of a
+//! control period) for N BlueROV2 Heavy, beside the bare rapier step of the same bodies.
+//!
+//! `cargo bench --bench rigid_step` — numbers go in BENCHMARKS.md.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rapier3d_f64::glamx::DVec3;
+use rapier3d_f64::prelude::*;
+use shoal::core::{Quat, Vec3, YawMode};
+use shoal::law::{ConsensusLaw, Graph, LawParams, ObstacleField};
+use shoal::plant::{Environment, RigidPlant, VehicleSetup};
+
+const DT: f64 = 1.0 / 200.0;
+const STEPS_PER_TICK: usize = 20;
+
+fn grid(n: usize) -> Vec<Vec3> {
+    let side = (n as f64).cbrt().ceil() as usize;
+    (0..n)
+        .map(|i| Vec3::new((i % side) as f64, ((i / side) % side) as f64, (i / (side * side)) as f64) * 10.0)
+        .collect()
+}
+
+/// The same bodies in a bare rapier world: same mass properties, collider, parameters; no forces.
+struct Bare {
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+}
+
+impl Bare {
+    fn new(positions: &[Vec3], params: IntegrationParameters) -> Self {
+        let mut w = Self {
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+        };
+        for p in positions {
+            let body = RigidBodyBuilder::dynamic()
+                .translation(DVec3::new(p.x, p.y, p.z))
+                .additional_mass_properties(MassProperties::new(DVec3::ZERO, 13.5, DVec3::new(0.26, 0.23, 0.37)))
+                .gyroscopic_forces_enabled(false)
+                .can_sleep(false)
+                .linvel(DVec3::new(0.1, 0.0, 0.0))
+                .build();
+            let h = w.bodies.insert(body);
+            let co = ColliderBuilder::cuboid(0.2285, 0.2875, 0.127).density(0.0).build();
+            w.colliders.insert_with_parent(co, h, &mut w.bodies);
+        }
+        w
+    }
+
+    fn step(&mut self) {
+        self.pipeline.step(
+            DVec3::ZERO,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let model = shoal::scenario::load_model(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bluerov2-heavy.toml"))
+        .expect("model");
+    let mut group = c.benchmark_group("rigid_step");
+    group.sample_size(20);
+    for n in [5usize, 100, 1000, 10_000] {
+        let positions = grid(n);
+        group.throughput(Throughput::Elements(n as u64));
+        // The co-simulation step.
+        let setups: Vec<VehicleSetup> = positions
+            .iter()
+            .map(|p| VehicleSetup {
+                hull: model.hull.clone(),
+                model: model.rigid.clone(),
+                anchored: false,
+                position: *p,
+                attitude: Quat::identity(),
+                yaw_mode: YawMode::Hold,
+            })
+            .collect();
+        let mut plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
+        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::ring(n.max(3)).expect("ring"), None);
+        let field = ObstacleField::default();
+        let mut x = positions.clone();
+        let mut u = vec![Vec3::zeros(); n];
+        let mut k = 0usize;
+        group.bench_function(BenchmarkId::new("co-sim", n), |b| {
+            b.iter(|| {
+                if k % STEPS_PER_TICK == 0 {
+                    for (i, xi) in x.iter_mut().enumerate() {
+                        *xi = plant.state(i).position;
+                    }
+                    law.fleet_command(&x, &field, &mut u).expect("no obstacles");
+                    for ui in u.iter_mut() {
+                        if ui.norm() > 0.6 {
+                            *ui *= 0.6 / ui.norm();
+                        }
+                    }
+                }
+                k += 1;
+                black_box(plant.step(&u));
+            })
+        });
+        // Bare rapier, the parameters the plant uses (1 substep, no CCD).
+        let fast =
+            IntegrationParameters { dt: DT, num_solver_iterations: 1, max_ccd_substeps: 0, ..Default::default() };
+        let mut bare = Bare::new(&positions, fast);
+        group.bench_function(BenchmarkId::new("bare-rapier", n), |b| b.iter(|| bare.step()));
+        // Bare rapier with its default solver settings (4 substeps, CCD on), for the record.
+        let mut bare_default = Bare::new(&positions, IntegrationParameters { dt: DT, ..Default::default() });
+        group.bench_function(BenchmarkId::new("bare-rapier-default-params", n), |b| b.iter(|| bare_default.step()));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
