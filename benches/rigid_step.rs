@@ -116,7 +116,7 @@ fn bench(c: &mut Criterion) {
         let mut k = 0usize;
         group.bench_function(BenchmarkId::new("co-sim", n), |b| {
             b.iter(|| {
-                if k % STEPS_PER_TICK == 0 {
+                if k.is_multiple_of(STEPS_PER_TICK) {
                     for (i, xi) in x.iter_mut().enumerate() {
                         *xi = plant.state(i).position;
                     }

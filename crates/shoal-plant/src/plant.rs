@@ -354,8 +354,8 @@ impl RigidPlant {
             let b = &mut self.bodies[v.body];
             b.reset_forces(false);
             b.reset_torques(false);
-            b.add_force(out.force, true);
-            b.add_torque(out.torque, true);
+            b.add_force(out.force, false);
+            b.add_torque(out.torque, false);
         }
         self.pipeline.step(
             DVec3::ZERO,
