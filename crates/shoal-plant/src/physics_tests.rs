@@ -215,3 +215,28 @@ fn a_huge_command_saturates_but_keeps_its_direction() {
     let angle = (v.xy().normalize().dot(&cmd.xy().normalize())).acos();
     assert!(angle < 0.05, "travels {angle} rad off the commanded direction");
 }
+
+#[test]
+fn toward_travel_turns_the_vehicle_to_its_course() {
+    let env = Environment::default();
+    let setup = VehicleSetup {
+        hull: HullShape::Cuboid { half_extents: [0.2285, 0.2875, 0.127] },
+        model: Some(RigidModel {
+            hydro: bluerov2(),
+            thrusters: heavy_thrusters(),
+            autopilot: AutopilotGains::default(),
+        }),
+        anchored: false,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
+        yaw_mode: YawMode::TowardTravel,
+    };
+    let mut plant = RigidPlant::new(&[setup], &[], env, 0.005).unwrap();
+    // Sideways to port: the heading must swing from 0 to +90°.
+    for _ in 0..2000 {
+        plant.step(&[Vec3::new(0.0, 0.3, 0.0)]);
+    }
+    let yaw = plant.state(0).attitude.euler_angles().2;
+    assert!((yaw - std::f64::consts::FRAC_PI_2).abs() < 0.02, "heading {yaw} rad");
+    assert!((plant.state(0).velocity - Vec3::new(0.0, 0.3, 0.0)).norm() < 0.01);
+}
