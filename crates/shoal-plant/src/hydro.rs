@@ -138,7 +138,7 @@ impl Hydro {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     pub(crate) fn bluerov2() -> HydroModel {

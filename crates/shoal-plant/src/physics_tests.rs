@@ -2,48 +2,15 @@
 
 use shoal_core::{AutopilotGains, HullShape, HydroModel, Quat, RigidModel, ThrusterSpec, Vec3, YawMode};
 
+use crate::hydro::tests::bluerov2;
+use crate::thrusters::tests::heavy as heavy_thrusters;
 use crate::{Environment, RigidPlant, Six, VehicleSetup};
-
-/// BlueROV2 Heavy, von Benzon et al. 2022 Table A1 (FLU).
-fn bluerov2() -> HydroModel {
-    HydroModel {
-        mass: 13.5,
-        inertia: Vec3::new(0.26, 0.23, 0.37),
-        added_mass: [6.36, 7.12, 18.68, 0.189, 0.135, 0.222],
-        linear_damping: [13.7, 0.0, 33.0, 0.0, 0.8, 0.0],
-        quadratic_damping: [141.0, 217.0, 190.0, 1.19, 0.47, 1.5],
-        displaced_volume: 0.0134,
-        centre_of_buoyancy: Vec3::new(0.0, 0.0, 0.01),
-    }
-}
 
 /// The same, neutrally buoyant in `env` (B = W), so heave stays still.
 fn neutral(env: &Environment) -> HydroModel {
     let mut h = bluerov2();
     h.displaced_volume = h.mass / env.water_density;
     h
-}
-
-fn heavy_thrusters() -> Vec<ThrusterSpec> {
-    let s = std::f64::consts::FRAC_1_SQRT_2;
-    let t = |p: [f64; 3], d: [f64; 3]| ThrusterSpec {
-        position: Vec3::from(p),
-        direction: Vec3::from(d),
-        max_forward: 36.38,
-        max_reverse: 28.64,
-        time_constant: 0.1,
-        disc_diameter: Some(0.076),
-    };
-    vec![
-        t([0.156, -0.111, -0.085], [s, s, 0.0]),
-        t([0.156, 0.111, -0.085], [s, -s, 0.0]),
-        t([-0.156, -0.111, -0.085], [-s, s, 0.0]),
-        t([-0.156, 0.111, -0.085], [-s, -s, 0.0]),
-        t([0.12, -0.218, 0.0], [0.0, 0.0, 1.0]),
-        t([0.12, 0.218, 0.0], [0.0, 0.0, 1.0]),
-        t([-0.12, -0.218, 0.0], [0.0, 0.0, 1.0]),
-        t([-0.12, 0.218, 0.0], [0.0, 0.0, 1.0]),
-    ]
 }
 
 fn one(hydro: HydroModel, thrusters: Vec<ThrusterSpec>, attitude: Quat, env: Environment, dt: f64) -> RigidPlant {

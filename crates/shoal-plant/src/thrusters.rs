@@ -170,7 +170,7 @@ impl ThrusterBank {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use shoal_core::Vec3;
 
