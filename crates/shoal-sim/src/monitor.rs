@@ -1,7 +1,8 @@
 //! Running figures of a run: clearances, zone crossings, violations, spread, h.
 
-use shoal_core::{Obstacle, Vec3, Zone};
+use shoal_core::{Obstacle, Quat, Vec3, Zone};
 use shoal_law::CostTerms;
+use shoal_safety::{Hull, hull_clearance};
 use shoal_scenario::Scenario;
 
 use crate::summary::{ObstacleSummary, Violation, ZoneEvent};
@@ -22,6 +23,9 @@ pub(crate) struct Monitor {
     obstacles: Vec<Obstacle>,
     ids: Vec<String>,
     hull_radius: Vec<f64>,
+    hulls: Vec<Option<Hull>>,
+    /// Current attitudes (level on the ideal plant; the rigid loop keeps them current).
+    pub attitudes: Vec<Quat>,
     offsets: Vec<Vec3>,
     zone: Vec<Zone>,
     min_clear: Vec<Option<MinClear>>,
@@ -46,6 +50,8 @@ impl Monitor {
             obstacles: s.obstacles.clone(),
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
             hull_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).collect(),
+            hulls: s.vehicles.iter().map(|v| Hull::new(&v.model.hull)).collect(),
+            attitudes: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
             offsets: s.offsets(),
             zone: vec![Zone::Safe; n * m],
             min_clear: vec![None; m],
@@ -79,9 +85,17 @@ impl Monitor {
                 if self.min_clear[j].is_none_or(|m| c < m.value) {
                     self.min_clear[j] = Some(MinClear { value: c, t, vehicle: i });
                 }
-                let hc = c - self.hull_radius[i];
-                if self.min_hull[j].is_none_or(|m| hc < m) {
-                    self.min_hull[j] = Some(hc);
+                // The hull is at least (point clearance − bounding radius) away: ask parry only
+                // when that bound could beat the minimum so far.
+                let bound = c - self.hull_radius[i];
+                if self.min_hull[j].is_none_or(|m| bound < m) {
+                    let hc = match &self.hulls[i] {
+                        Some(h) => hull_clearance(h, xi, &self.attitudes[i], o),
+                        None => c,
+                    };
+                    if self.min_hull[j].is_none_or(|m| hc < m) {
+                        self.min_hull[j] = Some(hc);
+                    }
                 }
             }
         }

@@ -70,8 +70,8 @@ pub struct ObstacleSummary {
     pub min_point_clearance_t_s: Option<f64>,
     /// Which vehicle.
     pub min_point_clearance_vehicle: Option<String>,
-    /// The same for the hull: point clearance minus the hull's bounding radius (exact for a
-    /// sphere or point hull, conservative otherwise), m.
+    /// The same for the hull: the signed distance from the hull shape at its attitude to the
+    /// collision sphere (shoal-safety / parry; negative = penetration depth), m.
     pub min_hull_clearance_m: Option<f64>,
     /// Number of entries of a reference point into the collision zone.
     pub penetrations: u32,

@@ -138,6 +138,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         }
         ctx.t = t_next;
         ctx.x.copy_from_slice(&x);
+        ctx.monitor.attitudes.copy_from_slice(&q);
         ctx.monitor.observe(t_next, &x, None);
         if t_next >= ctx.sample_time(ctx.sample_k) - 1e-9 * dt {
             while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * dt {
