@@ -1,4 +1,4 @@
-//! µs per co-simulation step of the rigid plant (hydrodynamics + thruster allocation and lag +
+//! µs per co-simulation step of the rigid plant, nothing touching (hydrodynamics + thruster allocation and lag +
 //! autopilot + one rapier step, and the law at 10 Hz amortised over the 20 physics steps of a
 //! control period) for N BlueROV2 Heavy, beside the bare rapier step of the same bodies.
 //!
@@ -109,7 +109,15 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         let mut plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
-        let law = ConsensusLaw::new(LawParams { w_p: 0.8, w_c: 4.0 }, Graph::ring(n.max(3)).expect("ring"), None);
+        // Formation offsets = the grid itself, plus a common 0.3 m/s cruise: the fleet moves and
+        // the law runs, but no two hulls ever meet, so the step measures what it says — nothing
+        // touching (without offsets the ring gathers the vehicles into a pile within seconds).
+        let law = ConsensusLaw::new(
+            LawParams { w_p: 0.8, w_c: 4.0 },
+            Graph::ring(n.max(3)).expect("ring"),
+            Some(positions.clone()),
+        );
+        let cruise = Vec3::new(0.3, 0.0, 0.0);
         let field = ObstacleField::default();
         let mut x = positions.clone();
         let mut u = vec![Vec3::zeros(); n];
@@ -122,13 +130,16 @@ fn bench(c: &mut Criterion) {
                     }
                     law.fleet_command(&x, &field, &mut u).expect("no obstacles");
                     for ui in u.iter_mut() {
+                        *ui += cruise;
                         if ui.norm() > 0.6 {
                             *ui *= 0.6 / ui.norm();
                         }
                     }
                 }
                 k += 1;
-                black_box(plant.step(&u));
+                let stats = plant.step(&u);
+                assert!(stats.contacts.is_empty(), "the benchmark fleet must not touch");
+                black_box(stats);
             })
         });
         // Bare rapier, the parameters the plant uses (1 substep, no CCD).

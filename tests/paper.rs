@@ -381,3 +381,23 @@ fn mid_run_the_summary_on_disk_is_a_complete_checkpoint_marked_interrupted() {
     let end: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).expect("summary")).expect("json");
     assert_eq!(end["verdict"], "pass");
 }
+
+/// Regression: a dopri5 step clipped to an appear time could land one ulp short of it, and the
+/// obstacle was then left out of the law's field for the rest of the run (found in review).
+#[test]
+fn an_obstacle_always_joins_the_law_at_its_appear_time() {
+    for k in 0..300 {
+        let ta = 2.9 + 1e-3 * k as f64;
+        let text = format!(
+            "name = \"appear\"\nplant = \"ideal\"\nduration-s = {}\n[law]\nw-p = 0.8\nw-c = 4.0\n[graph]\ntopology = \"line\"\n\
+             [[vehicles]]\nid = \"a\"\nposition-m = [0.0, 0.0, 0.0]\n[[vehicles]]\nid = \"b\"\nposition-m = [0.1, 0.0, 0.0]\n\
+             [[obstacles]]\nid = \"o\"\ncentre-m = [1.5, 0.0, 0.0]\ncollision-radius-m = 0.5\ndiagnostic-radius-m = 3.0\nappear-at-s = {ta}\n",
+            ta + 0.5
+        );
+        let s = Scenario::from_toml_str(&text, "appear.toml".as_ref()).expect("valid");
+        let r = shoal::run(&s, RunOptions::default()).expect("run");
+        let c = r.certificate.expect("certificate");
+        assert!(c.v_jumps > 0.0, "appear at {ta} s: the obstacle never reached the law");
+        assert!(c.gap_rel.expect("defined") < 1e-8, "appear at {ta} s: gap {:?}", c.gap_rel);
+    }
+}

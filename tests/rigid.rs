@@ -176,3 +176,21 @@ fn a_convex_hull_mesh_from_models_becomes_the_collider() {
     }
     assert!(contacts >= 1, "no contact between two hulls driven together");
 }
+
+/// Regression: the rigid loop recorded a point violation twice (monitor, then the failing law at
+/// the next control tick) and ran on inside the zone (found in review).
+#[test]
+fn a_rigid_vehicle_inside_a_zone_is_one_violation_and_ends_the_run() {
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replace(
+            "[[obstacles]]\nid = \"obstacle-2\"\ncentre-m = [14.0, 17.0, 20.0]",
+            "[[obstacles]]\nid = \"obstacle-2\"\ncentre-m = [30.0, 18.2, 20.0]\nappear-at-s = 0.5",
+        )
+    });
+    let r = shoal::run(&s, RunOptions::default()).expect("run");
+    let points: Vec<_> = r.violations.iter().filter(|v| v.kind == "point").collect();
+    assert_eq!(points.len(), 1, "{:?}", r.violations);
+    assert_eq!((points[0].vehicle.as_str(), points[0].obstacle.as_str()), ("auv5", "obstacle-2"));
+    assert!((points[0].t - 0.5).abs() <= 0.005 + 1e-12, "{}", points[0].t);
+    assert!(r.duration_s < 1.0, "the run ends there: {}", r.duration_s);
+}

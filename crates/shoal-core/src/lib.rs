@@ -1,5 +1,5 @@
-//! Small, boring types every shoal crate shares: ids, simulated time, obstacles, hull shapes and
-//! fleet state snapshots. Units are SI throughout (metres, seconds, radians).
+//! Small, boring types every shoal crate shares: ids, obstacles and zones, hull shapes, rigid
+//! vehicle model data and fleet state snapshots. Units are SI throughout (metres, seconds, radians).
 //!
 //! ```
 //! use shoal_core::{Obstacle, ObstacleId, Vec3, Zone};

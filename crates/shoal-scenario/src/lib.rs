@@ -298,6 +298,45 @@ impl Scenario {
                 ),
             })
             .collect();
+        let mut problems = problems;
+        let steps = self.duration * self.rigid.physics_rate_hz;
+        if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) {
+            problems.push(Problem {
+                file: self.source.clone(),
+                key: "duration-s".into(),
+                line_col: None,
+                reason: format!(
+                    "{} s is not a whole number of rigid-plant physics steps (1/{} s)",
+                    self.duration, self.rigid.physics_rate_hz
+                ),
+            });
+        }
+        // The restoring moment is integrated explicitly: its natural frequency must be well
+        // resolved by the physics step, or the roll/pitch motion gains energy each step.
+        let dt = 1.0 / self.rigid.physics_rate_hz;
+        let env = &self.environment;
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let Some(r) = &v.model.rigid else { continue };
+            let h = &r.hydro;
+            let b = env.water_density * env.gravity * h.displaced_volume;
+            let bg = h.centre_of_buoyancy.z;
+            for (axis, inertia, added) in
+                [("roll", h.inertia.x, h.added_mass[3]), ("pitch", h.inertia.y, h.added_mass[4])]
+            {
+                let omega = (b * bg.max(0.0) / (inertia + added)).sqrt();
+                if omega * dt > 0.5 {
+                    problems.push(Problem {
+                        file: self.source.clone(),
+                        key: format!("vehicles[{i}].model"),
+                        line_col: None,
+                        reason: format!(
+                            "model \"{}\": its {axis} restoring frequency {omega:.1} rad/s is too fast for the {} Hz physics rate (ω·dt = {:.2} > 0.5); raise rigid.physics-rate-hz or check the inertia",
+                            v.model.name, self.rigid.physics_rate_hz, omega * dt
+                        ),
+                    });
+                }
+            }
+        }
         if problems.is_empty() { Ok(()) } else { Err(ScenarioError { problems }) }
     }
 

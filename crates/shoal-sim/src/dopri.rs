@@ -217,6 +217,11 @@ impl Dopri5 {
                         }
                         self.facold = err.max(1e-4);
                         self.accept(h, n);
+                        if last {
+                            // Land exactly on t_limit: t + (t_limit − t) can round one ulp short,
+                            // and a discontinuity (an appear time) must not be missed by an ulp.
+                            self.t = t_limit;
+                        }
                         // A step clipped to t_limit says little about the step the
                         // problem allows: keep the larger guess.
                         self.h = if last { self.h.max(hnew) } else { hnew };
@@ -327,6 +332,22 @@ mod tests {
         assert!((s.y()[0] - (-10.0f64).exp()).abs() < 1e-10, "{}", s.y()[0]);
         assert!(worst_dense < 1e-8, "dense output error {worst_dense}");
         assert!(s.accepted < 400, "took {} steps", s.accepted);
+    }
+
+    #[test]
+    fn a_step_clipped_to_the_limit_lands_exactly_on_it() {
+        // 0.1 + 0.2 is 0.30000000000000004 in f64: the stepper must still stop at 0.3 exactly,
+        // or a discontinuity placed there (an appear time) is missed by an ulp.
+        let mut s = Dopri5::new(1, 1e-6, 1e-6, f64::INFINITY);
+        s.reset(0.1, &[1.0]);
+        let mut f = |_t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), ()> {
+            dy[0] = 0.0;
+            Ok(())
+        };
+        while s.t() < 0.3 {
+            s.step(&mut f, 0.3).unwrap();
+        }
+        assert_eq!(s.t(), 0.3);
     }
 
     #[test]

@@ -1,9 +1,10 @@
-//! The co-simulation loop. For now the ideal plant: exact single-integrator kinematics
-//! ẋ_i = u_i under the continuous law, integrated by adaptive Dormand–Prince 5(4) with event
-//! location on zone boundaries, or by fixed-step Euler (zero-order hold) / RK4. It integrates the
-//! optimality certificate J1, J2, J3 alongside the state, watches clearances and zones, and writes
-//! the run directory (`summary.json`, `trajectory.csv`) so that an interrupted run still leaves a
-//! complete summary.
+//! The co-simulation loops. The ideal plant: exact single-integrator kinematics ẋ_i = u_i
+//! under the continuous law, integrated by adaptive Dormand–Prince 5(4) with event location on
+//! zone boundaries, or by fixed-step Euler (zero-order hold) / RK4, with the optimality
+//! certificate J1, J2, J3 integrated alongside. The rigid plant (shoal-plant): the law at the
+//! control rate, speed-limit shaping, the physics at its rate. Both watch clearances and zones
+//! and write the run directory (`summary.json`, `trajectory.csv`) so that an interrupted run still
+//! leaves a complete summary; `compare` runs a scenario on both.
 //!
 //! ```
 //! let s = shoal_scenario::Scenario::from_file("../../scenarios/paper-5-1.toml".as_ref()).unwrap();

@@ -80,6 +80,8 @@ struct Ctx<'s, 'o> {
     fixed_step: Option<f64>,
     max_step_move: f64,
     rigid: Option<RigidSummary>,
+    /// λ2 of the (fixed) graph, computed once: it costs O(n³) for a large dense fleet.
+    lambda2: Option<shoal_law::Lambda2>,
     // scratch
     u: Vec<Vec3>,
     quat: Vec<Quat>,
@@ -128,6 +130,7 @@ impl Ctx<'_, '_> {
 
     /// Law at `x` for output and h; zeros if the law is undefined there.
     fn law_at(&mut self, x: &[Vec3], field: &ObstacleField) -> Option<CostTerms> {
+        self.evaluations += 1;
         match self.law.evaluate(x, field, Some(&mut self.u)) {
             Ok(t) => {
                 let fastest = self.u.iter().map(|u| u.norm()).fold(0.0, f64::max);
@@ -209,7 +212,7 @@ impl Ctx<'_, '_> {
     fn summary(&self, verdict: Verdict) -> Summary {
         let s = self.s;
         let (spread, point) = self.monitor.spread(&self.x);
-        let lambda2 = s.graph.algebraic_connectivity();
+        let lambda2 = self.lambda2;
         let field = ObstacleField::active_at(&s.obstacles, self.t);
         let certificate = self.v0.map(|v0| {
             let v_end = self.law.cost_terms(&self.x, &field).map(|t| t.v).ok();
@@ -317,8 +320,8 @@ impl Ctx<'_, '_> {
     }
 }
 
-/// Runs a scenario on the ideal plant and returns its summary (also written to the run
-/// directory when one is given). The returned verdict is never `Interrupted` unless the
+/// Runs a scenario on its plant (ideal or rigid) and returns its summary (also written to the
+/// run directory when one is given). The returned verdict is never `Interrupted` unless the
 /// interrupt flag was raised.
 pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     let n = s.vehicles.len();
@@ -355,6 +358,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         },
         max_step_move: 0.0,
         rigid: None,
+        lambda2: s.graph.algebraic_connectivity(),
         u: vec![Vec3::zeros(); n],
         quat: vec![Quat::identity(); n],
     };
@@ -489,9 +493,9 @@ fn run_dopri(
             if t >= s.duration - eps_t {
                 return Ok(());
             }
-            // An obstacle appears now.
-            appear.next();
-            let (new, ok) = ctx.appear(t, &field);
+            // An obstacle appears now (at exactly its appear time, whatever rounding did to t).
+            let ta = appear.next().unwrap_or(t);
+            let (new, ok) = ctx.appear(ta, &field);
             field = new;
             if !ok {
                 return Ok(());

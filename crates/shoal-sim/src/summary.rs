@@ -90,7 +90,8 @@ pub struct Violation {
     pub obstacle: String,
     /// "point": the reference point entered the collision zone; "stage": an intermediate RK4
     /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
-    /// law there, so the run ends).
+    /// law there, so the run ends); "hull": on the rigid plant, the hull touched the obstacle's
+    /// collision sphere; "contact": two hulls touched (then `obstacle` names the other vehicle).
     pub kind: String,
     /// How deep, r − ‖x − O‖, m.
     pub depth_m: f64,
@@ -106,7 +107,7 @@ pub struct ZoneEvent {
     pub vehicle: String,
     /// Obstacle id.
     pub obstacle: String,
-    /// "enter-reaction", "leave-reaction" or "enter-collision".
+    /// "enter-reaction", "leave-reaction", "enter-collision" or "leave-collision".
     pub event: String,
 }
 
@@ -157,9 +158,9 @@ pub struct Summary {
     pub scenario: String,
     /// Scenario file.
     pub scenario_file: String,
-    /// "ideal".
+    /// "ideal" or "rigid".
     pub plant: String,
-    /// "dopri5", "euler" or "rk4".
+    /// "dopri5", "euler" or "rk4" (ideal); "rapier-symplectic-euler" (rigid).
     pub integrator: String,
     /// Seed of the random streams.
     pub seed: u64,
@@ -175,7 +176,8 @@ pub struct Summary {
     pub steps: u64,
     /// Rejected steps (dopri5).
     pub rejected_steps: u64,
-    /// Law evaluations.
+    /// Law evaluations: the integrator's stages plus output samples and step ends (ideal), or
+    /// control ticks (rigid).
     pub law_evaluations: u64,
     /// Wall-clock time of the run, s (the only wall-clock figure; never used by the loop).
     pub wall_s: f64,

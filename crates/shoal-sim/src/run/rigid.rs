@@ -46,7 +46,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     let mut plant = RigidPlant::new(&setups, &s.obstacles, env, dt).map_err(|e| SimError::Plant(e.to_string()))?;
     let driven: Vec<bool> = s.vehicles.iter().map(|v| !v.model.anchored && v.model.rigid.is_some()).collect();
     let n_driven = driven.iter().filter(|d| **d).count() as u64;
-    let steps = (s.duration / dt - 1e-9).ceil().max(1.0) as u64;
+    // Validation makes the duration a whole number of physics steps.
+    let steps = (s.duration * cfg.physics_rate_hz).round().max(1.0) as u64;
     let mut appear: Vec<(f64, usize)> =
         s.obstacles.iter().enumerate().filter(|(_, o)| o.appear_at > 0.0).map(|(j, o)| (o.appear_at, j)).collect();
     appear.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -83,6 +84,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         let t = k as f64 * dt;
         if k % per_tick == 0 {
             // Control tick: every vehicle runs the law from the fleet's current states.
+            ctx.evaluations += 1;
             if let Err(e) = ctx.law.fleet_command(&x, &field, &mut u) {
                 ctx.law_violation(t, e, "rigid control tick", "point");
                 break;
@@ -109,7 +111,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         ctx.steps += 1;
         saturated_steps += stats.saturated as u64;
         summary.thruster_energy_j = summary.thruster_energy_j.zip(stats.energy).map(|(a, b)| a + b);
-        let t_next = ((k + 1) as f64 * dt).min(s.duration);
+        let t_next = (k + 1) as f64 * dt;
         for &(c, depth) in &stats.contacts {
             let (a, b, kind) = match c {
                 Contact::Vehicles(a, b) => (ctx.ids[a].clone(), ctx.ids[b].clone(), "vehicle-vehicle"),
@@ -139,7 +141,15 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         ctx.t = t_next;
         ctx.x.copy_from_slice(&x);
         ctx.monitor.attitudes.copy_from_slice(&q);
-        ctx.monitor.observe(t_next, &x, None);
+        if ctx.monitor.observe(t_next, &x, None) {
+            // A reference point is inside a collision zone: the violation is recorded, and the
+            // law is undefined there, so the run ends (as on the ideal plant).
+            ctx.stop_reason = format!("a vehicle entered a collision zone at t = {t_next} s (see violations)");
+            if ctx.last_sample_t != t_next {
+                ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
+            }
+            break;
+        }
         if t_next >= ctx.sample_time(ctx.sample_k) - 1e-9 * dt {
             while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * dt {
                 ctx.sample_k += 1;
