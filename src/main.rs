@@ -152,18 +152,22 @@ struct Progress {
     duration: f64,
     bar: Option<ProgressBar>,
     enabled: bool,
+    waited: bool,
 }
 
 impl Progress {
     fn new(duration: f64, enabled: bool) -> Self {
-        Self { started: Instant::now(), duration, bar: None, enabled }
+        Self { started: Instant::now(), duration, bar: None, enabled, waited: false }
     }
 
     fn update(&mut self, t: f64) {
         if !self.enabled {
             return;
         }
-        if self.bar.is_none() && self.started.elapsed() > Duration::from_secs(1) {
+        // Called every step: only the first second reads the clock, and the bar is redrawn only
+        // when its permille changes.
+        if self.bar.is_none() && !self.waited && self.started.elapsed() > Duration::from_secs(1) {
+            self.waited = true;
             let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
             if let Ok(style) = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg}") {
                 bar.set_style(style);
@@ -171,8 +175,11 @@ impl Progress {
             self.bar = Some(bar);
         }
         if let Some(bar) = &self.bar {
-            bar.set_position((t / self.duration * 1000.0).clamp(0.0, 1000.0) as u64);
-            bar.set_message(format!("t = {t:.2} / {:.0} s", self.duration));
+            let pos = (t / self.duration * 1000.0).clamp(0.0, 1000.0) as u64;
+            if pos != bar.position() {
+                bar.set_position(pos);
+                bar.set_message(format!("t = {t:.2} / {:.0} s", self.duration));
+            }
         }
     }
 

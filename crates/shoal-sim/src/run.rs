@@ -360,7 +360,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         rigid: None,
         lambda2: s.graph.algebraic_connectivity(),
         u: vec![Vec3::zeros(); n],
-        quat: vec![Quat::identity(); n],
+        quat: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
     };
     if let Some(dir) = &opts.out_dir {
         ctx.io(dir, std::fs::create_dir_all(dir))?;

@@ -91,7 +91,8 @@ pub struct Violation {
     /// "point": the reference point entered the collision zone; "stage": an intermediate RK4
     /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
     /// law there, so the run ends); "hull": on the rigid plant, the hull touched the obstacle's
-    /// collision sphere; "contact": two hulls touched (then `obstacle` names the other vehicle).
+    /// collision sphere; "contact": two hulls touched (then `obstacle` names the other vehicle);
+    /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
     pub kind: String,
     /// How deep, r − ‖x − O‖, m.
     pub depth_m: f64,

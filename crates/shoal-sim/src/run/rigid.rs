@@ -134,6 +134,21 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             field = ObstacleField::active_at(&s.obstacles, t_next);
         }
         read(&plant, &mut x, &mut q, &mut v, &mut thrust);
+        if let Some(i) = (0..n).find(|&i| !(x[i].iter().chain(v[i].iter()).all(|c| c.is_finite()))) {
+            // Never write a NaN: end the run, say where and when, keep the last finite rows.
+            ctx.stop_reason = format!(
+                "the rigid plant diverged: vehicle {} has a non-finite state at t = {t_next} s (physics step too long for the model?)",
+                ctx.ids[i]
+            );
+            ctx.monitor.violations.push(Violation {
+                t: t_next,
+                vehicle: ctx.ids[i].clone(),
+                obstacle: String::new(),
+                kind: "diverged".into(),
+                depth_m: 0.0,
+            });
+            break;
+        }
         for (i, vi) in v.iter().enumerate() {
             let m = &mut summary.max_speed[i].max_speed_m_s;
             *m = m.max(vi.norm());
@@ -177,7 +192,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
     summary.thruster_saturation_fraction = saturated_steps as f64 / (ctx.steps * n_driven).max(1) as f64;
     ctx.rigid = Some(summary);
-    if ctx.last_sample_t != ctx.t {
+    let finite = x.iter().chain(&v).all(|p| p.iter().all(|c| c.is_finite()));
+    if ctx.last_sample_t != ctx.t && finite {
         ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust)?;
     }
     Ok(())
