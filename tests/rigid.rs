@@ -194,3 +194,21 @@ fn a_rigid_vehicle_inside_a_zone_is_one_violation_and_ends_the_run() {
     assert!((points[0].t - 0.5).abs() <= 0.005 + 1e-12, "{}", points[0].t);
     assert!(r.duration_s < 1.0, "the run ends there: {}", r.duration_s);
 }
+
+#[test]
+fn the_point_protecting_law_lets_hulls_touch_and_the_hull_aware_twin_does_not() {
+    let point = shoal::run(&scenario("fleet-5-bluerov2.toml"), RunOptions::default()).expect("run");
+    let hull = shoal::run(&scenario("fleet-5-bluerov2-hull-aware.toml"), RunOptions::default()).expect("run");
+    // Point-protecting: every reference point stays clear, yet a hull touches an obstacle.
+    assert!(point.obstacles.iter().all(|o| o.min_point_clearance_m.expect("present") > 0.0));
+    let touched: Vec<_> = point.violations.iter().filter(|v| v.kind == "hull").collect();
+    assert!(!touched.is_empty(), "{:?}", point.violations);
+    assert!(touched.iter().any(|v| v.vehicle == "auv1" && v.obstacle == "obstacle-3"), "{touched:?}");
+    assert_eq!(point.verdict, shoal::Verdict::Fail);
+    // Hull-aware: the barrier sits 0.389 m further out, so the hulls stay clear too.
+    assert_eq!(hull.verdict, shoal::Verdict::Pass, "{:?}", hull.violations);
+    for o in &hull.obstacles {
+        assert!(o.min_hull_clearance_m.expect("present") > 0.0, "{}: {:?}", o.id, o.min_hull_clearance_m);
+    }
+    assert!(hull.consensus.spread_m <= 0.05);
+}

@@ -247,6 +247,8 @@ pub struct Scenario {
     pub environment: EnvironmentSpec,
     /// Law weights.
     pub law: LawParams,
+    /// How much the law's barrier inflates every collision radius, m (0: the paper's point).
+    pub law_inflation: f64,
     /// The graph over vehicle indices (connected).
     pub graph: Graph,
     /// How the graph was given, e.g. "ring" or "k-nearest (k = 6)".
@@ -345,6 +347,18 @@ impl Scenario {
         self.check_plant(plant)?;
         self.plant = plant;
         Ok(self)
+    }
+
+    /// The obstacles as the law sees them: collision radii grown by `law_inflation`.
+    pub fn law_obstacles(&self) -> Vec<Obstacle> {
+        self.obstacles
+            .iter()
+            .cloned()
+            .map(|mut o| {
+                o.collision_radius += self.law_inflation;
+                o
+            })
+            .collect()
     }
 
     /// Formation offsets δ_i in vehicle order.

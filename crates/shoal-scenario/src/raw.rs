@@ -142,6 +142,21 @@ pub struct RawLaw {
     pub w_p: f64,
     /// Weight w_c of the control effort (> 0).
     pub w_c: f64,
+    /// What the barrier protects (default "none": the reference point, as in the paper; "hull":
+    /// every collision radius grows by the fleet's largest hull bounding radius, so the law keeps
+    /// the hulls out — clearances are still reported against the true radii).
+    #[serde(default)]
+    pub inflate: Option<RawInflate>,
+}
+
+/// What the law's barrier protects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawInflate {
+    /// The reference point (the paper).
+    None,
+    /// The hull: r_j + the largest hull bounding radius of the fleet.
+    Hull,
 }
 
 /// The communication graph: a named topology or an explicit edge list.

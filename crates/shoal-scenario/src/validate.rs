@@ -568,6 +568,26 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         }
     };
 
+    let law_inflation = match raw.law.inflate.unwrap_or(raw::RawInflate::None) {
+        raw::RawInflate::None => 0.0,
+        raw::RawInflate::Hull => {
+            let b = vehicles.iter().map(|v| v.model.hull.bounding_radius()).fold(0.0, f64::max);
+            for (j, o) in obstacles.iter().enumerate() {
+                if o.collision_radius + b >= o.diagnostic_radius {
+                    c.fail(
+                        "law.inflate",
+                        format!(
+                            "inflating obstacles[{j}] (\"{}\") by the hull bounding radius {b:.3} m gives r = {:.3} m >= R = {} m: no reaction zone would be left",
+                            o.id,
+                            o.collision_radius + b,
+                            o.diagnostic_radius
+                        ),
+                    );
+                }
+            }
+            b
+        }
+    };
     let cons = raw.consensus.unwrap_or_default();
     let consensus = ConsensusSpec {
         tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),
@@ -594,6 +614,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             rigid,
             environment,
             law,
+            law_inflation,
             graph,
             topology,
             vehicles,

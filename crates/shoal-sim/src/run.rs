@@ -82,6 +82,8 @@ struct Ctx<'s, 'o> {
     rigid: Option<RigidSummary>,
     /// λ2 of the (fixed) graph, computed once: it costs O(n³) for a large dense fleet.
     lambda2: Option<shoal_law::Lambda2>,
+    /// The obstacles as the law sees them (radii inflated by `law.inflate`).
+    law_obstacles: Vec<shoal_core::Obstacle>,
     // scratch
     u: Vec<Vec3>,
     quat: Vec<Quat>,
@@ -194,7 +196,7 @@ impl Ctx<'_, '_> {
                 ));
             }
         }
-        let field = ObstacleField::active_at(&self.s.obstacles, self.t);
+        let field = ObstacleField::active_at(&self.law_obstacles, self.t);
         if let (Some(v0), Ok(end)) = (self.v0, self.law.cost_terms(&self.x, &field)) {
             let j = self.j[0] + self.j[1] + self.j[2];
             let budget = v0 + self.v_jumps;
@@ -213,7 +215,7 @@ impl Ctx<'_, '_> {
         let s = self.s;
         let (spread, point) = self.monitor.spread(&self.x);
         let lambda2 = self.lambda2;
-        let field = ObstacleField::active_at(&s.obstacles, self.t);
+        let field = ObstacleField::active_at(&self.law_obstacles, self.t);
         let certificate = self.v0.map(|v0| {
             let v_end = self.law.cost_terms(&self.x, &field).map(|t| t.v).ok();
             let j = self.j[0] + self.j[1] + self.j[2];
@@ -284,7 +286,7 @@ impl Ctx<'_, '_> {
     /// Rebuilds the obstacle field at an appear time and accounts for the jump of V.
     /// Returns false if a vehicle is inside the new obstacle's collision zone.
     fn appear(&mut self, t: f64, old: &ObstacleField) -> (ObstacleField, bool) {
-        let new = ObstacleField::active_at(&self.s.obstacles, t);
+        let new = ObstacleField::active_at(&self.law_obstacles, t);
         let before = self.law.cost_terms(&self.x, old).map(|c| c.v);
         let after = self.law.cost_terms(&self.x, &new).map(|c| c.v);
         if let (Ok(a), Ok(b)) = (before, after) {
@@ -308,12 +310,20 @@ impl Ctx<'_, '_> {
             self.ids.get(vehicle).cloned().unwrap_or_default(),
             self.s.obstacles.get(obstacle).map(|o| o.id.to_string()).unwrap_or_default(),
         );
+        // With an inflated barrier the law fails at r + inflation: the point may still be
+        // outside the true collision zone, and then it is the hull margin that was breached.
+        let true_r = radius - self.s.law_inflation;
+        let (kind, depth) = if self.s.law_inflation > 0.0 && distance > true_r {
+            ("hull", radius - distance)
+        } else {
+            (kind, true_r - distance)
+        };
         self.monitor.violations.push(Violation {
             t,
             vehicle: vid.clone(),
             obstacle: oid.clone(),
             kind: kind.into(),
-            depth_m: radius - distance,
+            depth_m: depth,
         });
         self.stop_reason =
             format!("{at}: vehicle {vid} inside the collision zone of {oid} at t = {t} s; the law is undefined there");
@@ -359,6 +369,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         max_step_move: 0.0,
         rigid: None,
         lambda2: s.graph.algebraic_connectivity(),
+        law_obstacles: s.law_obstacles(),
         u: vec![Vec3::zeros(); n],
         quat: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
     };
@@ -373,7 +384,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     }
     ctx.next_checkpoint = s.duration / CHECKPOINTS;
 
-    let field0 = ObstacleField::active_at(&s.obstacles, 0.0);
+    let field0 = ObstacleField::active_at(&ctx.law_obstacles, 0.0);
     match s.plant {
         PlantKind::Ideal => {
             // t = 0: V(X0), first observation and first rows.
@@ -395,7 +406,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
             // Final row if the end is not on the sampling grid.
             if ctx.last_sample_t != ctx.t {
                 let x = ctx.x.clone();
-                let field = ObstacleField::active_at(&s.obstacles, ctx.t);
+                let field = ObstacleField::active_at(&ctx.law_obstacles, ctx.t);
                 ctx.law_at(&x, &field);
                 let u = ctx.u.clone();
                 ctx.write_rows(ctx.t, &x, &u)?;

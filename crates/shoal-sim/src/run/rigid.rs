@@ -131,7 +131,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         while next_appear < appear.len() && appear[next_appear].0 <= t_next {
             plant.show_obstacle(appear[next_appear].1);
             next_appear += 1;
-            field = ObstacleField::active_at(&s.obstacles, t_next);
+            field = ObstacleField::active_at(&ctx.law_obstacles, t_next);
         }
         read(&plant, &mut x, &mut q, &mut v, &mut thrust);
         if let Some(i) = (0..n).find(|&i| !(x[i].iter().chain(v[i].iter()).all(|c| c.is_finite()))) {
