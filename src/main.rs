@@ -291,6 +291,15 @@ fn print_summary(s: &Summary, out: &Path) {
         let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
         println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
     }
+    for a in &s.assertions {
+        println!(
+            "assert     {:<26} {} (measured {}, bound {})",
+            a.name,
+            if a.pass { "ok" } else { "FAILED" },
+            a.measured.map_or("-".to_string(), |m| format!("{m:.6}")),
+            a.bound
+        );
+    }
     for w in &s.warnings {
         println!("WARNING    {w}");
     }
@@ -304,17 +313,37 @@ struct CheckRow {
 }
 
 fn cmd_check(paths: &[PathBuf], junit: Option<&Path>, quiet: bool, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
-    let mut rows = Vec::new();
-    for p in paths {
-        let row = match Scenario::from_file(p) {
-            Err(e) => CheckRow { file: p.clone(), name: p.display().to_string(), outcome: Err(e.to_string()) },
-            Ok(s) => {
-                let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
-                CheckRow { file: p.clone(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
-            }
-        };
-        rows.push(row);
+    // Scenarios run in parallel, up to the cores; the table and the report keep the given order.
+    let check_one = |p: &PathBuf| match Scenario::from_file(p) {
+        Err(e) => CheckRow { file: p.clone(), name: p.display().to_string(), outcome: Err(e.to_string()) },
+        Ok(s) => {
+            let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
+            CheckRow { file: p.clone(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
+        }
+    };
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(paths.len()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut rows: Vec<Option<CheckRow>> = (0..paths.len()).map(|_| None).collect();
+    let done: Vec<Vec<(usize, CheckRow)>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(p) = paths.get(k) else { break };
+                        mine.push((k, check_one(p)));
+                    }
+                    mine
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+    });
+    for (k, row) in done.into_iter().flatten() {
+        rows[k] = Some(row);
     }
+    let rows: Vec<CheckRow> = rows.into_iter().flatten().collect();
     let mut code = EXIT_PASS;
     if !quiet {
         println!("{:<28} {:<12} {:>16}  first violation", "scenario", "verdict", "worst clearance");
@@ -338,7 +367,9 @@ fn cmd_check(paths: &[PathBuf], junit: Option<&Path>, quiet: bool, interrupt: Ar
                     let first = s
                         .violations
                         .first()
-                        .map_or("-".to_string(), |v| format!("t = {:.4} s {} in {}", v.t, v.vehicle, v.obstacle));
+                        .map(|v| format!("t = {:.4} s {} in {} ({})", v.t, v.vehicle, v.obstacle, v.kind))
+                        .or_else(|| s.assertions.iter().find(|a| !a.pass).map(|a| format!("assert {} failed", a.name)))
+                        .unwrap_or_else(|| "-".to_string());
                     let worst = if worst.is_finite() { format!("{worst:.4} m") } else { "-".into() };
                     println!("{:<28} {:<12} {:>16}  {}", s.scenario, s.verdict.as_str(), worst, first);
                 }
@@ -381,6 +412,15 @@ fn junit_xml(rows: &[CheckRow]) -> String {
                         xml_escape(&v.obstacle),
                         v.kind,
                         v.depth_m
+                    );
+                }
+                for a in s.assertions.iter().filter(|a| !a.pass) {
+                    x += &format!(
+                        "    <failure message=\"{}\" type=\"assertion\">{}: measured {}, bound {}</failure>\n",
+                        xml_escape(&format!("assert {} failed", a.name)),
+                        xml_escape(&a.name),
+                        a.measured.map_or("nothing".to_string(), |m| m.to_string()),
+                        a.bound
                     );
                 }
                 if s.verdict == Verdict::Interrupted {

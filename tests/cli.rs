@@ -152,3 +152,38 @@ fn compare_runs_both_plants_and_reports_the_deviation() {
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("consensus point shift") && table.contains("time to consensus"), "{table}");
 }
+
+#[test]
+fn assertions_are_evaluated_beside_their_measurements_and_reach_junit() {
+    let dir = temp_dir("cli-assert");
+    let text = std::fs::read_to_string(root().join("scenarios/paper-5-2.toml")).expect("read");
+    // Paper 5.2 gathers by ~24 s with clearances ~0.25 m: the first two bounds hold, the third
+    // (an impossible 10 s consensus) fails.
+    let asserted = format!(
+        "{text}\n[assert]\nmin-point-clearance-m = 0.2\nmax-final-spread-m = 1e-6\nmax-time-to-consensus-s = 10.0\n"
+    )
+    .replace("name = \"paper-5-2\"", "name = \"asserted\"");
+    let file = write(&dir, "asserted.toml", &asserted);
+    let junit = dir.join("report.xml");
+    let out = shoal().arg("check").arg(&file).arg("--junit").arg(&junit).output().expect("run");
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("assert max-time-to-consensus-s failed"));
+    let xml = std::fs::read_to_string(&junit).expect("junit");
+    assert_eq!(xml.matches("type=\"assertion\"").count(), 1, "{xml}");
+    assert!(xml.contains("max-time-to-consensus-s: measured 24.26"), "{xml}");
+    // The summary carries every bound with its measured value.
+    let run_dir = dir.join("run");
+    let status = shoal().args(["run", "--quiet"]).arg(&file).arg("--out").arg(&run_dir).status().expect("run");
+    assert_eq!(status.code(), Some(1));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).expect("summary")).expect("json");
+    let a = summary["assertions"].as_array().expect("assertions");
+    assert_eq!(a.len(), 3);
+    let by = |n: &str| a.iter().find(|x| x["name"] == n).expect(n).clone();
+    assert_eq!(by("min-point-clearance-m")["pass"], true);
+    assert!((by("min-point-clearance-m")["measured"].as_f64().expect("m") - 0.2497).abs() < 1e-3);
+    assert_eq!(by("max-final-spread-m")["pass"], true);
+    assert_eq!(by("max-time-to-consensus-s")["pass"], false);
+    assert_eq!(summary["verdict"], "fail");
+    assert!(summary["violations"].as_array().expect("v").is_empty(), "a failed bound, not a violation");
+}

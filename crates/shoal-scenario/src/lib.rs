@@ -130,6 +130,23 @@ impl RigidConfig {
     }
 }
 
+/// Bounds a run must meet (`[assert]`); `None` = not asserted.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Assertions {
+    /// Minimum hull clearance, m.
+    pub min_hull_clearance: Option<f64>,
+    /// Minimum point clearance, m.
+    pub min_point_clearance: Option<f64>,
+    /// Latest time to consensus, s.
+    pub max_time_to_consensus: Option<f64>,
+    /// Largest final spread, m.
+    pub max_final_spread: Option<f64>,
+    /// Largest thruster saturation fraction.
+    pub max_saturation_fraction: Option<f64>,
+    /// No hull–hull contact.
+    pub no_contacts: bool,
+}
+
 /// Water, gravity, current.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EnvironmentSpec {
@@ -261,6 +278,8 @@ pub struct Scenario {
     pub consensus: ConsensusSpec,
     /// Trajectory rows per second of simulated time.
     pub output_rate_hz: f64,
+    /// Bounds the run must meet (`[assert]`).
+    pub assertions: Assertions,
 }
 
 impl Scenario {

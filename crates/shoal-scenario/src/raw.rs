@@ -45,6 +45,10 @@ pub struct RawScenario {
     /// What the run directory receives.
     #[serde(default)]
     pub output: Option<RawOutput>,
+    /// Bounds the run must meet; each is evaluated into the summary beside its measured value,
+    /// and a failed one makes the verdict "fail".
+    #[serde(default, rename = "assert")]
+    pub assertions: Option<RawAssert>,
 }
 
 /// Which plant moves the vehicles.
@@ -238,6 +242,31 @@ pub struct RawConsensus {
     /// How long the spread must stay under the tolerance to stop, s (default 1).
     #[serde(default)]
     pub hold_s: Option<f64>,
+}
+
+/// Bounds a run must meet (all optional).
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawAssert {
+    /// Smallest hull clearance to any obstacle's collision sphere, m (point clearance for point
+    /// hulls) must be at least this.
+    #[serde(default)]
+    pub min_hull_clearance_m: Option<f64>,
+    /// Smallest point clearance to any collision sphere must be at least this, m.
+    #[serde(default)]
+    pub min_point_clearance_m: Option<f64>,
+    /// The fleet must gather (spread under the consensus tolerance to the end) by this time, s.
+    #[serde(default)]
+    pub max_time_to_consensus_s: Option<f64>,
+    /// The spread at the end must be at most this, m.
+    #[serde(default)]
+    pub max_final_spread_m: Option<f64>,
+    /// The thruster-level saturation fraction must be at most this (0–1).
+    #[serde(default)]
+    pub max_saturation_fraction: Option<f64>,
+    /// No two hulls may touch (rigid plant) (default false: not asserted).
+    #[serde(default)]
+    pub no_contacts: Option<bool>,
 }
 
 /// What the run directory receives.

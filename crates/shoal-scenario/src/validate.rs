@@ -11,8 +11,8 @@ use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
 use crate::{
-    ConsensusSpec, EnvironmentSpec, Integrator, PlantKind, Problem, RigidConfig, Scenario, ScenarioError, VehicleModel,
-    VehicleSpec,
+    Assertions, ConsensusSpec, EnvironmentSpec, Integrator, PlantKind, Problem, RigidConfig, Scenario, ScenarioError,
+    VehicleModel, VehicleSpec,
 };
 
 /// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
@@ -588,6 +588,28 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             b
         }
     };
+    let ra = raw.assertions.clone().unwrap_or_default();
+    let finite_opt = |c: &mut Checker<'_>, key: &str, v: Option<f64>| {
+        if let Some(x) = v {
+            c.finite(key, x);
+        }
+        v
+    };
+    let assertions = Assertions {
+        min_hull_clearance: finite_opt(&mut c, "assert.min-hull-clearance-m", ra.min_hull_clearance_m),
+        min_point_clearance: finite_opt(&mut c, "assert.min-point-clearance-m", ra.min_point_clearance_m),
+        max_time_to_consensus: ra
+            .max_time_to_consensus_s
+            .map(|v| c.positive("assert.max-time-to-consensus-s", v, None)),
+        max_final_spread: ra.max_final_spread_m.map(|v| c.positive("assert.max-final-spread-m", v, None)),
+        max_saturation_fraction: ra.max_saturation_fraction.map(|v| {
+            if c.finite("assert.max-saturation-fraction", v) && !(0.0..=1.0).contains(&v) {
+                c.fail("assert.max-saturation-fraction", format!("must be within 0..1, got {v}"));
+            }
+            v
+        }),
+        no_contacts: ra.no_contacts.unwrap_or(false),
+    };
     let cons = raw.consensus.unwrap_or_default();
     let consensus = ConsensusSpec {
         tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),
@@ -621,6 +643,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             obstacles,
             consensus,
             output_rate_hz,
+            assertions,
         }),
         _ => {
             if c.problems.is_empty() {

@@ -12,7 +12,9 @@ use shoal_scenario::{Integrator, PlantKind, Scenario};
 use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
-use crate::summary::{self, Certificate, ConsensusSummary, GraphSummary, RigidSummary, Summary, Verdict, Violation};
+use crate::summary::{
+    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, Summary, Verdict, Violation,
+};
 
 mod rigid;
 
@@ -211,6 +213,45 @@ impl Ctx<'_, '_> {
         w
     }
 
+    /// The `[assert]` bounds against the figures so far.
+    fn assertions(&self, spread: f64) -> Vec<AssertionResult> {
+        let a = &self.s.assertions;
+        let obstacles = self.monitor.obstacle_summaries();
+        let min_of = |f: fn(&crate::summary::ObstacleSummary) -> Option<f64>| {
+            obstacles.iter().filter_map(f).fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))))
+        };
+        let mut out = Vec::new();
+        let mut push = |name: &str, bound: Option<f64>, measured: Option<f64>, at_least: bool| {
+            if let Some(bound) = bound {
+                let pass = match measured {
+                    Some(m) => {
+                        if at_least {
+                            m >= bound
+                        } else {
+                            m <= bound
+                        }
+                    }
+                    // Nothing to measure: a clearance with no obstacle holds; a consensus
+                    // time that never came does not.
+                    None => at_least,
+                };
+                out.push(AssertionResult { name: name.into(), bound, measured, pass });
+            }
+        };
+        push("min-hull-clearance-m", a.min_hull_clearance, min_of(|o| o.min_hull_clearance_m), true);
+        push("min-point-clearance-m", a.min_point_clearance, min_of(|o| o.min_point_clearance_m), true);
+        let ttc = if spread <= self.s.consensus.tolerance { self.monitor.gathered_since } else { None };
+        push("max-time-to-consensus-s", a.max_time_to_consensus, ttc, false);
+        push("max-final-spread-m", a.max_final_spread, Some(spread), false);
+        let sat = self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction);
+        push("max-saturation-fraction", a.max_saturation_fraction, Some(sat), false);
+        if a.no_contacts {
+            let contacts = self.monitor.violations.iter().filter(|v| v.kind == "contact").count();
+            push("no-contacts", Some(0.0), Some(contacts as f64), false);
+        }
+        out
+    }
+
     fn summary(&self, verdict: Verdict) -> Summary {
         let s = self.s;
         let (spread, point) = self.monitor.spread(&self.x);
@@ -239,6 +280,9 @@ impl Ctx<'_, '_> {
                 h_nonnegative: !self.h_negative,
             }
         });
+        let assertions = self.assertions(spread);
+        let verdict =
+            if verdict == Verdict::Pass && assertions.iter().any(|a| !a.pass) { Verdict::Fail } else { verdict };
         let time_to_consensus_s = if spread <= s.consensus.tolerance { self.monitor.gathered_since } else { None };
         Summary {
             shoal_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -280,6 +324,7 @@ impl Ctx<'_, '_> {
             certificate,
             saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
             rigid: self.rigid.clone(),
+            assertions,
         }
     }
 

@@ -205,6 +205,8 @@ pub struct Summary {
     pub saturation_fraction: f64,
     /// Rigid-plant figures (null on the ideal plant).
     pub rigid: Option<RigidSummary>,
+    /// The scenario's `[assert]` bounds, each beside the measured value.
+    pub assertions: Vec<AssertionResult>,
 }
 
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees
@@ -219,6 +221,19 @@ pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
         f.sync_all()?;
     }
     std::fs::rename(&tmp, path)
+}
+
+/// One `[assert]` bound, evaluated.
+#[derive(Debug, Clone, Serialize)]
+pub struct AssertionResult {
+    /// The key, as in the scenario (e.g. "min-hull-clearance-m").
+    pub name: String,
+    /// The bound.
+    pub bound: f64,
+    /// What the run measured (null when it has no value, e.g. consensus never reached).
+    pub measured: Option<f64>,
+    /// Whether the bound held.
+    pub pass: bool,
 }
 
 /// One vehicle's top speed.
