@@ -602,11 +602,10 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             .max_time_to_consensus_s
             .map(|v| c.positive("assert.max-time-to-consensus-s", v, None)),
         max_final_spread: ra.max_final_spread_m.map(|v| c.positive("assert.max-final-spread-m", v, None)),
-        max_saturation_fraction: ra.max_saturation_fraction.map(|v| {
+        max_saturation_fraction: ra.max_saturation_fraction.inspect(|&v| {
             if c.finite("assert.max-saturation-fraction", v) && !(0.0..=1.0).contains(&v) {
                 c.fail("assert.max-saturation-fraction", format!("must be within 0..1, got {v}"));
             }
-            v
         }),
         no_contacts: ra.no_contacts.unwrap_or(false),
     };
