@@ -217,7 +217,7 @@ impl Ctx<'_, '_> {
     fn assertions(&self, spread: f64) -> Vec<AssertionResult> {
         let a = &self.s.assertions;
         let obstacles = self.monitor.obstacle_summaries();
-        let min_of = |f: fn(&crate::summary::ObstacleSummary) -> Option<f64>| {
+        let min_of = |f: fn(&summary::ObstacleSummary) -> Option<f64>| {
             obstacles.iter().filter_map(f).fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))))
         };
         let mut out = Vec::new();
