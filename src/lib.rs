@@ -15,6 +15,8 @@ pub use shoal_plant as plant;
 pub use shoal_scenario as scenario;
 pub use shoal_sim as sim;
 
+pub mod testing;
+
 pub use shoal_scenario::{Scenario, ScenarioError};
 pub use shoal_sim::{RunOptions, Summary, Verdict, run};
 

@@ -212,3 +212,16 @@ fn the_point_protecting_law_lets_hulls_touch_and_the_hull_aware_twin_does_not() 
     }
     assert!(hull.consensus.spread_m <= 0.05);
 }
+
+#[test]
+fn the_testing_api_says_what_failed_where() {
+    let trial = shoal::testing::Trial::from_file(root().join("scenarios/fleet-5-bluerov2.toml"));
+    let err = std::panic::catch_unwind(|| {
+        trial.assert_pass();
+    })
+    .expect_err("the flagship's hulls touch");
+    let msg = err.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(msg.contains("verdict fail") && msg.contains("violation at t =") && msg.contains("(hull)"), "{msg}");
+    assert!(msg.contains("auv1 in obstacle-3"), "{msg}");
+    trial.assert_fail().assert_gathered_within(60.0);
+}
