@@ -225,3 +225,28 @@ fn the_testing_api_says_what_failed_where() {
     assert!(msg.contains("auv1 in obstacle-3"), "{msg}");
     trial.assert_fail().assert_gathered_within(60.0);
 }
+
+#[test]
+fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
+    let check = |name: &str| shoal::run(&scenario(name), RunOptions::default()).expect("run");
+    // A coarse Euler step jumps into obstacle 3's zone at its 6th step; dopri5 never does.
+    let coarse = check("must-fail-coarse-euler.toml");
+    let v = &coarse.violations[0];
+    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.obstacle.as_str()), ("point", "auv1", "obstacle-3"));
+    assert!((v.t - 0.6).abs() <= 0.1 + 1e-9, "{}", v.t);
+    assert_eq!(check("paper-5-2.toml").verdict, shoal::Verdict::Pass);
+    // Without a speed limit the thrusters saturate and two hulls touch; the ideal plant flies
+    // the same law cleanly, and the speed-limited twin passes.
+    let sat = check("must-fail-saturated-thrusters.toml");
+    let c = sat.violations.iter().find(|v| v.kind == "contact").expect("a hull–hull contact");
+    assert_eq!((c.vehicle.as_str(), c.obstacle.as_str()), ("auv1", "auv5"));
+    assert!((c.t - 26.715).abs() <= 0.005 + 1e-9, "{}", c.t);
+    assert!(sat.saturation_fraction > 0.5);
+    let ideal = shoal::run(
+        &scenario("must-fail-saturated-thrusters.toml").with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal"),
+        RunOptions::default(),
+    )
+    .expect("run");
+    assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
+    assert_eq!(check("fleet-5-bluerov2-hull-aware.toml").verdict, shoal::Verdict::Pass);
+}
