@@ -381,7 +381,9 @@ mod tests {
             let mut u = vec![Vec3::zeros(); 5];
             law.fleet_command(&x, &field, &mut u).unwrap();
             // dV/dt along U by a central difference must equal −(X̂ᵀR₂X̂ + h + UᵀR₁U) (HJB, Lemma 1).
-            let eps = 1e-6;
+            // Displace the fleet by at most ~1e-6 m: near a barrier |U| reaches 1e5 m/s, and a
+            // fixed time step would then difference across the curvature.
+            let eps = 1e-6 / (1.0 + u.iter().map(|v| v.norm()).fold(0.0, f64::max));
             let step = |s: f64| -> Vec<Vec3> { x.iter().zip(&u).map(|(x, u)| x + s * u).collect() };
             let vp = law.cost_terms(&step(eps), &field).unwrap().v;
             let vm = law.cost_terms(&step(-eps), &field).unwrap().v;
