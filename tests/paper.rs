@@ -401,3 +401,27 @@ fn an_obstacle_always_joins_the_law_at_its_appear_time() {
         assert!(c.gap_rel.expect("defined") < 1e-8, "appear at {ta} s: gap {:?}", c.gap_rel);
     }
 }
+
+#[test]
+fn on_the_ideal_plant_a_hull_entering_a_zone_is_a_violation_and_inflation_prevents_it() {
+    // Paper 5.2 flown by 0.3 m spheres: AUV 2's point clears obstacle 1 by 0.25 m, its hull does not.
+    let s = scenario("paper-5-2.toml");
+    let spheres =
+        with_text(&s, |t| t.replace("position-m = [", "model = \"../models/sphere-0.3m.toml\"\nposition-m = ["));
+    let r = shoal::run(&spheres, RunOptions::default()).expect("run");
+    let hull: Vec<_> = r.violations.iter().filter(|v| v.kind == "hull").collect();
+    assert_eq!(hull.len(), 1, "{:?}", r.violations);
+    assert_eq!((hull[0].vehicle.as_str(), hull[0].obstacle.as_str()), ("auv2", "obstacle-1"));
+    assert!(hull[0].depth_m > 0.0 && hull[0].depth_m < 0.06, "{}", hull[0].depth_m);
+    assert!(r.violations.iter().all(|v| v.kind != "point"));
+    assert_eq!(r.verdict, Verdict::Fail);
+    // The same fleet with the hull-aware barrier keeps every hull out.
+    let aware = with_text(&s, |t| {
+        t.replace("position-m = [", "model = \"../models/sphere-0.3m.toml\"\nposition-m = [")
+            .replace("w-c = 4.0\n", "w-c = 4.0\ninflate = \"hull\"\n")
+    });
+    assert_eq!(aware.law_inflation, 0.3);
+    let r = shoal::run(&aware, RunOptions::default()).expect("run");
+    assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
+    assert!(r.obstacles.iter().all(|o| o.min_hull_clearance_m.expect("present") > 0.0));
+}

@@ -24,6 +24,10 @@ pub(crate) struct Monitor {
     ids: Vec<String>,
     hull_radius: Vec<f64>,
     hulls: Vec<Option<Hull>>,
+    /// Whether hull entries into collision zones are judged here (the ideal plant; on the rigid
+    /// plant rapier's contacts report them).
+    pub judge_hulls: bool,
+    hull_inside: Vec<bool>,
     /// Current attitudes (level on the ideal plant; the rigid loop keeps them current).
     pub attitudes: Vec<Quat>,
     offsets: Vec<Vec3>,
@@ -51,6 +55,8 @@ impl Monitor {
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
             hull_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).collect(),
             hulls: s.vehicles.iter().map(|v| Hull::new(&v.model.hull)).collect(),
+            judge_hulls: s.plant == shoal_scenario::PlantKind::Ideal,
+            hull_inside: vec![false; n * m],
             attitudes: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
             offsets: s.offsets(),
             zone: vec![Zone::Safe; n * m],
@@ -74,8 +80,9 @@ impl Monitor {
         (spread, mean)
     }
 
-    /// Updates clearance minima only (for interior samples of a step).
+    /// Updates clearance minima (and, when the monitor judges hulls, hull entries) at `t`.
     pub fn clearance(&mut self, t: f64, x: &[Vec3]) {
+        let m = self.obstacles.len();
         for (j, o) in self.obstacles.iter().enumerate() {
             if !o.is_present(t) {
                 continue;
@@ -88,13 +95,29 @@ impl Monitor {
                 // The hull is at least (point clearance − bounding radius) away: ask parry only
                 // when that bound could beat the minimum so far.
                 let bound = c - self.hull_radius[i];
-                if self.min_hull[j].is_none_or(|m| bound < m) {
+                let judge = self.judge_hulls && self.hulls[i].is_some() && (bound < 0.0 || self.hull_inside[i * m + j]);
+                if judge || self.min_hull[j].is_none_or(|mh| bound < mh) {
                     let hc = match &self.hulls[i] {
                         Some(h) => hull_clearance(h, xi, &self.attitudes[i], o),
                         None => c,
                     };
-                    if self.min_hull[j].is_none_or(|m| hc < m) {
+                    if self.min_hull[j].is_none_or(|mh| hc < mh) {
                         self.min_hull[j] = Some(hc);
+                    }
+                    if judge {
+                        let inside = hc < 0.0;
+                        if inside && !self.hull_inside[i * m + j] && c > 0.0 {
+                            // The hull entered the collision zone while the point is still out
+                            // (a point entry is its own "point" violation).
+                            self.violations.push(Violation {
+                                t,
+                                vehicle: self.ids[i].clone(),
+                                obstacle: o.id.to_string(),
+                                kind: "hull".into(),
+                                depth_m: -hc,
+                            });
+                        }
+                        self.hull_inside[i * m + j] = inside;
                     }
                 }
             }
