@@ -250,3 +250,28 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
     assert_eq!(check("fleet-5-bluerov2-hull-aware.toml").verdict, shoal::Verdict::Pass);
 }
+
+#[test]
+fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
+    let with_sep = |name: &str, m: f64| {
+        edited(name, |t| t.replace("[consensus]", &format!("[safety]\nmin-separation-m = {m}\n\n[consensus]")))
+    };
+    // The hull-aware fleet never touches, but auv1 and auv5 pass within ~9 cm of each other.
+    let near = shoal::run(&with_sep("fleet-5-bluerov2-hull-aware.toml", 0.05), RunOptions::default()).expect("run");
+    assert_eq!(near.verdict, shoal::Verdict::Pass, "{:?}", near.violations);
+    let sep = near.separation.as_ref().expect("separation figures");
+    let closest = sep.closest_m.expect("pairs were near");
+    assert!(closest > 0.05 && closest < 0.2, "{sep:?}");
+    assert_eq!(sep.closest_pair.as_ref().map(|p| [p[0].as_str(), p[1].as_str()]), Some(["auv1", "auv5"]));
+    // Asking for 0.3 m makes that pass a violation, with no contact.
+    let strict = shoal::run(&with_sep("fleet-5-bluerov2-hull-aware.toml", 0.3), RunOptions::default()).expect("run");
+    assert_eq!(strict.verdict, shoal::Verdict::Fail);
+    assert!(strict.violations.iter().all(|v| v.kind == "separation"), "{:?}", strict.violations);
+    assert!(strict.separation.expect("figures").too_close_samples > 0);
+    // With saturated thrusters the separation is breached before the hulls touch.
+    let bad = shoal::run(&with_sep("must-fail-saturated-thrusters.toml", 0.3), RunOptions::default()).expect("run");
+    let first = bad.violations.iter().find(|v| v.kind == "separation").expect("a separation violation");
+    let contact = bad.violations.iter().find(|v| v.kind == "contact").expect("then the contact");
+    assert_eq!((first.vehicle.as_str(), first.obstacle.as_str()), ("auv1", "auv5"));
+    assert!(first.t < contact.t, "closer than 0.3 m ({} s) before touching ({} s)", first.t, contact.t);
+}

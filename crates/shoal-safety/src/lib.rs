@@ -131,6 +131,37 @@ pub fn hull_sweep(hull: &Hull, x0: &Vec3, q0: &Quat, x1: &Vec3, q1: &Quat, o: &O
         .map(|hit| hit.time_of_impact)
 }
 
+/// Pairs `(i, j)`, `i < j`, of points at most `reach` apart, sorted: a uniform grid of cell
+/// `reach` so the cost grows with the number of points, not their square.
+pub fn close_pairs(points: &[Vec3], reach: f64) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    if !(reach > 0.0 && reach.is_finite()) || points.len() < 2 {
+        return pairs;
+    }
+    let cell = |p: &Vec3| ((p.x / reach).floor() as i64, (p.y / reach).floor() as i64, (p.z / reach).floor() as i64);
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (i, p) in points.iter().enumerate() {
+        grid.entry(cell(p)).or_default().push(i);
+    }
+    for (i, p) in points.iter().enumerate() {
+        let (cx, cy, cz) = cell(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(others) = grid.get(&(cx + dx, cy + dy, cz + dz)) else { continue };
+                    for &j in others {
+                        if j > i && (points[j] - p).norm() <= reach {
+                            pairs.push((i, j));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    pairs.sort_unstable();
+    pairs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,6 +204,27 @@ mod tests {
         // Corner to sphere: |(1.5, 1.3, 1.2) − (0.5, 0.3, 0.2)| − 0.25.
         let d = hull_separation(&box_hull, &Vec3::zeros(), &qa, &ball, &Vec3::new(1.5, 1.3, 1.2), &qb);
         assert!((d - (3f64.sqrt() - 0.25)).abs() < 1e-9, "{d}");
+    }
+
+    #[test]
+    fn close_pairs_match_the_brute_force_answer() {
+        let pts: Vec<Vec3> = (0..300)
+            .map(|i| {
+                let f = i as f64;
+                Vec3::new((f * 0.618).fract() * 20.0 - 10.0, (f * 0.414).fract() * 20.0, (f * 0.732).fract() * 5.0)
+            })
+            .collect();
+        let reach = 1.3;
+        let mut brute = Vec::new();
+        for i in 0..pts.len() {
+            for j in i + 1..pts.len() {
+                if (pts[i] - pts[j]).norm() <= reach {
+                    brute.push((i, j));
+                }
+            }
+        }
+        assert!(!brute.is_empty());
+        assert_eq!(close_pairs(&pts, reach), brute);
     }
 
     #[test]

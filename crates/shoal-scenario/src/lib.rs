@@ -280,6 +280,8 @@ pub struct Scenario {
     pub output_rate_hz: f64,
     /// Bounds the run must meet (`[assert]`).
     pub assertions: Assertions,
+    /// Smallest allowed hull-to-hull distance, m (`[safety] min-separation-m`; None: not checked).
+    pub min_separation: Option<f64>,
 }
 
 impl Scenario {

@@ -42,6 +42,9 @@ pub struct RawScenario {
     /// When the fleet counts as gathered, and whether to stop then.
     #[serde(default)]
     pub consensus: Option<RawConsensus>,
+    /// What the safety judge checks beyond the collision zones.
+    #[serde(default)]
+    pub safety: Option<RawSafety>,
     /// What the run directory receives.
     #[serde(default)]
     pub output: Option<RawOutput>,
@@ -227,6 +230,16 @@ pub struct RawObstacle {
     /// Time at which the obstacle appears, s (default 0: present from the start).
     #[serde(default)]
     pub appear_at_s: Option<f64>,
+}
+
+/// What the safety judge checks beyond the collision zones.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSafety {
+    /// Smallest allowed distance between two hulls, m (default: none — not checked; on the rigid
+    /// plant touching hulls are always a "contact" violation).
+    #[serde(default)]
+    pub min_separation_m: Option<f64>,
 }
 
 /// When the fleet counts as gathered.

@@ -609,6 +609,11 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         }),
         no_contacts: ra.no_contacts.unwrap_or(false),
     };
+    let min_separation = raw.safety.as_ref().and_then(|s| s.min_separation_m).inspect(|&v| {
+        if c.finite("safety.min-separation-m", v) && v < 0.0 {
+            c.fail("safety.min-separation-m", format!("must be >= 0, got {v}"));
+        }
+    });
     let cons = raw.consensus.unwrap_or_default();
     let consensus = ConsensusSpec {
         tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),
@@ -643,6 +648,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             consensus,
             output_rate_hz,
             assertions,
+            min_separation,
         }),
         _ => {
             if c.problems.is_empty() {

@@ -2,7 +2,7 @@
 
 use shoal_core::{Obstacle, Quat, Vec3, Zone};
 use shoal_law::CostTerms;
-use shoal_safety::{Hull, hull_clearance};
+use shoal_safety::{Hull, close_pairs, hull_clearance, hull_separation};
 use shoal_scenario::Scenario;
 
 use crate::summary::{ObstacleSummary, Violation, ZoneEvent};
@@ -28,6 +28,13 @@ pub(crate) struct Monitor {
     /// plant rapier's contacts report them).
     pub judge_hulls: bool,
     hull_inside: Vec<bool>,
+    min_separation: Option<f64>,
+    max_radius: f64,
+    separated_pairs: std::collections::BTreeSet<(usize, usize)>,
+    /// Smallest hull-to-hull distance seen: (distance m, t s, vehicle a, vehicle b).
+    pub closest_pair: Option<(f64, f64, usize, usize)>,
+    /// Vehicle-pair samples closer than the minimum separation (a Robotarium-style counter).
+    pub too_close_samples: u64,
     /// Current attitudes (level on the ideal plant; the rigid loop keeps them current).
     pub attitudes: Vec<Quat>,
     offsets: Vec<Vec3>,
@@ -57,6 +64,11 @@ impl Monitor {
             hulls: s.vehicles.iter().map(|v| Hull::new(&v.model.hull)).collect(),
             judge_hulls: s.plant == shoal_scenario::PlantKind::Ideal,
             hull_inside: vec![false; n * m],
+            min_separation: s.min_separation,
+            max_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).fold(0.0, f64::max),
+            separated_pairs: Default::default(),
+            closest_pair: None,
+            too_close_samples: 0,
             attitudes: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
             offsets: s.offsets(),
             zone: vec![Zone::Safe; n * m],
@@ -137,10 +149,43 @@ impl Monitor {
         }
     }
 
+    /// Hull-to-hull distances of vehicles that can be within the minimum separation (a grid
+    /// broad phase, then parry), a "separation" violation on each pair's entry, and the closest
+    /// pair. Only when `[safety] min-separation-m` is set.
+    fn separation(&mut self, t: f64, x: &[Vec3]) {
+        let Some(min_sep) = self.min_separation else { return };
+        let reach = 2.0 * self.max_radius + min_sep;
+        let mut now = std::collections::BTreeSet::new();
+        for (a, b) in close_pairs(x, reach.max(1e-9)) {
+            let d = match (&self.hulls[a], &self.hulls[b]) {
+                (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &self.attitudes[a], hb, &x[b], &self.attitudes[b]),
+                _ => (x[a] - x[b]).norm() - self.hull_radius[a] - self.hull_radius[b],
+            };
+            if self.closest_pair.is_none_or(|c| d < c.0) {
+                self.closest_pair = Some((d, t, a, b));
+            }
+            if d < min_sep {
+                self.too_close_samples += 1;
+                now.insert((a, b));
+                if !self.separated_pairs.contains(&(a, b)) {
+                    self.violations.push(Violation {
+                        t,
+                        vehicle: self.ids[a].clone(),
+                        obstacle: self.ids[b].clone(),
+                        kind: "separation".into(),
+                        depth_m: min_sep - d,
+                    });
+                }
+            }
+        }
+        self.separated_pairs = now;
+    }
+
     /// Observes the fleet at time `t`: clearances, zone crossings (with a violation on entering a
     /// collision zone), h. Returns true if some vehicle is inside a collision zone.
     pub fn observe(&mut self, t: f64, x: &[Vec3], terms: Option<&CostTerms>) -> bool {
         self.clearance(t, x);
+        self.separation(t, x);
         let m = self.obstacles.len();
         let mut inside = false;
         for j in 0..m {

@@ -13,7 +13,8 @@ use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
 use crate::summary::{
-    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, Summary, Verdict, Violation,
+    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, SeparationSummary, Summary,
+    Verdict, Violation,
 };
 
 mod rigid;
@@ -325,6 +326,16 @@ impl Ctx<'_, '_> {
             saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
             rigid: self.rigid.clone(),
             assertions,
+            separation: s.min_separation.map(|m| {
+                let c = self.monitor.closest_pair;
+                SeparationSummary {
+                    min_separation_m: m,
+                    closest_m: c.map(|c| c.0),
+                    closest_t_s: c.map(|c| c.1),
+                    closest_pair: c.map(|c| [self.ids[c.2].clone(), self.ids[c.3].clone()]),
+                    too_close_samples: self.monitor.too_close_samples,
+                }
+            }),
         }
     }
 

@@ -92,6 +92,7 @@ pub struct Violation {
     /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
     /// law there, so the run ends); "hull": on the rigid plant, the hull touched the obstacle's
     /// collision sphere; "contact": two hulls touched (then `obstacle` names the other vehicle);
+    /// "separation": two hulls came closer than `[safety] min-separation-m` (likewise);
     /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
     pub kind: String,
     /// How deep, r − ‖x − O‖, m.
@@ -207,6 +208,8 @@ pub struct Summary {
     pub rigid: Option<RigidSummary>,
     /// The scenario's `[assert]` bounds, each beside the measured value.
     pub assertions: Vec<AssertionResult>,
+    /// Vehicle–vehicle separation (null unless `[safety] min-separation-m` is set).
+    pub separation: Option<SeparationSummary>,
 }
 
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees
@@ -221,6 +224,21 @@ pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
         f.sync_all()?;
     }
     std::fs::rename(&tmp, path)
+}
+
+/// Vehicle–vehicle separation against `[safety] min-separation-m`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeparationSummary {
+    /// The minimum allowed hull-to-hull distance, m.
+    pub min_separation_m: f64,
+    /// The smallest hull-to-hull distance seen among pairs the broad phase considered, m.
+    pub closest_m: Option<f64>,
+    /// When, s.
+    pub closest_t_s: Option<f64>,
+    /// Which two vehicles.
+    pub closest_pair: Option<[String; 2]>,
+    /// Vehicle-pair samples closer than the minimum (a "vehicles too close" counter).
+    pub too_close_samples: u64,
 }
 
 /// One `[assert]` bound, evaluated.
