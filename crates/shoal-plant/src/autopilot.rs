@@ -4,7 +4,7 @@
 
 use shoal_core::{AutopilotGains, Quat, Vec3, YawMode};
 
-use crate::{Hydro, Six};
+use crate::{Frame, Hydro, Six};
 
 /// One vehicle's autopilot state.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +38,12 @@ impl Autopilot {
     /// The desired body wrench to track `command` (world frame, m/s, over ground) from body
     /// velocity `nu` at attitude `q`, one physics step `dt` after the previous call.
     pub fn wrench(&mut self, hydro: &Hydro, q: &Quat, nu: &Six, command: &Vec3, current_world: &Vec3, dt: f64) -> Six {
+        self.wrench_in(hydro, &hydro.frame(q, current_world), nu, command, dt)
+    }
+
+    /// [`Self::wrench`] with the attitude-dependent terms already computed.
+    pub fn wrench_in(&mut self, hydro: &Hydro, frame: &Frame, nu: &Six, command: &Vec3, dt: f64) -> Six {
+        let q = &frame.q;
         let g = &self.gains;
         let mass = hydro.effective_mass();
         let cmd_body = q.inverse_transform_vector(command);
@@ -48,9 +54,8 @@ impl Autopilot {
         let desired = g.velocity_p * error - g.velocity_d * accel;
         // Feed-forward: the drag at the commanded velocity through the water, and what weight
         // and buoyancy do at this attitude.
-        let vc_body = q.inverse_transform_vector(current_world);
-        let drag = hydro.damping(&Six::new(cmd_body - vc_body, nu.ang));
-        let restoring = hydro.restoring(q);
+        let drag = hydro.damping(&Six::new(cmd_body - frame.current_body, nu.ang));
+        let restoring = frame.restoring;
 
         if self.yaw_mode == YawMode::TowardTravel && command.xy().norm() > TRAVEL_MIN_SPEED {
             let heading = command.y.atan2(command.x);

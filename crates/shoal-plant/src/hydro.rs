@@ -67,6 +67,19 @@ pub struct Hydro {
     pub weight: f64,
     /// Buoyancy B = ρ g ∇, N.
     pub buoyancy: f64,
+    effective_mass: [f64; 6],
+}
+
+/// What a vehicle's attitude fixes for one step, computed once and shared by the autopilot's
+/// feed-forward and the equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// Attitude, body to world.
+    pub q: Quat,
+    /// The current in the body frame, m/s.
+    pub current_body: Vec3,
+    /// Restoring forces g(η) at this attitude, body frame.
+    pub restoring: Six,
 }
 
 impl Hydro {
@@ -74,14 +87,19 @@ impl Hydro {
     pub fn new(model: HydroModel, env: &Environment) -> Self {
         let weight = model.mass * env.gravity;
         let buoyancy = env.water_density * env.gravity * model.displaced_volume;
-        Self { model, weight, buoyancy }
+        let rb = [model.mass, model.mass, model.mass, model.inertia.x, model.inertia.y, model.inertia.z];
+        let effective_mass = std::array::from_fn(|k| rb[k] + model.added_mass[k]);
+        Self { model, weight, buoyancy, effective_mass }
     }
 
     /// Rigid-body plus added mass, diagonal: (m + X_u̇, …, I_zz + N_ṙ).
     pub fn effective_mass(&self) -> [f64; 6] {
-        let m = &self.model;
-        let rb = [m.mass, m.mass, m.mass, m.inertia.x, m.inertia.y, m.inertia.z];
-        std::array::from_fn(|k| rb[k] + m.added_mass[k])
+        self.effective_mass
+    }
+
+    /// The attitude-dependent quantities of a step at attitude `q` in `current_world`.
+    pub fn frame(&self, q: &Quat, current_world: &Vec3) -> Frame {
+        Frame { q: *q, current_body: q.inverse_transform_vector(current_world), restoring: self.restoring(q) }
     }
 
     /// Restoring forces g(η) as a force on the vehicle (weight at the CG, buoyancy at the CB),
@@ -113,9 +131,14 @@ impl Hydro {
     /// over `dt` (linearised backward Euler: (M + dt ∂D/∂ν) ν̇ = rhs), so the result is stable
     /// for any step and any mass; `dt = 0` gives the exact instantaneous acceleration.
     pub fn acceleration(&self, q: &Quat, nu: &Six, current_world: &Vec3, tau: &Six, dt: f64) -> Six {
+        self.acceleration_in(&self.frame(q, current_world), nu, tau, dt)
+    }
+
+    /// [`Self::acceleration`] with the attitude-dependent terms already computed.
+    pub fn acceleration_in(&self, frame: &Frame, nu: &Six, tau: &Six, dt: f64) -> Six {
         let m = &self.model;
         let (v, w) = (nu.lin, nu.ang);
-        let vc = q.inverse_transform_vector(current_world);
+        let vc = frame.current_body;
         let nu_r = Six::new(v - vc, w);
         let inertia_w = m.inertia.component_mul(&w);
         let av = Vec3::new(m.added_mass[0], m.added_mass[1], m.added_mass[2]);
@@ -127,9 +150,9 @@ impl Hydro {
         // M_A ν̇_r = M_A ν̇ + [A_v (ω × v_c,b); 0]: the current seen from a turning body.
         let current_turn = av.component_mul(&w.cross(&vc));
         let d = self.damping(&nu_r);
-        let g = self.restoring(q);
+        let g = frame.restoring;
         let slope = self.damping_slope(&nu_r);
-        let mass = self.effective_mass();
+        let mass = self.effective_mass;
         let rhs = |k: usize| {
             tau.get(k) + g.get(k) - c_rb.get(k) - c_a.get(k) - d.get(k) - if k < 3 { current_turn[k] } else { 0.0 }
         };

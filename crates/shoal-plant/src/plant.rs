@@ -83,17 +83,21 @@ pub struct StepStats {
 /// What vehicles of one model share (read-only in the step loop): one copy, however many
 /// vehicles, so a large fleet's step stays in cache.
 struct Shared {
-    model: RigidModel,
     hydro: Hydro,
     allocator: Allocator,
+}
+
+impl Shared {
+    /// Whether this is the shared data of `model` (whose autopilot gains live per vehicle).
+    fn is_for(&self, model: &RigidModel) -> bool {
+        self.hydro.model == model.hydro && self.allocator.specs() == model.thrusters.as_slice()
+    }
 }
 
 struct Driven {
     shared: std::sync::Arc<Shared>,
     bank: ThrusterBank,
     autopilot: Autopilot,
-    mass: f64,
-    inertia: Vec3,
     command: Vec<f64>,
 }
 
@@ -111,24 +115,26 @@ impl Driven {
     fn forces(&mut self, b: &RigidBody, command: &Vec3, wrench: Option<Six>, env: &Environment, dt: f64) -> Forces {
         let q = nq(b.rotation());
         let nu = Six::new(q.inverse_transform_vector(&nv(b.linvel())), q.inverse_transform_vector(&nv(b.angvel())));
+        let sh = &*self.shared;
+        let frame = sh.hydro.frame(&q, &env.current);
         let (mut saturated, mut energy) = (false, Some(0.0));
         let tau = match wrench {
             Some(w) => w,
             None => {
-                let sh = &*self.shared;
-                let desired = self.autopilot.wrench(&sh.hydro, &q, &nu, command, &env.current, dt);
+                let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, dt);
                 saturated = sh.allocator.allocate_into(&desired, &mut self.command) < 1.0;
                 self.bank.advance(sh.allocator.specs(), &self.command, dt);
                 energy = self.bank.power(sh.allocator.specs(), env.water_density).map(|p| p * dt);
                 sh.allocator.wrench(&self.bank.thrust)
             }
         };
-        let acc = self.shared.hydro.acceleration(&q, &nu, &env.current, &tau, dt);
+        let acc = sh.hydro.acceleration_in(&frame, &nu, &tau, dt);
+        let model = &sh.hydro.model;
         // What rapier must integrate so that its v and ω follow Fossen's ν̇ exactly:
         // d(R v_b)/dt = R (v̇_b + ω_b × v_b) and d(R ω_b)/dt = R ω̇_b.
         let a_world = q.transform_vector(&(acc.lin + nu.ang.cross(&nu.lin)));
-        let torque_world = q.transform_vector(&self.inertia.component_mul(&acc.ang));
-        Forces { force: dv(&(self.mass * a_world)), torque: dv(&torque_world), saturated, energy }
+        let torque_world = q.transform_vector(&model.inertia.component_mul(&acc.ang));
+        Forces { force: dv(&(model.mass * a_world)), torque: dv(&torque_world), saturated, energy }
     }
 }
 
@@ -232,11 +238,10 @@ impl RigidPlant {
                     .gyroscopic_forces_enabled(false)
                     .can_sleep(false)
                     .build();
-                let shared = match shared_models.iter().find(|s| s.model == *model) {
+                let shared = match shared_models.iter().find(|s| s.is_for(model)) {
                     Some(s) => s.clone(),
                     None => {
                         let s = std::sync::Arc::new(Shared {
-                            model: model.clone(),
                             hydro: Hydro::new(h.clone(), &env),
                             allocator: Allocator::new(&model.thrusters, None),
                         });
@@ -248,17 +253,16 @@ impl RigidPlant {
                     shared,
                     bank: ThrusterBank::new(model.thrusters.len()),
                     autopilot: Autopilot::new(model.autopilot.clone(), v.yaw_mode, &v.attitude),
-                    mass: h.mass,
-                    inertia: h.inertia,
                     command: Vec::with_capacity(model.thrusters.len()),
                 };
                 (body, Some(driven))
             };
             let handle = plant.bodies.insert(body);
-            if matches!(v.hull, HullShape::ConvexHull { .. }) && collider_for(&v.hull).is_none() {
+            let collider = collider_for(&v.hull);
+            if matches!(v.hull, HullShape::ConvexHull { .. }) && collider.is_none() {
                 return Err(PlantError::BadHull(i));
             }
-            if let Some(cb) = collider_for(&v.hull) {
+            if let Some(cb) = collider {
                 let co = cb
                     .density(0.0)
                     .active_events(ActiveEvents::COLLISION_EVENTS)
@@ -337,18 +341,14 @@ impl RigidPlant {
     pub fn step_with(&mut self, commands: &[Vec3], wrenches: Option<&[Six]>) -> StepStats {
         let dt = self.params.dt;
         let env = self.env;
-        let bodies = &self.bodies;
-        let work = |(i, v): (usize, &mut Vehicle)| {
-            v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
-            let d = v.driven.as_mut()?;
-            Some(d.forces(&bodies[v.body], &v.command, wrenches.map(|w| w[i]), &env, dt))
-        };
+        let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
         // Serial on purpose: spreading the force models over both cores with rayon measured no
         // faster at 10^3–10^4 vehicles (BENCHMARKS.md) — the step is bound by memory and rapier.
-        let outs: Vec<Option<Forces>> = self.vehicles.iter_mut().enumerate().map(work).collect();
-        let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
-        for (v, out) in self.vehicles.iter().zip(&outs) {
-            let Some(out) = out else { continue };
+        // A vehicle's forces depend on its own body only, so each is applied as it is computed.
+        for (i, v) in self.vehicles.iter_mut().enumerate() {
+            v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
+            let Some(d) = v.driven.as_mut() else { continue };
+            let out = d.forces(&self.bodies[v.body], &v.command, wrenches.map(|w| w[i]), &env, dt);
             stats.saturated += usize::from(out.saturated);
             stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);
             let b = &mut self.bodies[v.body];

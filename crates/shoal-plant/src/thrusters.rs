@@ -134,22 +134,30 @@ pub struct ThrusterBank {
     pub thrust: Vec<f64>,
     decay: Vec<f64>,
     decay_dt: f64,
+    disc: Vec<Option<f64>>,
+    disc_density: f64,
 }
 
 impl ThrusterBank {
     /// All thrusters idle.
     pub fn new(k: usize) -> Self {
-        Self { thrust: vec![0.0; k], decay: Vec::new(), decay_dt: f64::NAN }
+        Self { thrust: vec![0.0; k], decay: Vec::new(), decay_dt: f64::NAN, disc: Vec::new(), disc_density: f64::NAN }
     }
 
     /// Ideal actuator-disc power of the current thrust, W: Σ |T|^1.5 / sqrt(2 ρ A); `None` if a
     /// thruster's disc size is unknown.
-    pub fn power(&self, specs: &[ThrusterSpec], water_density: f64) -> Option<f64> {
+    pub fn power(&mut self, specs: &[ThrusterSpec], water_density: f64) -> Option<f64> {
+        if self.disc_density != water_density || self.disc.len() != specs.len() {
+            // sqrt(2 ρ A) per thruster, once (None where the disc size is unknown).
+            self.disc = specs
+                .iter()
+                .map(|s| s.disc_diameter.map(|d| (2.0 * water_density * (std::f64::consts::PI * 0.25 * d * d)).sqrt()))
+                .collect();
+            self.disc_density = water_density;
+        }
         let mut p = 0.0;
-        for (f, s) in self.thrust.iter().zip(specs) {
-            let d = s.disc_diameter?;
-            let area = std::f64::consts::PI * 0.25 * d * d;
-            p += f.abs() * f.abs().sqrt() / (2.0 * water_density * area).sqrt();
+        for (f, disc) in self.thrust.iter().zip(&self.disc) {
+            p += f.abs() * f.abs().sqrt() / (*disc)?;
         }
         Some(p)
     }

@@ -713,6 +713,10 @@ fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool)
     let mut k_stage: [Vec<Vec3>; 4] = std::array::from_fn(|_| vec![Vec3::zeros(); n]);
     let mut rates = [[0.0f64; 3]; 4];
     let mut xs = vec![Vec3::zeros(); n];
+    let (mut x, mut xn) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n]);
+    // The law at the step's start state was already evaluated at the end of the previous step
+    // (for the monitor and the rows): reuse it (ctx.u holds U there) instead of evaluating again.
+    let mut cached: Option<[f64; 3]> = None;
     for k in 0..steps {
         if ctx.tick()? {
             return Ok(());
@@ -720,12 +724,20 @@ fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool)
         let t = ctx.t;
         let t_next = ((k + 1) as f64 * h).min(s.duration);
         let dt = t_next - t;
-        let x = ctx.x.clone();
+        x.copy_from_slice(&ctx.x);
         let stage = |law: &ConsensusLaw, x: &[Vec3], out: &mut [Vec3]| {
             law.evaluate(x, &field, Some(out)).map(|t| [t.effort_rate, t.consensus_rate, t.h])
         };
-        let r = stage(&ctx.law, &x, &mut k_stage[0]);
-        ctx.evaluations += 1;
+        let r = match cached.take() {
+            Some(r) => {
+                k_stage[0].copy_from_slice(&ctx.u);
+                Ok(r)
+            }
+            None => {
+                ctx.evaluations += 1;
+                stage(&ctx.law, &x, &mut k_stage[0])
+            }
+        };
         match r {
             Ok(r) => rates[0] = r,
             Err(e) => {
@@ -775,7 +787,7 @@ fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool)
             next_appear += 1;
             appeared = true;
         }
-        let xn = ctx.x.clone();
+        xn.copy_from_slice(&ctx.x);
         if appeared {
             let (new, ok) = ctx.appear(t_next, &field);
             field = new;
@@ -787,6 +799,7 @@ fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool)
             if let Some(tt) = &terms {
                 ctx.note_terms(tt);
             }
+            cached = terms.map(|t| [t.effort_rate, t.consensus_rate, t.h]);
             if ctx.monitor.observe(t_next, &xn, terms.as_ref()) {
                 ctx.stop_reason = format!(
                     "a {} step of {h} s landed inside a collision zone at t = {t_next} s (see violations); the law is undefined there",
@@ -799,8 +812,7 @@ fn run_fixed(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField, h: f64, rk4: bool)
             while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * h {
                 ctx.sample_k += 1;
             }
-            let terms = ctx.law_at(&xn, &field);
-            let _ = terms;
+            // ctx.u already holds the law at xn (from the observation above or the appear).
             let u = ctx.u.clone();
             ctx.write_rows(t_next, &xn, &u)?;
         }

@@ -70,14 +70,23 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     let mut q = vec![Quat::identity(); n];
     let mut v = vec![Vec3::zeros(); n];
     let mut thrust = vec![0.0; n];
-    let read = |plant: &RigidPlant, x: &mut [Vec3], q: &mut [Quat], v: &mut [Vec3], thrust: &mut [f64]| {
+    let read = |plant: &RigidPlant, x: &mut [Vec3], q: &mut [Quat], v: &mut [Vec3]| {
         for i in 0..x.len() {
             let st = plant.state(i);
             (x[i], q[i], v[i]) = (st.position, st.attitude, st.velocity);
-            thrust[i] = plant.thrust(i).iter().map(|f| f.abs()).sum();
         }
     };
-    read(&plant, &mut x, &mut q, &mut v, &mut thrust);
+    // Σ|f_i| per vehicle: only the rows need it, so it is summed when one is written.
+    let total_thrust = |plant: &RigidPlant, thrust: &mut [f64]| {
+        for (i, t) in thrust.iter_mut().enumerate() {
+            *t = plant.thrust(i).iter().map(|f| f.abs()).sum();
+        }
+    };
+    let fractions = |summary: &mut RigidSummary, clipped: u64, ticks: u64, saturated: u64, steps: u64| {
+        summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
+        summary.thruster_saturation_fraction = saturated as f64 / (steps * n_driven).max(1) as f64;
+    };
+    read(&plant, &mut x, &mut q, &mut v);
     ctx.monitor.observe(0.0, &x, None);
 
     for k in 0..steps {
@@ -103,6 +112,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 commands[i] = c;
             }
             if k == 0 {
+                total_thrust(&plant, &mut thrust);
                 ctx.write_full_rows(0.0, &x, &q, &v, &commands, &thrust)?;
                 ctx.sample_k = 1;
             }
@@ -133,7 +143,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             next_appear += 1;
             field = ObstacleField::active_at(&ctx.law_obstacles, t_next);
         }
-        read(&plant, &mut x, &mut q, &mut v, &mut thrust);
+        read(&plant, &mut x, &mut q, &mut v);
         if let Some(i) = (0..n).find(|&i| !(x[i].iter().chain(v[i].iter()).all(|c| c.is_finite()))) {
             // Never write a NaN: end the run, say where and when, keep the last finite rows.
             ctx.stop_reason = format!(
@@ -161,6 +171,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             // law is undefined there, so the run ends (as on the ideal plant).
             ctx.stop_reason = format!("a vehicle entered a collision zone at t = {t_next} s (see violations)");
             if ctx.last_sample_t != t_next {
+                total_thrust(&plant, &mut thrust);
                 ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
             }
             break;
@@ -169,6 +180,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * dt {
                 ctx.sample_k += 1;
             }
+            total_thrust(&plant, &mut thrust);
             ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
         }
         if let Some(g) =
@@ -180,20 +192,19 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             );
             break;
         }
-        summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
-        summary.thruster_saturation_fraction = saturated_steps as f64 / (ctx.steps * n_driven).max(1) as f64;
         if ctx.t >= ctx.next_checkpoint {
+            fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
             ctx.rigid = Some(summary.clone());
         }
         if ctx.tick()? {
             break;
         }
     }
-    summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
-    summary.thruster_saturation_fraction = saturated_steps as f64 / (ctx.steps * n_driven).max(1) as f64;
+    fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
     ctx.rigid = Some(summary);
     let finite = x.iter().chain(&v).all(|p| p.iter().all(|c| c.is_finite()));
     if ctx.last_sample_t != ctx.t && finite {
+        total_thrust(&plant, &mut thrust);
         ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust)?;
     }
     Ok(())
