@@ -15,6 +15,7 @@
 
 use std::path::Path;
 
+use crate::sim::summary::ObstacleSummary;
 use crate::{RunOptions, Scenario, Summary, Verdict};
 
 /// A scenario that has been run, with its summary.
@@ -108,27 +109,27 @@ impl Trial {
     /// Every obstacle's smallest point clearance was at least `m` metres.
     #[track_caller]
     pub fn assert_min_point_clearance(&self, m: f64) -> &Self {
-        for o in &self.summary.obstacles {
-            if let Some(c) = o.min_point_clearance_m {
-                assert!(
-                    c >= m,
-                    "point clearance to {} fell to {c:.4} m < {m} m (vehicle {}, t = {:.3} s)\n{}",
-                    o.id,
-                    o.min_point_clearance_vehicle.as_deref().unwrap_or("?"),
-                    o.min_point_clearance_t_s.unwrap_or(f64::NAN),
-                    self.what_went_wrong()
-                );
-            }
-        }
-        self
+        self.assert_clearance("point", m, |o| o.min_point_clearance_m)
     }
 
     /// Every obstacle's smallest hull clearance was at least `m` metres.
     #[track_caller]
     pub fn assert_min_hull_clearance(&self, m: f64) -> &Self {
+        self.assert_clearance("hull", m, |o| o.min_hull_clearance_m)
+    }
+
+    #[track_caller]
+    fn assert_clearance(&self, what: &str, m: f64, get: fn(&ObstacleSummary) -> Option<f64>) -> &Self {
         for o in &self.summary.obstacles {
-            if let Some(c) = o.min_hull_clearance_m {
-                assert!(c >= m, "hull clearance to {} fell to {c:.4} m < {m} m\n{}", o.id, self.what_went_wrong());
+            if let Some(c) = get(o) {
+                assert!(
+                    c >= m,
+                    "{what} clearance to {} fell to {c:.4} m < {m} m (closest point: vehicle {}, t = {:.3} s)\n{}",
+                    o.id,
+                    o.min_point_clearance_vehicle.as_deref().unwrap_or("?"),
+                    o.min_point_clearance_t_s.unwrap_or(f64::NAN),
+                    self.what_went_wrong()
+                );
             }
         }
         self

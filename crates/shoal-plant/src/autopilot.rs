@@ -30,11 +30,6 @@ impl Autopilot {
         Self { gains, yaw_mode, heading, target: Quat::from_euler_angles(0.0, 0.0, heading), last_velocity: None }
     }
 
-    /// The heading it steers to, rad (world z up, from +x).
-    pub fn heading(&self) -> f64 {
-        self.heading
-    }
-
     /// The desired body wrench to track `command` (world frame, m/s, over ground) from body
     /// velocity `nu` at attitude `q`, one physics step `dt` after the previous call.
     pub fn wrench(&mut self, hydro: &Hydro, q: &Quat, nu: &Six, command: &Vec3, current_world: &Vec3, dt: f64) -> Six {

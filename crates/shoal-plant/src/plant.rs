@@ -313,22 +313,9 @@ impl RigidPlant {
         }
     }
 
-    /// Vehicle `i`'s body angular velocity, rad/s.
-    pub fn body_rates(&self, i: usize) -> Vec3 {
-        let b = &self.bodies[self.vehicles[i].body];
-        nq(b.rotation()).inverse_transform_vector(&nv(b.angvel()))
-    }
-
     /// Vehicle `i`'s current thrust per thruster, N.
     pub fn thrust(&self, i: usize) -> &[f64] {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.bank.thrust)
-    }
-
-    /// Sets a body's velocity directly (tests, initial conditions).
-    pub fn set_velocity(&mut self, i: usize, linear: Vec3, angular: Vec3) {
-        let b = &mut self.bodies[self.vehicles[i].body];
-        b.set_linvel(dv(&linear), true);
-        b.set_angvel(dv(&angular), true);
     }
 
     /// One physics step with the autopilots tracking `commands` (world frame, m/s).

@@ -187,7 +187,7 @@ impl Ctx<'_, '_> {
     }
 
     /// Plain-language warnings about figures that should not be trusted as they stand.
-    fn warnings(&self) -> Vec<String> {
+    fn warnings(&self, certificate_gap: Option<f64>) -> Vec<String> {
         let mut w = Vec::new();
         if let Some(h) = self.fixed_step {
             let r_min = self.s.obstacles.iter().map(|o| o.collision_radius).fold(f64::INFINITY, f64::min);
@@ -199,17 +199,11 @@ impl Ctx<'_, '_> {
                 ));
             }
         }
-        let field = ObstacleField::active_at(&self.law_obstacles, self.t);
-        if let (Some(v0), Ok(end)) = (self.v0, self.law.cost_terms(&self.x, &field)) {
-            let j = self.j[0] + self.j[1] + self.j[2];
-            let budget = v0 + self.v_jumps;
-            let gap = (j - (budget - end.v)).abs() / budget.abs().max(f64::MIN_POSITIVE);
-            if gap > 1e-3 {
-                w.push(format!(
-                    "certificate gap {gap:.3e}: the trajectory is not an accurate solution of the continuous law \
-                     (a fixed step too coarse for the barrier?), so its figures describe the discretisation"
-                ));
-            }
+        if let Some(gap) = certificate_gap.filter(|g| *g > 1e-3) {
+            w.push(format!(
+                "certificate gap {gap:.3e}: the trajectory is not an accurate solution of the continuous law \
+                 (a fixed step too coarse for the barrier?), so its figures describe the discretisation"
+            ));
         }
         w
     }
@@ -321,7 +315,7 @@ impl Ctx<'_, '_> {
             zone_events: self.monitor.events.clone(),
             zone_events_dropped: self.monitor.events_dropped,
             max_command_m_s: self.max_command,
-            warnings: self.warnings(),
+            warnings: self.warnings(certificate.as_ref().and_then(|c| c.gap_rel)),
             certificate,
             saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
             rigid: self.rigid.clone(),
