@@ -422,6 +422,13 @@ fn on_the_ideal_plant_a_hull_entering_a_zone_is_a_violation_and_inflation_preven
     });
     assert_eq!(aware.law_inflation, 0.3);
     let r = shoal::run(&aware, RunOptions::default()).expect("run");
-    assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
+    assert!(r.violations.iter().all(|v| v.kind == "contact"), "{:?}", r.violations);
     assert!(r.obstacles.iter().all(|o| o.min_hull_clearance_m.expect("present") > 0.0));
+    // The paper's fleet has no formation offsets: all five gather at one point, which 0.3 m
+    // spheres cannot do without touching, and the judge says so, pair by pair.
+    let mut pairs: Vec<_> = r.violations.iter().map(|v| (v.vehicle.clone(), v.obstacle.clone())).collect();
+    pairs.sort();
+    pairs.dedup();
+    assert_eq!(pairs.len(), 10, "{pairs:?}");
+    assert_eq!(r.verdict, Verdict::Fail);
 }

@@ -240,7 +240,14 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     let sat = check("must-fail-saturated-thrusters.toml");
     let c = sat.violations.iter().find(|v| v.kind == "contact").expect("a hull–hull contact");
     assert_eq!((c.vehicle.as_str(), c.obstacle.as_str()), ("auv1", "auv5"));
-    assert!((c.t - 26.715).abs() <= 0.005 + 1e-9, "{}", c.t);
+    assert!((c.t - 26.74).abs() <= 0.005 + 1e-9, "{}", c.t);
+    // Resting against each other, the two hulls are one contact, not one per bounce.
+    assert_eq!(sat.violations.iter().filter(|v| v.kind == "contact").count(), 1, "{:?}", sat.violations);
+    // The plant's own account agrees: rapier reports the pair a few steps earlier (its contacts
+    // start within the prediction distance, the judge's at 1 mm).
+    let rapier = sat.rigid.as_ref().expect("rigid").contacts.first().expect("rapier saw it");
+    assert_eq!((rapier.a.as_str(), rapier.b.as_str()), ("auv1", "auv5"));
+    assert!(rapier.t <= c.t && c.t - rapier.t < 0.05, "rapier {} s, judge {} s", rapier.t, c.t);
     assert!(sat.saturation_fraction > 0.5);
     let ideal = shoal::run(
         &scenario("must-fail-saturated-thrusters.toml").with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal"),

@@ -20,6 +20,12 @@ use parry3d_f64::query::{self, NonlinearRigidMotion};
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, SharedShape};
 use shoal_core::{HullShape, Obstacle, Quat, Vec3};
 
+mod judge;
+pub use judge::{
+    Closest, Counters, Crossing, Finding, Judge, JudgeConfig, Kind, ObstacleFigures, Other, RELEASE_M,
+    TOUCH_TOLERANCE_M, ZoneCrossing,
+};
+
 fn dv(v: &Vec3) -> Vector {
     Vector::new(v.x, v.y, v.z)
 }

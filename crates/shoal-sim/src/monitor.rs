@@ -1,48 +1,25 @@
 //! Running figures of a run: clearances, zone crossings, violations, spread, h.
 
-use shoal_core::{Obstacle, Quat, Vec3, Zone};
+use shoal_core::{Obstacle, Quat, Vec3};
 use shoal_law::CostTerms;
-use shoal_safety::{Hull, close_pairs, hull_clearance, hull_separation};
-use shoal_scenario::Scenario;
+use shoal_safety::{Judge, JudgeConfig, Other};
+use shoal_scenario::{Integrator, Scenario};
 
-use crate::summary::{ObstacleSummary, Violation, ZoneEvent};
+use crate::summary::{ObstacleSummary, SafetyCounters, Violation, ZoneEvent};
 
 const MAX_EVENTS: usize = 10_000;
 
-#[derive(Debug, Clone, Copy)]
-struct MinClear {
-    value: f64,
-    t: f64,
-    vehicle: usize,
-}
-
-/// Accumulates what the summary reports.
+/// Accumulates what the summary reports: shoal-safety's judge for clearances, zone crossings and
+/// violations, and here the spread and h.
 #[derive(Debug, Clone)]
 pub(crate) struct Monitor {
     n: usize,
     obstacles: Vec<Obstacle>,
     ids: Vec<String>,
-    hull_radius: Vec<f64>,
-    hulls: Vec<Option<Hull>>,
-    /// Whether hull entries into collision zones are judged here (the ideal plant; on the rigid
-    /// plant rapier's contacts report them).
-    pub judge_hulls: bool,
-    hull_inside: Vec<bool>,
-    min_separation: Option<f64>,
-    max_radius: f64,
-    separated_pairs: std::collections::BTreeSet<(usize, usize)>,
-    /// Smallest hull-to-hull distance seen: (distance m, t s, vehicle a, vehicle b).
-    pub closest_pair: Option<(f64, f64, usize, usize)>,
-    /// Vehicle-pair samples closer than the minimum separation (a Robotarium-style counter).
-    pub too_close_samples: u64,
+    judge: Judge,
     /// Current attitudes (level on the ideal plant; the rigid loop keeps them current).
     pub attitudes: Vec<Quat>,
     offsets: Vec<Vec3>,
-    zone: Vec<Zone>,
-    min_clear: Vec<Option<MinClear>>,
-    min_hull: Vec<Option<f64>>,
-    penetrations: Vec<u32>,
-    reaction_entries: Vec<u32>,
     pub events: Vec<ZoneEvent>,
     pub events_dropped: u64,
     pub violations: Vec<Violation>,
@@ -54,28 +31,19 @@ pub(crate) struct Monitor {
 
 impl Monitor {
     pub fn new(s: &Scenario) -> Self {
-        let n = s.vehicles.len();
-        let m = s.obstacles.len();
+        let hulls: Vec<_> = s.vehicles.iter().map(|v| v.model.hull.clone()).collect();
+        // dopri5 locates zone crossings on its dense output; fixed-step schemes and the rigid
+        // plant move in straight lines over a step, which the judge checks.
+        let continuous =
+            s.plant == shoal_scenario::PlantKind::Rigid || !matches!(s.integrator, Integrator::Dopri5 { .. });
+        let cfg = JudgeConfig { min_separation: s.min_separation, continuous, ..JudgeConfig::default() };
         Self {
-            n,
+            n: s.vehicles.len(),
             obstacles: s.obstacles.clone(),
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
-            hull_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).collect(),
-            hulls: s.vehicles.iter().map(|v| Hull::new(&v.model.hull)).collect(),
-            judge_hulls: s.plant == shoal_scenario::PlantKind::Ideal,
-            hull_inside: vec![false; n * m],
-            min_separation: s.min_separation,
-            max_radius: s.vehicles.iter().map(|v| v.model.hull.bounding_radius()).fold(0.0, f64::max),
-            separated_pairs: Default::default(),
-            closest_pair: None,
-            too_close_samples: 0,
+            judge: Judge::new(&s.obstacles, &hulls, cfg),
             attitudes: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
             offsets: s.offsets(),
-            zone: vec![Zone::Safe; n * m],
-            min_clear: vec![None; m],
-            min_hull: vec![None; m],
-            penetrations: vec![0; m],
-            reaction_entries: vec![0; m],
             events: Vec::new(),
             events_dropped: 0,
             violations: Vec::new(),
@@ -92,138 +60,49 @@ impl Monitor {
         (spread, mean)
     }
 
-    /// Updates clearance minima (and, when the monitor judges hulls, hull entries) at `t`.
+    /// Updates clearance minima and hull entries at an intermediate sample `t` (dopri5's dense
+    /// output between located events).
     pub fn clearance(&mut self, t: f64, x: &[Vec3]) {
-        let m = self.obstacles.len();
-        for (j, o) in self.obstacles.iter().enumerate() {
-            if !o.is_present(t) {
-                continue;
-            }
-            for (i, xi) in x.iter().enumerate() {
-                let c = o.point_clearance(xi);
-                if self.min_clear[j].is_none_or(|m| c < m.value) {
-                    self.min_clear[j] = Some(MinClear { value: c, t, vehicle: i });
-                }
-                // The hull is at least (point clearance − bounding radius) away: ask parry only
-                // when that bound could beat the minimum so far.
-                let bound = c - self.hull_radius[i];
-                let judge = self.judge_hulls && self.hulls[i].is_some() && (bound < 0.0 || self.hull_inside[i * m + j]);
-                if judge || self.min_hull[j].is_none_or(|mh| bound < mh) {
-                    let hc = match &self.hulls[i] {
-                        Some(h) => hull_clearance(h, xi, &self.attitudes[i], o),
-                        None => c,
-                    };
-                    if self.min_hull[j].is_none_or(|mh| hc < mh) {
-                        self.min_hull[j] = Some(hc);
-                    }
-                    if judge {
-                        let inside = hc < 0.0;
-                        if inside && !self.hull_inside[i * m + j] && c > 0.0 {
-                            // The hull entered the collision zone while the point is still out
-                            // (a point entry is its own "point" violation).
-                            self.violations.push(Violation {
-                                t,
-                                vehicle: self.ids[i].clone(),
-                                obstacle: o.id.to_string(),
-                                kind: "hull".into(),
-                                depth_m: -hc,
-                            });
-                        }
-                        self.hull_inside[i * m + j] = inside;
-                    }
-                }
-            }
-        }
+        self.judge.sample(t, x, &self.attitudes);
+        self.drain();
     }
 
-    fn push_event(&mut self, t: f64, i: usize, j: usize, what: &str) {
-        if self.events.len() < MAX_EVENTS {
-            self.events.push(ZoneEvent {
-                t,
-                vehicle: self.ids[i].clone(),
-                obstacle: self.obstacles[j].id.to_string(),
-                event: what.to_string(),
-            });
-        } else {
-            self.events_dropped += 1;
-        }
-    }
-
-    /// Hull-to-hull distances of vehicles that can be within the minimum separation (a grid
-    /// broad phase, then parry), a "separation" violation on each pair's entry, and the closest
-    /// pair. Only when `[safety] min-separation-m` is set.
-    fn separation(&mut self, t: f64, x: &[Vec3]) {
-        let Some(min_sep) = self.min_separation else { return };
-        let reach = 2.0 * self.max_radius + min_sep;
-        let mut now = std::collections::BTreeSet::new();
-        for (a, b) in close_pairs(x, reach.max(1e-9)) {
-            let d = match (&self.hulls[a], &self.hulls[b]) {
-                (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &self.attitudes[a], hb, &x[b], &self.attitudes[b]),
-                _ => (x[a] - x[b]).norm() - self.hull_radius[a] - self.hull_radius[b],
+    /// Moves the judge's findings into the summary's lists.
+    fn drain(&mut self) {
+        for f in self.judge.take_findings() {
+            let other = match f.other {
+                Other::Obstacle(j) => self.obstacles[j].id.to_string(),
+                Other::Vehicle(b) => self.ids[b].clone(),
             };
-            if self.closest_pair.is_none_or(|c| d < c.0) {
-                self.closest_pair = Some((d, t, a, b));
-            }
-            if d < min_sep {
-                self.too_close_samples += 1;
-                now.insert((a, b));
-                if !self.separated_pairs.contains(&(a, b)) {
-                    self.violations.push(Violation {
-                        t,
-                        vehicle: self.ids[a].clone(),
-                        obstacle: self.ids[b].clone(),
-                        kind: "separation".into(),
-                        depth_m: min_sep - d,
-                    });
-                }
+            self.violations.push(Violation {
+                t: f.t,
+                vehicle: self.ids[f.vehicle].clone(),
+                obstacle: other,
+                kind: f.kind.as_str().into(),
+                depth_m: f.depth,
+                between_samples: f.between_samples,
+            });
+        }
+        for c in self.judge.take_crossings() {
+            if self.events.len() < MAX_EVENTS {
+                self.events.push(ZoneEvent {
+                    t: c.t,
+                    vehicle: self.ids[c.vehicle].clone(),
+                    obstacle: self.obstacles[c.obstacle].id.to_string(),
+                    event: c.crossing.as_str().to_string(),
+                });
+            } else {
+                self.events_dropped += 1;
             }
         }
-        self.separated_pairs = now;
     }
 
     /// Observes the fleet at time `t`: clearances, zone crossings (with a violation on entering a
-    /// collision zone), h. Returns true if some vehicle is inside a collision zone.
+    /// collision zone, at the sample or during the motion since the last one), separation, h.
+    /// Returns true if some vehicle is inside a collision zone.
     pub fn observe(&mut self, t: f64, x: &[Vec3], terms: Option<&CostTerms>) -> bool {
-        self.clearance(t, x);
-        self.separation(t, x);
-        let m = self.obstacles.len();
-        let mut inside = false;
-        for j in 0..m {
-            let present = self.obstacles[j].is_present(t);
-            for i in 0..self.n {
-                let z = if present { self.obstacles[j].zone_of(&x[i]) } else { Zone::Safe };
-                let k = i * m + j;
-                let before = self.zone[k];
-                if z != before {
-                    match (before, z) {
-                        (Zone::Safe, Zone::Reaction) => {
-                            self.reaction_entries[j] += 1;
-                            self.push_event(t, i, j, "enter-reaction");
-                        }
-                        (Zone::Reaction, Zone::Safe) => self.push_event(t, i, j, "leave-reaction"),
-                        (_, Zone::Collision) => {
-                            if before == Zone::Safe {
-                                self.reaction_entries[j] += 1;
-                            }
-                            self.penetrations[j] += 1;
-                            self.push_event(t, i, j, "enter-collision");
-                            let depth = -self.obstacles[j].point_clearance(&x[i]);
-                            self.violations.push(Violation {
-                                t,
-                                vehicle: self.ids[i].clone(),
-                                obstacle: self.obstacles[j].id.to_string(),
-                                kind: "point".into(),
-                                depth_m: depth,
-                            });
-                        }
-                        (Zone::Collision, _) => self.push_event(t, i, j, "leave-collision"),
-                        _ => {}
-                    }
-                    self.zone[k] = z;
-                }
-                inside |= z == Zone::Collision;
-            }
-        }
+        let inside = self.judge.observe(t, x, &self.attitudes);
+        self.drain();
         let (spread, _) = self.spread(x);
         if spread <= self.tolerance {
             self.gathered_since.get_or_insert(t);
@@ -234,6 +113,27 @@ impl Monitor {
             self.h_min = (terms.h, t, terms.h_min_vehicle.0);
         }
         inside
+    }
+
+    /// The smallest hull-to-hull distance seen: (distance m, t s, vehicle a, vehicle b).
+    pub fn closest_pair(&self) -> Option<(f64, f64, usize, usize)> {
+        self.judge.closest_pair()
+    }
+
+    /// The judge's counters.
+    pub fn counters(&self) -> SafetyCounters {
+        let c = self.judge.counters();
+        SafetyCounters {
+            observations: c.observations,
+            too_close_samples: c.too_close_samples,
+            inside_collision_samples: c.inside_collision_samples,
+            collision_entries: c.collision_entries,
+            between_samples_entries: c.between_samples_entries,
+            reaction_entries: c.reaction_entries,
+            broad_phase_rebuilds: c.rebuilds,
+            actuator_limit_steps: 0,
+            speed_limited_ticks: 0,
+        }
     }
 
     /// Signed boundary functions of every (vehicle, present obstacle) pair at `x`: d² − R² and
@@ -290,16 +190,18 @@ impl Monitor {
     pub fn obstacle_summaries(&self) -> Vec<ObstacleSummary> {
         self.obstacles
             .iter()
-            .enumerate()
-            .map(|(j, o)| ObstacleSummary {
+            .zip(self.judge.figures())
+            .map(|(o, f)| ObstacleSummary {
                 id: o.id.to_string(),
                 appear_at_s: o.appear_at,
-                min_point_clearance_m: self.min_clear[j].map(|m| m.value),
-                min_point_clearance_t_s: self.min_clear[j].map(|m| m.t),
-                min_point_clearance_vehicle: self.min_clear[j].map(|m| self.ids[m.vehicle].clone()),
-                min_hull_clearance_m: self.min_hull[j],
-                penetrations: self.penetrations[j],
-                reaction_entries: self.reaction_entries[j],
+                min_point_clearance_m: f.min_point.map(|m| m.0),
+                min_point_clearance_t_s: f.min_point.map(|m| m.1),
+                min_point_clearance_vehicle: f.min_point.map(|m| self.ids[m.2].clone()),
+                min_hull_clearance_m: f.min_hull.map(|m| m.0),
+                min_hull_clearance_t_s: f.min_hull.map(|m| m.1),
+                min_hull_clearance_vehicle: f.min_hull.map(|m| self.ids[m.2].clone()),
+                penetrations: f.point_entries,
+                reaction_entries: f.reaction_entries,
             })
             .collect()
     }

@@ -13,8 +13,8 @@ use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
 use crate::summary::{
-    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, SeparationSummary, Summary,
-    Verdict, Violation,
+    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, SafetyCounters,
+    SeparationSummary, Summary, Verdict, Violation,
 };
 
 mod rigid;
@@ -80,6 +80,9 @@ struct Ctx<'s, 'o> {
     x: Vec<Vec3>,
     j: [f64; 3],
     max_command: f64,
+    /// Vehicle physics steps with a saturated thruster; vehicle ticks clipped by the speed limit.
+    actuator_limit_steps: u64,
+    speed_limited_ticks: u64,
     fixed_step: Option<f64>,
     max_step_move: f64,
     rigid: Option<RigidSummary>,
@@ -321,15 +324,20 @@ impl Ctx<'_, '_> {
             rigid: self.rigid.clone(),
             assertions,
             separation: s.min_separation.map(|m| {
-                let c = self.monitor.closest_pair;
+                let c = self.monitor.closest_pair();
                 SeparationSummary {
                     min_separation_m: m,
                     closest_m: c.map(|c| c.0),
                     closest_t_s: c.map(|c| c.1),
                     closest_pair: c.map(|c| [self.ids[c.2].clone(), self.ids[c.3].clone()]),
-                    too_close_samples: self.monitor.too_close_samples,
+                    too_close_samples: self.monitor.counters().too_close_samples,
                 }
             }),
+            counters: SafetyCounters {
+                actuator_limit_steps: self.actuator_limit_steps,
+                speed_limited_ticks: self.speed_limited_ticks,
+                ..self.monitor.counters()
+            },
         }
     }
 
@@ -374,6 +382,7 @@ impl Ctx<'_, '_> {
             obstacle: oid.clone(),
             kind: kind.into(),
             depth_m: depth,
+            between_samples: false,
         });
         self.stop_reason =
             format!("{at}: vehicle {vid} inside the collision zone of {oid} at t = {t} s; the law is undefined there");
@@ -412,6 +421,8 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         x: s.initial_positions(),
         j: [0.0; 3],
         max_command: 0.0,
+        actuator_limit_steps: 0,
+        speed_limited_ticks: 0,
         fixed_step: match s.integrator {
             Integrator::Euler { step } | Integrator::Rk4 { step } => Some(step),
             Integrator::Dopri5 { .. } => None,

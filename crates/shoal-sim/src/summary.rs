@@ -63,7 +63,7 @@ pub struct ObstacleSummary {
     pub id: String,
     /// When it appeared, s.
     pub appear_at_s: f64,
-    /// Smallest ‖x_i − O_j‖ − r_j over vehicles and time while present, m (null if it never
+    /// Smallest ‖x_i − O_j‖ − r_j over vehicles and samples while present, m (null if it never
     /// was present).
     pub min_point_clearance_m: Option<f64>,
     /// When that happened, s.
@@ -73,6 +73,10 @@ pub struct ObstacleSummary {
     /// The same for the hull: the signed distance from the hull shape at its attitude to the
     /// collision sphere (shoal-safety / parry; negative = penetration depth), m.
     pub min_hull_clearance_m: Option<f64>,
+    /// When, s.
+    pub min_hull_clearance_t_s: Option<f64>,
+    /// Which vehicle.
+    pub min_hull_clearance_vehicle: Option<String>,
     /// Number of entries of a reference point into the collision zone.
     pub penetrations: u32,
     /// Number of entries into the reaction zone (information, not a violation).
@@ -90,13 +94,41 @@ pub struct Violation {
     pub obstacle: String,
     /// "point": the reference point entered the collision zone; "stage": an intermediate RK4
     /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
-    /// law there, so the run ends); "hull": on the rigid plant, the hull touched the obstacle's
-    /// collision sphere; "contact": two hulls touched (then `obstacle` names the other vehicle);
+    /// law there, so the run ends); "hull": the hull touched the obstacle's collision sphere
+    /// while the point was outside it (judged by shoal-safety with parry, on either plant);
+    /// "contact": two hulls touched (then `obstacle` names the other vehicle);
     /// "separation": two hulls came closer than `[safety] min-separation-m` (likewise);
     /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
     pub kind: String,
-    /// How deep, r − ‖x − O‖, m.
+    /// How deep, m: r − ‖x − O‖ for a point, the penetration depth for a hull (at the sample, or
+    /// at the motion's closest approach when `between_samples`), the shortfall for a separation.
     pub depth_m: f64,
+    /// True when both samples around it were clear and only the continuous check (the motion
+    /// between two consecutive samples) found it; `t` is then the time of first contact.
+    pub between_samples: bool,
+}
+
+/// Counters over the whole run, in the style of the Robotarium simulator's.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SafetyCounters {
+    /// Samples of the whole fleet the judge saw.
+    pub observations: u64,
+    /// Vehicle-pair samples closer than the minimum separation (or touching, without one).
+    pub too_close_samples: u64,
+    /// Vehicle–obstacle samples with the point or the hull inside a collision zone.
+    pub inside_collision_samples: u64,
+    /// Entries into collision zones, point or hull, at or between samples.
+    pub collision_entries: u64,
+    /// Of those, entries only the continuous check saw.
+    pub between_samples_entries: u64,
+    /// Entries into reaction zones (information, not violations).
+    pub reaction_entries: u64,
+    /// How often the judge's broad phase (its Verlet lists) was rebuilt.
+    pub broad_phase_rebuilds: u64,
+    /// Vehicle physics steps with a thruster at its limit (rigid plant; 0 on the ideal plant).
+    pub actuator_limit_steps: u64,
+    /// Vehicle control ticks whose command the speed limit clipped (rigid plant).
+    pub speed_limited_ticks: u64,
 }
 
 /// A vehicle crossed a zone boundary.
@@ -210,6 +242,8 @@ pub struct Summary {
     pub assertions: Vec<AssertionResult>,
     /// Vehicle–vehicle separation (null unless `[safety] min-separation-m` is set).
     pub separation: Option<SeparationSummary>,
+    /// Safety counters.
+    pub counters: SafetyCounters,
 }
 
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees

@@ -108,6 +108,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 ticks += 1;
                 if shape(&mut c, cfg.speed_limit) {
                     clipped += 1;
+                    ctx.speed_limited_ticks += 1;
                 }
                 commands[i] = c;
             }
@@ -120,22 +121,18 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         let stats = plant.step(&commands);
         ctx.steps += 1;
         saturated_steps += stats.saturated as u64;
+        ctx.actuator_limit_steps += stats.saturated as u64;
         summary.thruster_energy_j = summary.thruster_energy_j.zip(stats.energy).map(|(a, b)| a + b);
         let t_next = (k + 1) as f64 * dt;
-        for &(c, depth) in &stats.contacts {
+        // rapier's contacts are the plant's account, kept as a cross-check; the verdict is the
+        // independent judge's (shoal-safety, from the poses alone).
+        for &(c, _) in &stats.contacts {
             let (a, b, kind) = match c {
                 Contact::Vehicles(a, b) => (ctx.ids[a].clone(), ctx.ids[b].clone(), "vehicle-vehicle"),
                 Contact::Obstacle { vehicle, obstacle } => {
                     (ctx.ids[vehicle].clone(), s.obstacles[obstacle].id.to_string(), "vehicle-obstacle")
                 }
             };
-            ctx.monitor.violations.push(Violation {
-                t: t_next,
-                vehicle: a.clone(),
-                obstacle: b.clone(),
-                kind: if kind == "vehicle-vehicle" { "contact".into() } else { "hull".into() },
-                depth_m: depth,
-            });
             summary.contacts.push(ContactRecord { t: t_next, a, b, kind: kind.into() });
         }
         while next_appear < appear.len() && appear[next_appear].0 <= t_next {
@@ -156,6 +153,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 obstacle: String::new(),
                 kind: "diverged".into(),
                 depth_m: 0.0,
+                between_samples: false,
             });
             break;
         }

@@ -1,0 +1,772 @@
+//! The stateful judge of a run: fed the fleet's poses sample after sample, it keeps the
+//! clearance minima, finds every entry into a collision zone (at a sample or, with continuous
+//! checks, between two samples), zone crossings, and vehicle–vehicle separation breaches.
+//!
+//! Cost does not grow as vehicles × obstacles: candidate pairs come from a static grid of
+//! obstacles and a grid of vehicles, kept as Verlet lists (all pairs within the watch distance
+//! plus a skin) that are rebuilt only when some vehicle has moved half a skin since the last
+//! build. Between rebuilds a pair missing from the list provably cannot matter, so the answers
+//! are the same as checking every pair.
+
+use std::collections::HashMap;
+
+use shoal_core::{HullShape, Obstacle, Quat, Vec3, Zone};
+
+use crate::{Hull, close_pairs, hull_clearance, hull_separation, hull_sweep, point_sweep};
+
+/// Hulls closer than this count as touching, m (rapier keeps resting contacts at about this
+/// gap, so a contact is not missed for a fraction of a millimetre).
+pub const TOUCH_TOLERANCE_M: f64 = 1e-3;
+
+/// Hysteresis of the judge's flags, m: a hull that touched (or a pair that came too close)
+/// counts as having left only once it is this much clear again, so two bodies resting against
+/// each other are one contact, not one per bounce.
+pub const RELEASE_M: f64 = 0.01;
+
+/// How the judge works.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JudgeConfig {
+    /// The smallest allowed hull-to-hull distance, m; `None`: only touching is a violation.
+    pub min_separation: Option<f64>,
+    /// Whether to check the motion between consecutive observations (a straight line and a
+    /// constant rotation, the motion of a fixed-step integrator over its step). Off where the
+    /// integrator locates zone crossings on its own dense output.
+    pub continuous: bool,
+    /// Verlet-list skin, m: lists are rebuilt when a vehicle has moved half of it.
+    pub skin: f64,
+}
+
+impl Default for JudgeConfig {
+    fn default() -> Self {
+        Self { min_separation: None, continuous: true, skin: 1.0 }
+    }
+}
+
+/// What a finding is about besides the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Other {
+    /// An obstacle, by index.
+    Obstacle(usize),
+    /// Another vehicle, by index.
+    Vehicle(usize),
+}
+
+/// The kind of a violation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// The reference point entered a collision zone (the paper's notion).
+    Point,
+    /// The hull touched a collision sphere while the reference point was outside it.
+    Hull,
+    /// Two hulls came closer than the minimum separation.
+    Separation,
+    /// Two hulls touched.
+    Contact,
+}
+
+impl Kind {
+    /// The name used in summaries.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Kind::Point => "point",
+            Kind::Hull => "hull",
+            Kind::Separation => "separation",
+            Kind::Contact => "contact",
+        }
+    }
+}
+
+/// One violation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    /// Time of first contact, s: from the continuous check when it ran, else the sample time.
+    pub t: f64,
+    /// The vehicle.
+    pub vehicle: usize,
+    /// The obstacle or the other vehicle.
+    pub other: Other,
+    /// What happened.
+    pub kind: Kind,
+    /// How deep, m: penetration depth at the sample (point: r − ‖x − O‖; hull: minus the signed
+    /// distance), or at the closest approach of the motion for an entry between samples;
+    /// separation: the minimum minus the distance.
+    pub depth: f64,
+    /// True when both samples were clear and only the continuous check saw the entry.
+    pub between_samples: bool,
+}
+
+/// A crossing of a zone boundary by a reference point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Crossing {
+    /// Into the reaction zone from outside.
+    EnterReaction,
+    /// Out of the reaction zone to outside.
+    LeaveReaction,
+    /// Into the collision zone.
+    EnterCollision,
+    /// Out of the collision zone.
+    LeaveCollision,
+}
+
+impl Crossing {
+    /// The name used in summaries.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Crossing::EnterReaction => "enter-reaction",
+            Crossing::LeaveReaction => "leave-reaction",
+            Crossing::EnterCollision => "enter-collision",
+            Crossing::LeaveCollision => "leave-collision",
+        }
+    }
+}
+
+/// A zone crossing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZoneCrossing {
+    /// When, s.
+    pub t: f64,
+    /// The vehicle.
+    pub vehicle: usize,
+    /// The obstacle.
+    pub obstacle: usize,
+    /// Which boundary, which way.
+    pub crossing: Crossing,
+}
+
+/// The smallest clearance of one obstacle: (value m, t s, vehicle).
+pub type Closest = (f64, f64, usize);
+
+/// Per-obstacle figures over the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ObstacleFigures {
+    /// Smallest point clearance over vehicles and samples while present (and, for an entry
+    /// between samples, the closest approach of the motion).
+    pub min_point: Option<Closest>,
+    /// Smallest hull clearance, likewise.
+    pub min_hull: Option<Closest>,
+    /// Entries of a reference point into the collision zone (at or between samples).
+    pub point_entries: u32,
+    /// Entries into the reaction zone.
+    pub reaction_entries: u32,
+}
+
+/// Counters in the style of the Robotarium simulator's, over every observation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Observations (samples of the whole fleet).
+    pub observations: u64,
+    /// Vehicle-pair samples closer than the minimum separation (or touching, without one).
+    pub too_close_samples: u64,
+    /// Vehicle–obstacle samples with the point or the hull inside a collision zone.
+    pub inside_collision_samples: u64,
+    /// Entries into collision zones, point or hull, at or between samples.
+    pub collision_entries: u64,
+    /// Of those, entries that only the continuous check saw.
+    pub between_samples_entries: u64,
+    /// Entries into reaction zones.
+    pub reaction_entries: u64,
+    /// Verlet-list rebuilds (how often the broad phase ran).
+    pub rebuilds: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ObstaclePair {
+    i: u32,
+    j: u32,
+    zone: Zone,
+    hull_inside: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct VehiclePair {
+    a: u32,
+    b: u32,
+    too_close: bool,
+    touching: bool,
+}
+
+type Cell = (i64, i64, i64);
+
+/// A static uniform grid of obstacles, each in the cells its watch ball (plus skin) overlaps;
+/// obstacles too large for the grid are checked for every query.
+#[derive(Debug, Clone)]
+struct ObstacleGrid {
+    cell: f64,
+    cells: HashMap<Cell, Vec<u32>>,
+    large: Vec<u32>,
+}
+
+impl ObstacleGrid {
+    fn new(obstacles: &[Obstacle], reach: impl Fn(usize) -> f64) -> Self {
+        let mut radii: Vec<f64> = (0..obstacles.len()).map(&reach).collect();
+        radii.sort_by(f64::total_cmp);
+        let cell = radii.get(radii.len() / 2).map_or(1.0, |r| (2.0 * r).max(1.0));
+        let mut grid = Self { cell, cells: HashMap::new(), large: Vec::new() };
+        for (j, o) in obstacles.iter().enumerate() {
+            let r = reach(j);
+            let (lo, hi) = (grid.key(&(o.centre.add_scalar(-r))), grid.key(&(o.centre.add_scalar(r))));
+            if (hi.0 - lo.0).max(hi.1 - lo.1).max(hi.2 - lo.2) > 8 {
+                grid.large.push(j as u32);
+                continue;
+            }
+            for cx in lo.0..=hi.0 {
+                for cy in lo.1..=hi.1 {
+                    for cz in lo.2..=hi.2 {
+                        grid.cells.entry((cx, cy, cz)).or_default().push(j as u32);
+                    }
+                }
+            }
+        }
+        grid
+    }
+
+    fn key(&self, p: &Vec3) -> Cell {
+        ((p.x / self.cell).floor() as i64, (p.y / self.cell).floor() as i64, (p.z / self.cell).floor() as i64)
+    }
+
+    /// Obstacles whose cells the ball (`p`, `r`) overlaps, sorted, without repeats.
+    fn candidates(&self, p: &Vec3, r: f64, out: &mut Vec<u32>) {
+        out.clear();
+        out.extend_from_slice(&self.large);
+        let (lo, hi) = (self.key(&p.add_scalar(-r)), self.key(&p.add_scalar(r)));
+        for cx in lo.0..=hi.0 {
+            for cy in lo.1..=hi.1 {
+                for cz in lo.2..=hi.2 {
+                    if let Some(js) = self.cells.get(&(cx, cy, cz)) {
+                        out.extend_from_slice(js);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+/// The vehicles that can be nearest to one obstacle: all within 2·S of the nearest when built,
+/// valid until the fleet has travelled S (then no other vehicle can have become the nearest).
+#[derive(Debug, Clone, Default)]
+struct FarList {
+    built_at: Option<f64>,
+    members: Vec<u32>,
+}
+
+/// How far the fleet may travel before a [`FarList`] is rebuilt, in skins.
+const FAR_SKINS: f64 = 4.0;
+
+/// The previous observation, for the continuous check.
+#[derive(Debug, Clone)]
+struct Previous {
+    t: f64,
+    x: Vec<Vec3>,
+    q: Vec<Quat>,
+}
+
+/// The judge. Feed it every sample of the run with [`Judge::observe`].
+#[derive(Debug, Clone)]
+pub struct Judge {
+    cfg: JudgeConfig,
+    obstacles: Vec<Obstacle>,
+    hulls: Vec<Option<Hull>>,
+    radius: Vec<f64>,
+    max_radius: f64,
+    grid: ObstacleGrid,
+    anchor: Vec<Vec3>,
+    obstacle_pairs: Vec<ObstaclePair>,
+    vehicle_pairs: Vec<VehiclePair>,
+    far: Vec<FarList>,
+    /// Σ over observations of the largest displacement of any vehicle, m.
+    travel: f64,
+    prev: Option<Previous>,
+    figures: Vec<ObstacleFigures>,
+    closest_pair: Option<(f64, f64, usize, usize)>,
+    counters: Counters,
+    findings: Vec<Finding>,
+    crossings: Vec<ZoneCrossing>,
+    scratch: Vec<u32>,
+}
+
+/// Lowers a running minimum.
+fn lower(m: &mut Option<Closest>, candidate: Closest) {
+    if m.is_none_or(|m| candidate.0 < m.0) {
+        *m = Some(candidate);
+    }
+}
+
+fn push(findings: &mut Vec<Finding>, counters: &mut Counters, f: Finding) {
+    if matches!(f.kind, Kind::Point | Kind::Hull) {
+        counters.collision_entries += 1;
+        counters.between_samples_entries += u64::from(f.between_samples);
+    }
+    findings.push(f);
+}
+
+/// Closest point of the segment `x0`–`x1` to `c`: (fraction along it, distance).
+fn segment_closest(x0: &Vec3, x1: &Vec3, c: &Vec3) -> (f64, f64) {
+    let d = x1 - x0;
+    let a = d.norm_squared();
+    let s = if a > 0.0 { (-(x0 - c).dot(&d) / a).clamp(0.0, 1.0) } else { 0.0 };
+    (s, (x0 + s * d - c).norm())
+}
+
+impl Judge {
+    /// A judge of vehicles with `hulls` (by index) among `obstacles`.
+    pub fn new(obstacles: &[Obstacle], hulls: &[HullShape], cfg: JudgeConfig) -> Self {
+        let radius: Vec<f64> = hulls.iter().map(|h| h.bounding_radius()).collect();
+        let max_radius = radius.iter().copied().fold(0.0, f64::max);
+        let skin = if cfg.skin > 0.0 && cfg.skin.is_finite() { cfg.skin } else { 1.0 };
+        let cfg = JudgeConfig { skin, ..cfg };
+        let watch = |j: usize| 2.0 * obstacles[j].diagnostic_radius + max_radius + skin;
+        Self {
+            grid: ObstacleGrid::new(obstacles, watch),
+            obstacles: obstacles.to_vec(),
+            hulls: hulls.iter().map(Hull::new).collect(),
+            radius,
+            max_radius,
+            anchor: Vec::new(),
+            obstacle_pairs: Vec::new(),
+            vehicle_pairs: Vec::new(),
+            far: vec![FarList::default(); obstacles.len()],
+            travel: 0.0,
+            prev: None,
+            figures: vec![ObstacleFigures::default(); obstacles.len()],
+            closest_pair: None,
+            counters: Counters::default(),
+            findings: Vec::new(),
+            crossings: Vec::new(),
+            scratch: Vec::new(),
+            cfg,
+        }
+    }
+
+    /// The watch distance of vehicle `i` from obstacle `j`'s centre, m: twice the diagnostic
+    /// radius plus the hull's bounding radius. Pairs within it are judged at every sample (zones,
+    /// hulls, the motion between samples); farther, the obstacle neither acts on the vehicle nor
+    /// can be touched by it, and only the clearance minima follow it.
+    pub fn watch_distance(&self, i: usize, j: usize) -> f64 {
+        2.0 * self.obstacles[j].diagnostic_radius + self.radius[i]
+    }
+
+    /// The minimum hull-to-hull distance the judge asks for, m (0 when only touching counts).
+    fn separation_threshold(&self) -> f64 {
+        self.cfg.min_separation.unwrap_or(TOUCH_TOLERANCE_M)
+    }
+
+    fn rebuild(&mut self, x: &[Vec3]) {
+        self.counters.rebuilds += 1;
+        let skin = self.cfg.skin;
+        let moved = |i: usize| self.prev.as_ref().map_or(0.0, |p| (x[i] - p.x[i]).norm());
+        // Obstacle pairs: within watch + skin + this observation's motion (so the whole motion
+        // since the last sample is covered too). States carry over for pairs kept.
+        let old = std::mem::take(&mut self.obstacle_pairs);
+        let mut kept = old.iter().peekable();
+        let mut pairs = Vec::with_capacity(old.len());
+        let mut scratch = std::mem::take(&mut self.scratch);
+        for (i, xi) in x.iter().enumerate() {
+            let reach = skin + moved(i);
+            self.grid.candidates(xi, reach, &mut scratch);
+            for &j in &scratch {
+                let o = &self.obstacles[j as usize];
+                if (xi - o.centre).norm() > self.watch_distance(i, j as usize) + reach {
+                    continue;
+                }
+                let mut p = ObstaclePair { i: i as u32, j, zone: Zone::Safe, hull_inside: false };
+                while let Some(k) = kept.next_if(|k| (k.i, k.j) <= (p.i, p.j)) {
+                    if (k.i, k.j) == (p.i, p.j) {
+                        (p.zone, p.hull_inside) = (k.zone, k.hull_inside);
+                    }
+                }
+                pairs.push(p);
+            }
+        }
+        self.scratch = scratch;
+        self.obstacle_pairs = pairs;
+        // Vehicle pairs: within both bounding radii + the threshold + skin.
+        let reach = 2.0 * self.max_radius + self.separation_threshold() + skin;
+        let old = std::mem::take(&mut self.vehicle_pairs);
+        let mut kept = old.iter().peekable();
+        self.vehicle_pairs = close_pairs(x, reach)
+            .into_iter()
+            .map(|(a, b)| {
+                let mut p = VehiclePair { a: a as u32, b: b as u32, too_close: false, touching: false };
+                while let Some(k) = kept.next_if(|k| (k.a, k.b) <= (p.a, p.b)) {
+                    if (k.a, k.b) == (p.a, p.b) {
+                        (p.too_close, p.touching) = (k.too_close, k.touching);
+                    }
+                }
+                p
+            })
+            .collect();
+        self.anchor.clear();
+        self.anchor.extend_from_slice(x);
+    }
+
+    fn needs_rebuild(&self, x: &[Vec3]) -> bool {
+        let half = 0.5 * self.cfg.skin;
+        self.anchor.len() != x.len()
+            || x.iter().zip(&self.anchor).any(|(a, b)| (a - b).norm_squared() > half * half)
+            // A step longer than half a skin: the motion since the last sample must be covered.
+            || self.prev.as_ref().is_some_and(|p| p.x.iter().zip(x).any(|(a, b)| (a - b).norm_squared() > half * half))
+    }
+
+    /// Judges the fleet at poses (`x`, `q`) at time `t` (after the previous observation). Returns
+    /// whether some reference point is inside a collision zone.
+    pub fn observe(&mut self, t: f64, x: &[Vec3], q: &[Quat]) -> bool {
+        self.counters.observations += 1;
+        if let Some(p) = &self.prev {
+            self.travel += p.x.iter().zip(x).map(|(a, b)| (a - b).norm_squared()).fold(0.0, f64::max).sqrt();
+        }
+        self.far_minima(t, x, q);
+        if self.needs_rebuild(x) {
+            // Pairs dropped now are farther than watch + skin: outside every zone.
+            let before = self.obstacle_pairs.clone();
+            self.rebuild(x);
+            let mut dropped = Vec::new();
+            let mut now = self.obstacle_pairs.iter().peekable();
+            for p in before.iter().filter(|p| p.zone != Zone::Safe) {
+                while now.next_if(|k| (k.i, k.j) < (p.i, p.j)).is_some() {}
+                if now.peek().is_none_or(|k| (k.i, k.j) != (p.i, p.j)) {
+                    dropped.push(*p);
+                }
+            }
+            for p in dropped {
+                self.leave(t, p.i as usize, p.j as usize, p.zone);
+            }
+        }
+        let prev = if self.cfg.continuous { self.prev.take() } else { None };
+        let mut pairs = std::mem::take(&mut self.obstacle_pairs);
+        let mut inside_any = false;
+        for p in &mut pairs {
+            inside_any |= self.judge_obstacle_pair(t, x, q, prev.as_ref(), p);
+        }
+        self.obstacle_pairs = pairs;
+        let mut vpairs = std::mem::take(&mut self.vehicle_pairs);
+        for p in &mut vpairs {
+            self.judge_vehicle_pair(t, x, q, p);
+        }
+        self.vehicle_pairs = vpairs;
+        self.prev = Some(match prev {
+            Some(mut p) => {
+                p.t = t;
+                p.x.copy_from_slice(x);
+                p.q.copy_from_slice(q);
+                p
+            }
+            None => Previous { t, x: x.to_vec(), q: q.to_vec() },
+        });
+        inside_any
+    }
+
+    /// Updates the clearance minima (and hull entries) at an intermediate sample `t`, without
+    /// zone crossings or the continuous check: for integrators that locate crossings themselves
+    /// and sample the dense output in between.
+    pub fn sample(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+        let mut pairs = std::mem::take(&mut self.obstacle_pairs);
+        for p in &mut pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            if self.obstacles[j].is_present(t) {
+                let c = self.obstacles[j].point_clearance(&x[i]);
+                lower(&mut self.figures[j].min_point, (c, t, i));
+                self.judge_hull(t, i, j, c, &x[i], &q[i], None, p);
+            }
+        }
+        self.obstacle_pairs = pairs;
+    }
+
+    /// Clearance minima of every obstacle over the whole fleet, exact, at a cost of a few
+    /// vehicles per obstacle per sample (see [`FarList`]).
+    fn far_minima(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+        let span = FAR_SKINS * self.cfg.skin;
+        for j in 0..self.obstacles.len() {
+            let o = &self.obstacles[j];
+            if !o.is_present(t) {
+                continue;
+            }
+            let far = &mut self.far[j];
+            if far.built_at.is_none_or(|b| self.travel - b > span) {
+                let nearest = x.iter().map(|xi| (xi - o.centre).norm_squared()).fold(f64::INFINITY, f64::min).sqrt();
+                let lim = (nearest + 2.0 * span).powi(2);
+                far.members.clear();
+                far.members.extend((0..x.len() as u32).filter(|&i| (x[i as usize] - o.centre).norm_squared() <= lim));
+                far.built_at = Some(self.travel);
+            }
+            let fig = &mut self.figures[j];
+            for &i in &far.members {
+                let i = i as usize;
+                let c = o.point_clearance(&x[i]);
+                lower(&mut fig.min_point, (c, t, i));
+                if fig.min_hull.is_none_or(|m| c - self.radius[i] < m.0) {
+                    let hc = self.hulls[i].as_ref().map_or(c, |h| hull_clearance(h, &x[i], &q[i], o));
+                    lower(&mut fig.min_hull, (hc, t, i));
+                }
+            }
+        }
+    }
+
+    fn leave(&mut self, t: f64, i: usize, j: usize, zone: Zone) {
+        let crossing = match zone {
+            Zone::Safe => return,
+            Zone::Reaction => Crossing::LeaveReaction,
+            Zone::Collision => Crossing::LeaveCollision,
+        };
+        self.crossings.push(ZoneCrossing { t, vehicle: i, obstacle: j, crossing });
+    }
+
+    /// Hull clearance of pair `p` at the sample (computed only when it can matter), its minimum,
+    /// and hull entries.
+    #[allow(clippy::too_many_arguments)]
+    fn judge_hull(
+        &mut self,
+        t: f64,
+        i: usize,
+        j: usize,
+        c: f64,
+        x: &Vec3,
+        q: &Quat,
+        prev: Option<&Previous>,
+        p: &mut ObstaclePair,
+    ) {
+        // The hull is at least (point clearance − bounding radius) away: ask parry only when that
+        // bound could be a touch or beat the minimum so far.
+        let bound = c - self.radius[i];
+        let min_so_far = self.figures[j].min_hull.map(|m| m.0);
+        if !(bound <= TOUCH_TOLERANCE_M || p.hull_inside || min_so_far.is_none_or(|m| bound < m)) {
+            return;
+        }
+        let o = &self.obstacles[j];
+        let Some(hull) = &self.hulls[i] else {
+            // A point hull: its clearance is the point's (its entries are point entries).
+            lower(&mut self.figures[j].min_hull, (c, t, i));
+            return;
+        };
+        let hc = hull_clearance(hull, x, q, o);
+        lower(&mut self.figures[j].min_hull, (hc, t, i));
+        let inside = hc <= if p.hull_inside { TOUCH_TOLERANCE_M + RELEASE_M } else { TOUCH_TOLERANCE_M };
+        if inside && c > 0.0 {
+            self.counters.inside_collision_samples += 1;
+        }
+        if inside && !p.hull_inside && c > 0.0 {
+            // Entered at this sample: the continuous check dates the first touch.
+            let when = prev.and_then(|pv| {
+                hull_sweep(hull, &pv.x[i], &pv.q[i], x, q, o).map(|s| pv.t + s.clamp(0.0, 1.0) * (t - pv.t))
+            });
+            let f = Finding {
+                t: when.unwrap_or(t),
+                vehicle: i,
+                other: Other::Obstacle(j),
+                kind: Kind::Hull,
+                depth: (-hc).max(0.0),
+                between_samples: false,
+            };
+            push(&mut self.findings, &mut self.counters, f);
+        }
+        p.hull_inside = inside;
+    }
+
+    fn judge_obstacle_pair(
+        &mut self,
+        t: f64,
+        x: &[Vec3],
+        q: &[Quat],
+        prev: Option<&Previous>,
+        p: &mut ObstaclePair,
+    ) -> bool {
+        let (i, j) = (p.i as usize, p.j as usize);
+        if !self.obstacles[j].is_present(t) {
+            self.leave(t, i, j, p.zone);
+            (p.zone, p.hull_inside) = (Zone::Safe, false);
+            return false;
+        }
+        // The continuous check applies to a motion during which the obstacle was present.
+        let prev = prev.filter(|pv| self.obstacles[j].is_present(pv.t));
+        let xi = x[i];
+        let o = &self.obstacles[j];
+        let (centre, r) = (o.centre, o.collision_radius);
+        let c = o.point_clearance(&xi);
+        let z = o.zone_of(&xi);
+        lower(&mut self.figures[j].min_point, (c, t, i));
+        let mut swept_point = false;
+        if let Some(pv) = prev.filter(|_| p.zone != Zone::Collision && z != Zone::Collision) {
+            let x0 = pv.x[i];
+            if let Some(s) = point_sweep(&x0, &xi, o) {
+                // In and out between the two samples.
+                swept_point = true;
+                let dt = t - pv.t;
+                let (s_closest, closest) = segment_closest(&x0, &xi, &centre);
+                let (d, f) = (xi - x0, x0 - centre);
+                let (a, b, cc) = (d.norm_squared(), 2.0 * f.dot(&d), f.norm_squared() - r * r);
+                let s_out = (-b + (b * b - 4.0 * a * cc).max(0.0).sqrt()) / (2.0 * a);
+                let fig = &mut self.figures[j];
+                if p.zone == Zone::Safe {
+                    fig.reaction_entries += 1;
+                    self.counters.reaction_entries += 1;
+                }
+                fig.point_entries += 1;
+                lower(&mut fig.min_point, (closest - r, pv.t + s_closest * dt, i));
+                lower(&mut fig.min_hull, (closest - r, pv.t + s_closest * dt, i));
+                let t_in = pv.t + s * dt;
+                let crossing = |t, crossing| ZoneCrossing { t, vehicle: i, obstacle: j, crossing };
+                self.crossings.push(crossing(t_in, Crossing::EnterCollision));
+                self.crossings.push(crossing(pv.t + s_out.min(1.0) * dt, Crossing::LeaveCollision));
+                let f = Finding {
+                    t: t_in,
+                    vehicle: i,
+                    other: Other::Obstacle(j),
+                    kind: Kind::Point,
+                    depth: r - closest,
+                    between_samples: true,
+                };
+                push(&mut self.findings, &mut self.counters, f);
+            }
+        }
+        // The hull between samples: a touch that both samples miss.
+        if let (Some(pv), Some(hull)) = (prev, &self.hulls[i])
+            && !swept_point
+            && !p.hull_inside
+            && c > 0.0
+            && segment_closest(&pv.x[i], &xi, &centre).1 <= r + self.radius[i]
+            && hull_clearance(hull, &xi, &q[i], o) > TOUCH_TOLERANCE_M
+            && let Some(s) = hull_sweep(hull, &pv.x[i], &pv.q[i], &xi, &q[i], o).filter(|s| *s < 1.0)
+        {
+            let dt = t - pv.t;
+            let (sc, _) = segment_closest(&pv.x[i], &xi, &centre);
+            let xm = pv.x[i] + sc * (xi - pv.x[i]);
+            let qm = pv.q[i].slerp(&q[i], sc);
+            let hc_mid = hull_clearance(hull, &xm, &qm, o);
+            lower(&mut self.figures[j].min_hull, (hc_mid.min(0.0), pv.t + sc * dt, i));
+            let f = Finding {
+                t: pv.t + s * dt,
+                vehicle: i,
+                other: Other::Obstacle(j),
+                kind: Kind::Hull,
+                depth: (-hc_mid).max(0.0),
+                between_samples: true,
+            };
+            push(&mut self.findings, &mut self.counters, f);
+        }
+        if !swept_point {
+            self.judge_hull(t, i, j, c, &xi, &q[i], prev, p);
+        }
+        // Point zones at the sample.
+        let before = p.zone;
+        if z != before {
+            let crossing = |t, crossing| ZoneCrossing { t, vehicle: i, obstacle: j, crossing };
+            match (before, z) {
+                (Zone::Safe, Zone::Reaction) => {
+                    self.figures[j].reaction_entries += 1;
+                    self.counters.reaction_entries += 1;
+                    self.crossings.push(crossing(t, Crossing::EnterReaction));
+                }
+                (Zone::Reaction, Zone::Safe) => self.crossings.push(crossing(t, Crossing::LeaveReaction)),
+                (_, Zone::Collision) => {
+                    if before == Zone::Safe {
+                        self.figures[j].reaction_entries += 1;
+                        self.counters.reaction_entries += 1;
+                    }
+                    self.figures[j].point_entries += 1;
+                    // The continuous check dates the entry within the motion.
+                    let o = &self.obstacles[j];
+                    let when = prev.and_then(|pv| point_sweep(&pv.x[i], &xi, o).map(|s| pv.t + s * (t - pv.t)));
+                    let t_in = when.unwrap_or(t);
+                    self.crossings.push(crossing(t_in, Crossing::EnterCollision));
+                    let f = Finding {
+                        t: t_in,
+                        vehicle: i,
+                        other: Other::Obstacle(j),
+                        kind: Kind::Point,
+                        depth: -c,
+                        between_samples: false,
+                    };
+                    push(&mut self.findings, &mut self.counters, f);
+                }
+                (Zone::Collision, _) => self.crossings.push(crossing(t, Crossing::LeaveCollision)),
+                _ => {}
+            }
+            p.zone = z;
+        }
+        let inside = z == Zone::Collision;
+        self.counters.inside_collision_samples += u64::from(inside);
+        inside
+    }
+
+    fn judge_vehicle_pair(&mut self, t: f64, x: &[Vec3], q: &[Quat], p: &mut VehiclePair) {
+        let (a, b) = (p.a as usize, p.b as usize);
+        let threshold = self.separation_threshold();
+        let apart = (x[a] - x[b]).norm();
+        // Asked of parry: pairs whose reference points are within two bounding radii of the
+        // largest hull plus the threshold (so the closest pair is known), and pairs flagged.
+        if apart > 2.0 * self.max_radius + threshold && !p.too_close && !p.touching {
+            return;
+        }
+        let d = match (&self.hulls[a], &self.hulls[b]) {
+            (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
+            _ => apart - self.radius[a] - self.radius[b],
+        };
+        if self.closest_pair.is_none_or(|c| d < c.0) {
+            self.closest_pair = Some((d, t, a, b));
+        }
+        let too_close = d < if p.too_close { threshold + RELEASE_M } else { threshold };
+        if let Some(min) = self.cfg.min_separation
+            && too_close
+            && !p.too_close
+        {
+            let f = Finding {
+                t,
+                vehicle: a,
+                other: Other::Vehicle(b),
+                kind: Kind::Separation,
+                depth: min - d,
+                between_samples: false,
+            };
+            push(&mut self.findings, &mut self.counters, f);
+        }
+        // Points (the paper's vehicles) have no extent to touch with: gathering at one point is
+        // the law's goal, not a collision.
+        let touch = if p.touching { TOUCH_TOLERANCE_M + RELEASE_M } else { TOUCH_TOLERANCE_M };
+        let touching = d <= touch && self.hulls[a].is_some() && self.hulls[b].is_some();
+        if touching && !p.touching {
+            let f = Finding {
+                t,
+                vehicle: a,
+                other: Other::Vehicle(b),
+                kind: Kind::Contact,
+                depth: (-d).max(0.0),
+                between_samples: false,
+            };
+            push(&mut self.findings, &mut self.counters, f);
+        }
+        let counted = if self.cfg.min_separation.is_some() { too_close } else { touching };
+        self.counters.too_close_samples += u64::from(counted);
+        (p.too_close, p.touching) = (too_close, touching);
+    }
+
+    /// Violations found so far, in the order found.
+    pub fn findings(&self) -> &[Finding] {
+        &self.findings
+    }
+
+    /// Takes the violations found so far.
+    pub fn take_findings(&mut self) -> Vec<Finding> {
+        std::mem::take(&mut self.findings)
+    }
+
+    /// Takes the zone crossings found so far.
+    pub fn take_crossings(&mut self) -> Vec<ZoneCrossing> {
+        std::mem::take(&mut self.crossings)
+    }
+
+    /// Per-obstacle figures.
+    pub fn figures(&self) -> &[ObstacleFigures] {
+        &self.figures
+    }
+
+    /// The smallest hull-to-hull distance among pairs near enough to be asked: (m, t, a, b).
+    pub fn closest_pair(&self) -> Option<(f64, f64, usize, usize)> {
+        self.closest_pair
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+}
