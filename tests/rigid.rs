@@ -256,6 +256,26 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     .expect("run");
     assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
     assert_eq!(check("fleet-5-bluerov2-hull-aware.toml").verdict, shoal::Verdict::Pass);
+    // A current stronger than the thrusters sets a vehicle onto a rock the law steers away from;
+    // the ideal plant flies the law clear of it, and a gentler current is held on the rigid plant.
+    let set = check("must-fail-current-onto-rock.toml");
+    let v = set.violations.first().expect("a violation");
+    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.obstacle.as_str()), ("hull", "auv1", "rock"));
+    assert!((v.t - 4.485).abs() <= 0.005 + 1e-9, "{}", v.t);
+    assert!(set.violations.iter().all(|v| v.kind == "hull"), "{:?}", set.violations);
+    assert!(set.obstacles[0].min_point_clearance_m.expect("present") > 0.0, "the point stays out: a hull contact");
+    assert!(set.saturation_fraction > 0.95, "{}", set.saturation_fraction);
+    assert!(set.counters.actuator_limit_steps > 20_000, "{:?}", set.counters);
+    let ideal = shoal::run(
+        &scenario("must-fail-current-onto-rock.toml").with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal"),
+        RunOptions::default(),
+    )
+    .expect("run");
+    assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
+    let gentle = edited("must-fail-current-onto-rock.toml", |t| t.replace("[0.0, 1.2, 0.0]", "[0.0, 0.6, 0.0]"));
+    let gentle = shoal::run(&gentle, RunOptions::default()).expect("run");
+    assert_eq!(gentle.verdict, shoal::Verdict::Pass, "{:?}", gentle.violations);
+    assert!(gentle.consensus.time_to_consensus_s.is_some());
 }
 
 #[test]

@@ -4,3 +4,4 @@ mod bad_scenarios;
 mod cli;
 mod paper;
 mod rigid;
+mod safety;

@@ -413,6 +413,7 @@ impl Judge {
     /// whether some reference point is inside a collision zone.
     pub fn observe(&mut self, t: f64, x: &[Vec3], q: &[Quat]) -> bool {
         self.counters.observations += 1;
+        let (f0, c0) = (self.findings.len(), self.crossings.len());
         if let Some(p) = &self.prev {
             self.travel += p.x.iter().zip(x).map(|(a, b)| (a - b).norm_squared()).fold(0.0, f64::max).sqrt();
         }
@@ -454,6 +455,10 @@ impl Judge {
             }
             None => Previous { t, x: x.to_vec(), q: q.to_vec() },
         });
+        // Entries dated within the motion come before the sample's own events (stable: pair
+        // order among equal times).
+        self.findings[f0..].sort_by(|a, b| a.t.total_cmp(&b.t));
+        self.crossings[c0..].sort_by(|a, b| a.t.total_cmp(&b.t));
         inside_any
     }
 
@@ -768,5 +773,118 @@ impl Judge {
     /// The counters.
     pub fn counters(&self) -> Counters {
         self.counters
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shoal_core::ObstacleId;
+
+    /// A small deterministic generator (xorshift64*), so the test needs no RNG crate.
+    struct Gen(u64);
+    impl Gen {
+        fn unit(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    /// Vehicles wandering among obstacles, some steps long, some obstacles appearing late.
+    fn world(seed: u64) -> (Vec<Obstacle>, Vec<HullShape>, Vec<Vec<(Vec3, Quat)>>) {
+        let mut g = Gen(seed);
+        let obstacles: Vec<Obstacle> = (0..40)
+            .map(|j| {
+                let r = g.range(0.1, 1.0);
+                let mut o = Obstacle::new(
+                    ObstacleId::new(format!("o{j}")),
+                    Vec3::new(g.range(0.0, 40.0), g.range(0.0, 40.0), g.range(0.0, 6.0)),
+                    r,
+                    r + g.range(0.1, 2.0),
+                );
+                o.appear_at = if j % 7 == 0 { g.range(0.0, 3.0) } else { 0.0 };
+                o
+            })
+            .collect();
+        let hulls: Vec<HullShape> = (0..60)
+            .map(|i| match i % 3 {
+                0 => HullShape::Point,
+                1 => HullShape::Sphere { radius: 0.3 },
+                _ => HullShape::Capsule { radius: 0.15, length: 0.9 },
+            })
+            .collect();
+        let mut x: Vec<Vec3> =
+            (0..60).map(|_| Vec3::new(g.range(0.0, 40.0), g.range(0.0, 40.0), g.range(0.0, 6.0))).collect();
+        let mut yaw: Vec<f64> = (0..60).map(|_| g.range(-3.0, 3.0)).collect();
+        let v: Vec<Vec3> =
+            (0..60).map(|_| Vec3::new(g.range(-2.0, 2.0), g.range(-2.0, 2.0), g.range(-0.3, 0.3))).collect();
+        let mut frames = Vec::new();
+        for k in 0..400 {
+            // Every 50th step is 40 times longer: a jump of up to ~3 m.
+            let dt = if k % 50 == 49 { 2.0 } else { 0.05 };
+            for i in 0..60 {
+                x[i] += v[i] * dt;
+                yaw[i] += 0.4 * dt;
+            }
+            frames.push(x.iter().zip(&yaw).map(|(p, y)| (*p, Quat::from_euler_angles(0.0, 0.0, *y))).collect());
+        }
+        (obstacles, hulls, frames)
+    }
+
+    fn judged(skin: f64, seed: u64) -> (Vec<Finding>, Vec<ZoneCrossing>, Vec<ObstacleFigures>, Counters) {
+        let (obstacles, hulls, frames) = world(seed);
+        let mut judge =
+            Judge::new(&obstacles, &hulls, JudgeConfig { min_separation: Some(0.2), continuous: true, skin });
+        for (k, f) in frames.iter().enumerate() {
+            let (x, q): (Vec<Vec3>, Vec<Quat>) = f.iter().copied().unzip();
+            judge.observe(k as f64 * 0.05, &x, &q);
+        }
+        (judge.take_findings(), judge.take_crossings(), judge.figures().to_vec(), judge.counters())
+    }
+
+    #[test]
+    fn the_broad_phase_finds_exactly_what_checking_every_pair_finds() {
+        for seed in [1, 2, 3] {
+            // A skin larger than the world puts every pair in every list: the brute-force answer.
+            let (f_all, c_all, fig_all, n_all) = judged(1e4, seed);
+            let (f, c, fig, n) = judged(1.0, seed);
+            assert!(f_all.len() > 5 && c_all.len() > 20, "seed {seed}: the world exercises the judge");
+            assert!(f_all.iter().any(|f| f.between_samples), "seed {seed}: some entries only the sweep sees");
+            assert!(f_all.iter().any(|f| f.kind == Kind::Separation), "seed {seed}");
+            assert_eq!(f, f_all, "seed {seed}: findings");
+            assert_eq!(c, c_all, "seed {seed}: crossings");
+            assert_eq!(fig, fig_all, "seed {seed}: figures");
+            assert!(n.rebuilds > n_all.rebuilds, "seed {seed}: the small skin rebuilds its lists");
+            assert_eq!(
+                Counters { rebuilds: 0, ..n },
+                Counters { rebuilds: 0, ..n_all },
+                "seed {seed}: counters other than rebuilds"
+            );
+        }
+    }
+
+    #[test]
+    fn a_sample_inside_and_an_entry_between_samples_are_told_apart() {
+        let o = Obstacle::new(ObstacleId::new("o"), Vec3::zeros(), 0.5, 1.0);
+        let mut judge = Judge::new(std::slice::from_ref(&o), &[HullShape::Point], JudgeConfig::default());
+        let q = [Quat::identity()];
+        // Straight through in one step: caught between the samples at 2.5 of 6 m.
+        judge.observe(0.0, &[Vec3::new(-3.0, 0.0, 0.0)], &q);
+        assert!(!judge.observe(1.0, &[Vec3::new(3.0, 0.0, 0.0)], &q));
+        // Then into the zone and staying: caught at the sample, dated by the motion.
+        assert!(judge.observe(2.0, &[Vec3::new(0.0, 0.0, 0.0)], &q));
+        let f = judge.take_findings();
+        assert_eq!(f.len(), 2, "{f:?}");
+        assert!(f[0].between_samples && (f[0].t - 2.5 / 6.0).abs() < 1e-12 && (f[0].depth - 0.5).abs() < 1e-12);
+        assert!(!f[1].between_samples && (f[1].t - (1.0 + 2.5 / 3.0)).abs() < 1e-12, "{:?}", f[1]);
+        let c: Vec<_> = judge.take_crossings().iter().map(|c| c.crossing).collect();
+        assert_eq!(c, [Crossing::EnterCollision, Crossing::LeaveCollision, Crossing::EnterCollision]);
+        assert_eq!(judge.figures()[0].point_entries, 2);
+        assert_eq!(judge.counters().between_samples_entries, 1);
     }
 }

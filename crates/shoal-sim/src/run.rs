@@ -369,10 +369,11 @@ impl Ctx<'_, '_> {
             self.s.obstacles.get(obstacle).map(|o| o.id.to_string()).unwrap_or_default(),
         );
         // With an inflated barrier the law fails at r + inflation: the point may still be
-        // outside the true collision zone, and then it is the hull margin that was breached.
+        // outside the true collision zone, and then it is the hull margin that was breached
+        // (the judge says separately whether the hull itself touched).
         let true_r = radius - self.s.law_inflation;
         let (kind, depth) = if self.s.law_inflation > 0.0 && distance > true_r {
-            ("hull", radius - distance)
+            ("margin", radius - distance)
         } else {
             (kind, true_r - distance)
         };

@@ -96,6 +96,9 @@ pub struct Violation {
     /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
     /// law there, so the run ends); "hull": the hull touched the obstacle's collision sphere
     /// while the point was outside it (judged by shoal-safety with parry, on either plant);
+    /// "margin": with `law.inflate = "hull"`, the point came inside the law's inflated radius
+    /// r + bounding radius, where the law is undefined, so the run ends (the hull may still be
+    /// clear: see the obstacle's hull clearance);
     /// "contact": two hulls touched (then `obstacle` names the other vehicle);
     /// "separation": two hulls came closer than `[safety] min-separation-m` (likewise);
     /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
