@@ -796,7 +796,9 @@ mod tests {
     }
 
     /// Vehicles wandering among obstacles, some steps long, some obstacles appearing late.
-    fn world(seed: u64) -> (Vec<Obstacle>, Vec<HullShape>, Vec<Vec<(Vec3, Quat)>>) {
+    type Frames = Vec<Vec<(Vec3, Quat)>>;
+
+    fn world(seed: u64) -> (Vec<Obstacle>, Vec<HullShape>, Frames) {
         let mut g = Gen(seed);
         let obstacles: Vec<Obstacle> = (0..40)
             .map(|j| {
