@@ -60,7 +60,7 @@ fn on_the_ideal_plant_point_clearance_equals_the_analytic_distance_to_1e_9() {
     assert!((c - analytic).abs() <= 1e-9, "sampled {c} at {t} s vs analytic {analytic}");
     // The minimum is the closest sample to the true closest approach (2.5 m at t = ln 2 / 2k).
     let t_star = std::f64::consts::LN_2 / (2.0 * k);
-    assert!(c >= 2.5 - 1e-9 && c < 2.5 + 1e-3 && (t - t_star).abs() < 0.2, "{c} at {t} s (closest {t_star} s)");
+    assert!((2.5 - 1e-9..2.5 + 1e-3).contains(&c) && (t - t_star).abs() < 0.2, "{c} at {t} s (closest {t_star} s)");
     assert_eq!(o.min_hull_clearance_m, Some(c), "a point's hull clearance is its point clearance");
 
     // Euler's discrete solution is known exactly too: e_k = e₀ (1 − 2kh)^k.
