@@ -12,6 +12,7 @@
 pub use shoal_core as core;
 pub use shoal_law as law;
 pub use shoal_plant as plant;
+pub use shoal_safety as safety;
 pub use shoal_scenario as scenario;
 pub use shoal_sim as sim;
 
