@@ -244,7 +244,7 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     // Resting against each other, the two hulls are one contact, not one per bounce.
     assert_eq!(sat.violations.iter().filter(|v| v.kind == "contact").count(), 1, "{:?}", sat.violations);
     // The plant's own account agrees: rapier reports the pair a few steps earlier (its contacts
-    // start within the prediction distance, the judge's at 1 mm).
+    // start when rapier begins to apply impulses, the judge's at a 2 mm gap).
     let rapier = sat.rigid.as_ref().expect("rigid").contacts.first().expect("rapier saw it");
     assert_eq!((rapier.a.as_str(), rapier.b.as_str()), ("auv1", "auv5"));
     assert!(rapier.t <= c.t && c.t - rapier.t < 0.05, "rapier {} s, judge {} s", rapier.t, c.t);

@@ -14,9 +14,10 @@ use shoal_core::{HullShape, Obstacle, Quat, Vec3, Zone};
 
 use crate::{Hull, close_pairs, hull_clearance, hull_separation, hull_sweep, point_sweep};
 
-/// Hulls closer than this count as touching, m (rapier keeps resting contacts at about this
-/// gap, so a contact is not missed for a fraction of a millimetre).
-pub const TOUCH_TOLERANCE_M: f64 = 1e-3;
+/// Hulls closer than this count as touching, m: rapier's default prediction distance, within
+/// which it already applies contact impulses (its speculative contacts often stop two bodies
+/// 1–2 mm apart: they collided in the plant's dynamics without the shapes overlapping).
+pub const TOUCH_TOLERANCE_M: f64 = 2e-3;
 
 /// Hysteresis of the judge's flags, m: a hull that touched (or a pair that came too close)
 /// counts as having left only once it is this much clear again, so two bodies resting against
@@ -88,11 +89,13 @@ pub struct Finding {
     /// What happened.
     pub kind: Kind,
     /// How deep, m: penetration depth at the sample (point: r − ‖x − O‖; hull: minus the signed
-    /// distance), or at the closest approach of the motion for an entry between samples;
-    /// separation: the minimum minus the distance.
+    /// distance, later deepened by [`Judge::take_deeper`]), or at the closest approach of the
+    /// motion for an entry between samples; separation: the minimum minus the distance.
     pub depth: f64,
     /// True when both samples were clear and only the continuous check saw the entry.
     pub between_samples: bool,
+    /// Its number among every finding of the run, from 0 in the order found.
+    pub serial: u64,
 }
 
 /// A crossing of a zone boundary by a reference point.
@@ -175,6 +178,8 @@ struct ObstaclePair {
     j: u32,
     zone: Zone,
     hull_inside: bool,
+    /// The serial of this pair's open hull finding and its deepest penetration so far.
+    open: Option<(u64, f64)>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -282,6 +287,10 @@ pub struct Judge {
     closest_pair: Option<(f64, f64, usize, usize)>,
     counters: Counters,
     findings: Vec<Finding>,
+    /// Findings pushed so far over the run (the next finding's serial).
+    emitted: u64,
+    /// (serial, depth): open hull entries that went deeper since they were reported.
+    deeper: Vec<(u64, f64)>,
     crossings: Vec<ZoneCrossing>,
     scratch: Vec<u32>,
 }
@@ -293,7 +302,10 @@ fn lower(m: &mut Option<Closest>, candidate: Closest) {
     }
 }
 
-fn push(findings: &mut Vec<Finding>, counters: &mut Counters, f: Finding) {
+/// Appends a finding; `emitted` counts every finding ever pushed (a finding's serial).
+fn push(findings: &mut Vec<Finding>, counters: &mut Counters, emitted: &mut u64, mut f: Finding) {
+    f.serial = *emitted;
+    *emitted += 1;
     if matches!(f.kind, Kind::Point | Kind::Hull) {
         counters.collision_entries += 1;
         counters.between_samples_entries += u64::from(f.between_samples);
@@ -333,6 +345,8 @@ impl Judge {
             closest_pair: None,
             counters: Counters::default(),
             findings: Vec::new(),
+            emitted: 0,
+            deeper: Vec::new(),
             crossings: Vec::new(),
             scratch: Vec::new(),
             cfg,
@@ -370,10 +384,10 @@ impl Judge {
                 if (xi - o.centre).norm() > self.watch_distance(i, j as usize) + reach {
                     continue;
                 }
-                let mut p = ObstaclePair { i: i as u32, j, zone: Zone::Safe, hull_inside: false };
+                let mut p = ObstaclePair { i: i as u32, j, zone: Zone::Safe, hull_inside: false, open: None };
                 while let Some(k) = kept.next_if(|k| (k.i, k.j) <= (p.i, p.j)) {
                     if (k.i, k.j) == (p.i, p.j) {
-                        (p.zone, p.hull_inside) = (k.zone, k.hull_inside);
+                        (p.zone, p.hull_inside, p.open) = (k.zone, k.hull_inside, k.open);
                     }
                 }
                 pairs.push(p);
@@ -562,8 +576,19 @@ impl Judge {
                 kind: Kind::Hull,
                 depth: (-hc).max(0.0),
                 between_samples: false,
+                serial: 0,
             };
-            push(&mut self.findings, &mut self.counters, f);
+            p.open = Some((self.emitted, f.depth));
+            push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
+        } else if let Some((serial, deepest)) = p.open.filter(|_| inside)
+            && -hc > deepest
+        {
+            // Still inside and deeper: the entry's depth is its deepest penetration.
+            p.open = Some((serial, -hc));
+            self.deeper.push((serial, -hc));
+        }
+        if !inside {
+            p.open = None;
         }
         p.hull_inside = inside;
     }
@@ -579,7 +604,7 @@ impl Judge {
         let (i, j) = (p.i as usize, p.j as usize);
         if !self.obstacles[j].is_present(t) {
             self.leave(t, i, j, p.zone);
-            (p.zone, p.hull_inside) = (Zone::Safe, false);
+            (p.zone, p.hull_inside, p.open) = (Zone::Safe, false, None);
             return false;
         }
         // The continuous check applies to a motion during which the obstacle was present.
@@ -620,8 +645,9 @@ impl Judge {
                     kind: Kind::Point,
                     depth: r - closest,
                     between_samples: true,
+                    serial: 0,
                 };
-                push(&mut self.findings, &mut self.counters, f);
+                push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
             }
         }
         // The hull between samples: a touch that both samples miss.
@@ -646,8 +672,9 @@ impl Judge {
                 kind: Kind::Hull,
                 depth: (-hc_mid).max(0.0),
                 between_samples: true,
+                serial: 0,
             };
-            push(&mut self.findings, &mut self.counters, f);
+            push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
         }
         if !swept_point {
             self.judge_hull(t, i, j, c, &xi, &q[i], prev, p);
@@ -681,8 +708,9 @@ impl Judge {
                         kind: Kind::Point,
                         depth: -c,
                         between_samples: false,
+                        serial: 0,
                     };
-                    push(&mut self.findings, &mut self.counters, f);
+                    push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
                 }
                 (Zone::Collision, _) => self.crossings.push(crossing(t, Crossing::LeaveCollision)),
                 _ => {}
@@ -722,8 +750,9 @@ impl Judge {
                 kind: Kind::Separation,
                 depth: min - d,
                 between_samples: false,
+                serial: 0,
             };
-            push(&mut self.findings, &mut self.counters, f);
+            push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
         }
         // Points (the paper's vehicles) have no extent to touch with: gathering at one point is
         // the law's goal, not a collision.
@@ -737,8 +766,9 @@ impl Judge {
                 kind: Kind::Contact,
                 depth: (-d).max(0.0),
                 between_samples: false,
+                serial: 0,
             };
-            push(&mut self.findings, &mut self.counters, f);
+            push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
         }
         let counted = if self.cfg.min_separation.is_some() { too_close } else { touching };
         self.counters.too_close_samples += u64::from(counted);
@@ -753,6 +783,13 @@ impl Judge {
     /// Takes the violations found so far.
     pub fn take_findings(&mut self) -> Vec<Finding> {
         std::mem::take(&mut self.findings)
+    }
+
+    /// Takes the depth updates since the last call: (serial of a hull finding — its index among
+    /// every finding of the run, in order — and its new, deeper penetration, m). A hull entry's
+    /// depth is the deepest penetration while it lasts.
+    pub fn take_deeper(&mut self) -> Vec<(u64, f64)> {
+        std::mem::take(&mut self.deeper)
     }
 
     /// Takes the zone crossings found so far.

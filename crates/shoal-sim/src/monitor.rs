@@ -17,6 +17,8 @@ pub(crate) struct Monitor {
     obstacles: Vec<Obstacle>,
     ids: Vec<String>,
     judge: Judge,
+    /// Index in `violations` of each judge finding, by its serial.
+    finding_index: Vec<usize>,
     /// Current attitudes (level on the ideal plant; the rigid loop keeps them current).
     pub attitudes: Vec<Quat>,
     offsets: Vec<Vec3>,
@@ -42,6 +44,7 @@ impl Monitor {
             obstacles: s.obstacles.clone(),
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
             judge: Judge::new(&s.obstacles, &hulls, cfg),
+            finding_index: Vec::new(),
             attitudes: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
             offsets: s.offsets(),
             events: Vec::new(),
@@ -70,6 +73,11 @@ impl Monitor {
     /// Moves the judge's findings into the summary's lists.
     fn drain(&mut self) {
         for f in self.judge.take_findings() {
+            let k = f.serial as usize;
+            if self.finding_index.len() <= k {
+                self.finding_index.resize(k + 1, usize::MAX);
+            }
+            self.finding_index[k] = self.violations.len();
             let other = match f.other {
                 Other::Obstacle(j) => self.obstacles[j].id.to_string(),
                 Other::Vehicle(b) => self.ids[b].clone(),
@@ -82,6 +90,11 @@ impl Monitor {
                 depth_m: f.depth,
                 between_samples: f.between_samples,
             });
+        }
+        for (serial, depth) in self.judge.take_deeper() {
+            if let Some(v) = self.finding_index.get(serial as usize).and_then(|&k| self.violations.get_mut(k)) {
+                v.depth_m = depth;
+            }
         }
         for c in self.judge.take_crossings() {
             if self.events.len() < MAX_EVENTS {

@@ -103,8 +103,9 @@ pub struct Violation {
     /// "separation": two hulls came closer than `[safety] min-separation-m` (likewise);
     /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
     pub kind: String,
-    /// How deep, m: r − ‖x − O‖ for a point, the penetration depth for a hull (at the sample, or
-    /// at the motion's closest approach when `between_samples`), the shortfall for a separation.
+    /// How deep, m: r − ‖x − O‖ for a point (at the sample it was found), the deepest penetration
+    /// of a hull while the entry lasted (or at the motion's closest approach when
+    /// `between_samples`), the shortfall for a separation.
     pub depth_m: f64,
     /// True when both samples around it were clear and only the continuous check (the motion
     /// between two consecutive samples) found it; `t` is then the time of first contact.
