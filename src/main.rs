@@ -367,7 +367,10 @@ fn cmd_check(paths: &[PathBuf], junit: Option<&Path>, quiet: bool, interrupt: Ar
                     let first = s
                         .violations
                         .first()
-                        .map(|v| format!("t = {:.4} s {} in {} ({})", v.t, v.vehicle, v.obstacle, v.kind))
+                        .map(|v| {
+                            let gap = if v.between_samples { ", between samples" } else { "" };
+                            format!("t = {:.4} s {} in {} ({}{gap})", v.t, v.vehicle, v.obstacle, v.kind)
+                        })
                         .or_else(|| s.assertions.iter().find(|a| !a.pass).map(|a| format!("assert {} failed", a.name)))
                         .unwrap_or_else(|| "-".to_string());
                     let worst = if worst.is_finite() { format!("{worst:.4} m") } else { "-".into() };
@@ -405,13 +408,10 @@ fn junit_xml(rows: &[CheckRow]) -> String {
             Ok(s) => {
                 for v in &s.violations {
                     x += &format!(
-                        "    <failure message=\"{}\" type=\"violation\">t = {} s: vehicle {} entered the collision zone of {} ({}), depth {} m</failure>\n",
-                        xml_escape(&format!("{} in {} at t = {:.4} s", v.vehicle, v.obstacle, v.t)),
-                        v.t,
-                        xml_escape(&v.vehicle),
-                        xml_escape(&v.obstacle),
-                        v.kind,
-                        v.depth_m
+                        "    <failure message=\"{}\" type=\"{}\">{}</failure>\n",
+                        xml_escape(&format!("{} in {} at t = {:.4} s ({})", v.vehicle, v.obstacle, v.t, v.kind)),
+                        xml_escape(&v.kind),
+                        xml_escape(&v.description())
                     );
                 }
                 for a in s.assertions.iter().filter(|a| !a.pass) {

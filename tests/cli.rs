@@ -101,9 +101,32 @@ fn check_exits_0_1_2_and_writes_junit() {
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("coarse-euler") && table.contains("fail"), "{table}");
     let xml = std::fs::read_to_string(&junit).expect("junit");
-    assert!(xml.contains("tests=\"2\" failures=\"1\""), "{xml}");
-    assert_eq!(xml.matches("<testcase ").count(), 2);
-    assert!(xml.contains("<failure message=\"auv"), "{xml}");
+    let doc = roxmltree::Document::parse(&xml).expect("the JUnit file is well-formed XML");
+    let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).expect("a testsuite");
+    assert_eq!(
+        (suite.attribute("tests"), suite.attribute("failures"), suite.attribute("errors")),
+        (Some("2"), Some("1"), Some("0"))
+    );
+    let cases: Vec<_> = suite.children().filter(|n| n.has_tag_name("testcase")).collect();
+    assert_eq!(
+        cases.iter().map(|c| c.attribute("name").unwrap_or("")).collect::<Vec<_>>(),
+        ["paper-5-2", "coarse-euler"]
+    );
+    assert_eq!(cases[0].children().filter(|n| n.is_element()).count(), 0, "the passing case has no failure");
+    assert!(cases.iter().all(|c| c.attribute("time").and_then(|t| t.parse::<f64>().ok()).is_some()));
+    // The coarse Euler step jumps auv1 into obstacle 3's zone at its 6th step (as in
+    // must-fail-coarse-euler.toml): the failure says who, where, when and what.
+    let failures: Vec<_> = cases[1].children().filter(|n| n.has_tag_name("failure")).collect();
+    assert!(!failures.is_empty());
+    let f = failures[0];
+    assert_eq!(f.attribute("type"), Some("point"));
+    let msg = f.attribute("message").expect("message");
+    assert!(msg.starts_with("auv1 in obstacle-3 at t = "), "{msg}");
+    let t: f64 =
+        msg["auv1 in obstacle-3 at t = ".len()..].split(' ').next().and_then(|t| t.parse().ok()).expect("a time");
+    assert!((t - 0.6).abs() <= 0.1 + 1e-9, "{t}");
+    let text = f.text().expect("text");
+    assert!(text.contains("the reference point of auv1 entered the collision zone of obstacle-3"), "{text}");
 
     let out = shoal().arg("check").arg(&paper).arg(&bad).output().expect("run");
     assert_eq!(out.status.code(), Some(2));

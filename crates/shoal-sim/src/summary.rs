@@ -112,6 +112,25 @@ pub struct Violation {
     pub between_samples: bool,
 }
 
+impl Violation {
+    /// One sentence saying what happened, for reports (JUnit, `shoal check`).
+    pub fn description(&self) -> String {
+        let (a, b) = (&self.vehicle, &self.obstacle);
+        let what = match self.kind.as_str() {
+            "point" => format!("the reference point of {a} entered the collision zone of {b}"),
+            "stage" => format!("an RK4 stage of {a} fell inside the collision zone of {b}"),
+            "hull" => format!("the hull of {a} touched the collision sphere of {b}"),
+            "margin" => format!("{a} came inside the hull-aware barrier of {b}"),
+            "contact" => format!("the hulls of {a} and {b} touched"),
+            "separation" => format!("{a} and {b} came closer than the minimum separation"),
+            "diverged" => format!("the plant's state of {a} became non-finite"),
+            other => format!("{a} / {b}: {other}"),
+        };
+        let when = if self.between_samples { " between two samples" } else { "" };
+        format!("t = {} s: {what}{when}, depth {} m", self.t, self.depth_m)
+    }
+}
+
 /// Counters over the whole run, in the style of the Robotarium simulator's.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct SafetyCounters {
