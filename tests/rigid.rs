@@ -203,7 +203,16 @@ fn the_point_protecting_law_lets_hulls_touch_and_the_hull_aware_twin_does_not() 
     assert!(point.obstacles.iter().all(|o| o.min_point_clearance_m.expect("present") > 0.0));
     let touched: Vec<_> = point.violations.iter().filter(|v| v.kind == "hull").collect();
     assert!(!touched.is_empty(), "{:?}", point.violations);
-    assert!(touched.iter().any(|v| v.vehicle == "auv1" && v.obstacle == "obstacle-3"), "{touched:?}");
+    // Where and when (± one 5 ms physics step): as EXPERIMENTS.md §6 reports them.
+    let when = |a: &str, o: &str| touched.iter().find(|v| v.vehicle == a && v.obstacle == o).map(|v| v.t);
+    assert!(
+        (when("auv1", "obstacle-3").expect("auv1 touches obstacle 3") - 12.78).abs() <= 0.005 + 1e-9,
+        "{touched:?}"
+    );
+    assert!(
+        (when("auv2", "obstacle-1").expect("auv2 touches obstacle 1") - 19.555).abs() <= 0.005 + 1e-9,
+        "{touched:?}"
+    );
     assert_eq!(point.verdict, shoal::Verdict::Fail);
     // Hull-aware: the barrier sits 0.389 m further out, so the hulls stay clear too.
     assert_eq!(hull.verdict, shoal::Verdict::Pass, "{:?}", hull.violations);
@@ -291,10 +300,19 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     assert!(closest > 0.05 && closest < 0.2, "{sep:?}");
     assert_eq!(sep.closest_pair.as_ref().map(|p| [p[0].as_str(), p[1].as_str()]), Some(["auv1", "auv5"]));
     // Asking for 0.3 m makes that pass a violation, with no contact.
-    let strict = shoal::run(&with_sep("fleet-5-bluerov2-hull-aware.toml", 0.3), RunOptions::default()).expect("run");
+    let strict = edited("fleet-5-bluerov2-hull-aware.toml", |t| {
+        t.replace(
+            "[consensus]",
+            "[safety]\nmin-separation-m = 0.3\n\n[assert]\nno-separation-violations = true\n\n[consensus]",
+        )
+    });
+    let strict = shoal::run(&strict, RunOptions::default()).expect("run");
     assert_eq!(strict.verdict, shoal::Verdict::Fail);
     assert!(strict.violations.iter().all(|v| v.kind == "separation"), "{:?}", strict.violations);
-    assert!(strict.separation.expect("figures").too_close_samples > 0);
+    assert!(strict.separation.as_ref().expect("figures").too_close_samples > 0);
+    let a = &strict.assertions[0];
+    assert_eq!((a.name.as_str(), a.pass), ("no-separation-violations", false));
+    assert_eq!(a.measured, Some(strict.violations.len() as f64));
     // With saturated thrusters the separation is breached before the hulls touch.
     let bad = shoal::run(&with_sep("must-fail-saturated-thrusters.toml", 0.3), RunOptions::default()).expect("run");
     let first = bad.violations.iter().find(|v| v.kind == "separation").expect("a separation violation");

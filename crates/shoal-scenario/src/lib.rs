@@ -145,6 +145,8 @@ pub struct Assertions {
     pub max_saturation_fraction: Option<f64>,
     /// No hull–hull contact.
     pub no_contacts: bool,
+    /// No separation violation.
+    pub no_separation_violations: bool,
 }
 
 /// Water, gravity, current.

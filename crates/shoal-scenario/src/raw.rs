@@ -277,9 +277,13 @@ pub struct RawAssert {
     /// The thruster-level saturation fraction must be at most this (0–1).
     #[serde(default)]
     pub max_saturation_fraction: Option<f64>,
-    /// No two hulls may touch (rigid plant) (default false: not asserted).
+    /// No two hulls may touch, on either plant (default false: not asserted).
     #[serde(default)]
     pub no_contacts: Option<bool>,
+    /// No two hulls may come closer than `[safety] min-separation-m` (which it needs; default
+    /// false: not asserted).
+    #[serde(default)]
+    pub no_separation_violations: Option<bool>,
 }
 
 /// What the run directory receives.

@@ -608,12 +608,19 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             }
         }),
         no_contacts: ra.no_contacts.unwrap_or(false),
+        no_separation_violations: ra.no_separation_violations.unwrap_or(false),
     };
     let min_separation = raw.safety.as_ref().and_then(|s| s.min_separation_m).inspect(|&v| {
         if c.finite("safety.min-separation-m", v) && v < 0.0 {
             c.fail("safety.min-separation-m", format!("must be >= 0, got {v}"));
         }
     });
+    if assertions.no_separation_violations && min_separation.is_none() {
+        c.fail(
+            "assert.no-separation-violations",
+            "needs [safety] min-separation-m: there is no minimum separation to violate",
+        );
+    }
     let cons = raw.consensus.unwrap_or_default();
     let consensus = ConsensusSpec {
         tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),

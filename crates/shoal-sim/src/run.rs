@@ -247,6 +247,10 @@ impl Ctx<'_, '_> {
             let contacts = self.monitor.violations.iter().filter(|v| v.kind == "contact").count();
             push("no-contacts", Some(0.0), Some(contacts as f64), false);
         }
+        if a.no_separation_violations {
+            let n = self.monitor.violations.iter().filter(|v| v.kind == "separation").count();
+            push("no-separation-violations", Some(0.0), Some(n as f64), false);
+        }
         out
     }
 
