@@ -13,6 +13,6 @@ mod thrusters;
 mod physics_tests;
 
 pub use autopilot::Autopilot;
-pub use hydro::{Environment, Frame, Hydro, Six};
+pub use hydro::{CurrentProfile, Environment, Frame, Hydro, Six};
 pub use plant::{Contact, PlantError, RigidPlant, StepStats, VehicleSetup};
 pub use thrusters::{Allocation, Allocator, ThrusterBank};

@@ -13,15 +13,19 @@ fn neutral(env: &Environment) -> HydroModel {
     h
 }
 
-fn one(hydro: HydroModel, thrusters: Vec<ThrusterSpec>, attitude: Quat, env: Environment, dt: f64) -> RigidPlant {
-    let setup = VehicleSetup {
+fn setup_of(hydro: HydroModel, thrusters: Vec<ThrusterSpec>) -> VehicleSetup {
+    VehicleSetup {
         hull: HullShape::Cuboid { half_extents: [0.2285, 0.2875, 0.127] },
         model: Some(RigidModel { hydro, thrusters, autopilot: AutopilotGains::default() }),
         anchored: false,
         position: Vec3::zeros(),
-        attitude,
+        attitude: Quat::identity(),
         yaw_mode: YawMode::Hold,
-    };
+    }
+}
+
+fn one(hydro: HydroModel, thrusters: Vec<ThrusterSpec>, attitude: Quat, env: Environment, dt: f64) -> RigidPlant {
+    let setup = VehicleSetup { attitude, ..setup_of(hydro, thrusters) };
     RigidPlant::new(&[setup], &[], env, dt).unwrap()
 }
 
@@ -130,6 +134,35 @@ fn a_neutral_idle_vehicle_drifts_with_a_constant_current() {
     }
     let v = plant.state(0).velocity;
     assert!((v - current).norm() <= 0.01 * current.norm(), "drifts at {v:?}, current {current:?}");
+}
+
+#[test]
+fn a_depth_profile_is_piecewise_linear_and_an_idle_vehicle_drifts_at_its_depth_s_current() {
+    let p = crate::CurrentProfile::new(vec![
+        (100.0, Vec3::new(0.0, 0.2, 0.0)),
+        (0.0, Vec3::new(0.6, 0.0, 0.0)),
+        (300.0, Vec3::new(0.0, 0.0, 0.0)),
+    ])
+    .expect("profile");
+    let at = |depth: f64| p.at(&Vec3::new(5.0, -3.0, -depth));
+    assert_eq!(at(-10.0), Vec3::new(0.6, 0.0, 0.0), "above the first point: its value");
+    assert!((at(25.0) - Vec3::new(0.45, 0.05, 0.0)).norm() < 1e-12, "{:?}", at(25.0));
+    assert!((at(200.0) - Vec3::new(0.0, 0.1, 0.0)).norm() < 1e-12);
+    assert_eq!(at(5000.0), Vec3::zeros(), "below the last point: its value");
+    assert!(crate::CurrentProfile::new(vec![(10.0, Vec3::zeros()), (10.0, Vec3::zeros())]).is_none());
+    // At 25 m depth a neutral idle vehicle takes on the profile's current there, plus the
+    // uniform part the loop sets.
+    let env = Environment::default();
+    let setup = VehicleSetup { position: Vec3::new(0.0, 0.0, -25.0), ..setup_of(neutral(&env), Vec::new()) };
+    let mut plant = RigidPlant::new(&[setup], &[], env, 0.005).unwrap();
+    plant.set_current_profile(Some(p));
+    plant.set_current(Vec3::new(0.0, -0.1, 0.0));
+    for _ in 0..6000 {
+        plant.step_with(&[Vec3::zeros()], Some(&[Six::default()]));
+    }
+    let v = plant.state(0).velocity;
+    let expected = Vec3::new(0.45, -0.05, 0.0);
+    assert!((v - expected).norm() <= 0.01 * expected.norm(), "drifts at {v:?}, expected {expected:?}");
 }
 
 #[test]

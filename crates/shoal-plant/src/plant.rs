@@ -7,7 +7,7 @@ use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 use shoal_core::{HullShape, Obstacle, Quat, RigidModel, Vec3, VehicleState, YawMode};
 
-use crate::{Allocator, Autopilot, Environment, Hydro, Six, ThrusterBank};
+use crate::{Allocator, Autopilot, CurrentProfile, Environment, Hydro, Six, ThrusterBank};
 
 fn dv(v: &Vec3) -> DVec3 {
     DVec3::new(v.x, v.y, v.z)
@@ -112,11 +112,19 @@ struct Forces {
 impl Driven {
     /// Autopilot → allocation → thrust lag → Fossen acceleration → the world force and torque
     /// rapier must apply (or, with `wrench`, that body wrench instead of autopilot and thrusters).
-    fn forces(&mut self, b: &RigidBody, command: &Vec3, wrench: Option<Six>, env: &Environment, dt: f64) -> Forces {
+    fn forces(
+        &mut self,
+        b: &RigidBody,
+        command: &Vec3,
+        wrench: Option<Six>,
+        env: &Environment,
+        current: &Vec3,
+        dt: f64,
+    ) -> Forces {
         let q = nq(b.rotation());
         let nu = Six::new(q.inverse_transform_vector(&nv(b.linvel())), q.inverse_transform_vector(&nv(b.angvel())));
         let sh = &*self.shared;
-        let frame = sh.hydro.frame(&q, &env.current);
+        let frame = sh.hydro.frame(&q, current);
         let (mut saturated, mut energy) = (false, Some(0.0));
         let tau = match wrench {
             Some(w) => w,
@@ -153,6 +161,7 @@ enum Owner {
 /// The rigid-body plant.
 pub struct RigidPlant {
     env: Environment,
+    profile: Option<CurrentProfile>,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
@@ -203,6 +212,7 @@ impl RigidPlant {
         let (ttx, trx) = mpsc::channel();
         let mut plant = Self {
             env,
+            profile: None,
             params,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
@@ -318,6 +328,17 @@ impl RigidPlant {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.bank.thrust)
     }
 
+    /// Sets the uniform part of the current for the next steps, m/s (a current that varies in
+    /// time is advanced by the loop).
+    pub fn set_current(&mut self, current: Vec3) {
+        self.env.current = current;
+    }
+
+    /// Adds a depth profile to the uniform current (or removes it).
+    pub fn set_current_profile(&mut self, profile: Option<CurrentProfile>) {
+        self.profile = profile;
+    }
+
     /// One physics step with the autopilots tracking `commands` (world frame, m/s).
     pub fn step(&mut self, commands: &[Vec3]) -> StepStats {
         self.step_with(commands, None)
@@ -335,7 +356,12 @@ impl RigidPlant {
         for (i, v) in self.vehicles.iter_mut().enumerate() {
             v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
             let Some(d) = v.driven.as_mut() else { continue };
-            let out = d.forces(&self.bodies[v.body], &v.command, wrenches.map(|w| w[i]), &env, dt);
+            let b = &self.bodies[v.body];
+            let current = match &self.profile {
+                Some(p) => env.current + p.at(&nv(b.translation())),
+                None => env.current,
+            };
+            let out = d.forces(b, &v.command, wrenches.map(|w| w[i]), &env, &current, dt);
             stats.saturated += usize::from(out.saturated);
             stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);
             let b = &mut self.bodies[v.body];
