@@ -150,14 +150,86 @@ pub struct Assertions {
 }
 
 /// Water, gravity, current.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct EnvironmentSpec {
     /// Water density, kg/m³.
     pub water_density: f64,
     /// Gravity, m/s².
     pub gravity: f64,
-    /// Constant current, world frame, m/s.
+    /// Uniform current, world frame, m/s (zero when a profile is given).
     pub current: Vec3,
+    /// Current depth profile: (depth m, velocity m/s), sorted by depth; empty when uniform.
+    pub current_profile: Vec<(f64, Vec3)>,
+    /// A Gauss–Markov deviation added to the current.
+    pub current_gauss_markov: Option<GaussMarkov>,
+}
+
+impl EnvironmentSpec {
+    /// Whether the current is zero everywhere and always.
+    pub fn still_water(&self) -> bool {
+        self.current == Vec3::zeros()
+            && self.current_profile.iter().all(|p| p.1 == Vec3::zeros())
+            && self.current_gauss_markov.is_none()
+    }
+}
+
+/// A first-order Gauss–Markov process per axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaussMarkov {
+    /// Correlation time, s.
+    pub time_constant: f64,
+    /// Stationary standard deviation per axis, m/s.
+    pub sigma: f64,
+    /// Bound per axis, m/s.
+    pub max_deviation: f64,
+}
+
+/// How neighbours' positions reach each vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CommsSpec {
+    /// True positions at every control tick.
+    Ideal,
+    /// Acoustic links.
+    Acoustic(AcousticSpec),
+}
+
+/// Acoustic links: every directed edge of the graph.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AcousticSpec {
+    /// Broadcast period, s.
+    pub period: f64,
+    /// Fixed latency, s.
+    pub latency: f64,
+    /// Speed of sound, m/s.
+    pub sound_speed: f64,
+    /// Range limit, m (infinite: none).
+    pub range: f64,
+    /// Loss model.
+    pub loss: LossModel,
+    /// Fix noise, fixed part, m.
+    pub noise_sigma: f64,
+    /// Fix noise, fraction of range.
+    pub noise_per_m: f64,
+    /// Own-position noise, m.
+    pub nav_sigma: f64,
+}
+
+/// Message loss.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LossModel {
+    /// Independent, with this probability.
+    Bernoulli(f64),
+    /// Two-state burst model.
+    GilbertElliott {
+        /// Good → bad per message.
+        p_good_to_bad: f64,
+        /// Bad → good per message.
+        p_bad_to_good: f64,
+        /// Loss probability when good.
+        loss_good: f64,
+        /// Loss probability when bad.
+        loss_bad: f64,
+    },
 }
 
 /// How the ideal plant integrates.
@@ -264,6 +336,8 @@ pub struct Scenario {
     pub rigid: RigidConfig,
     /// Water, gravity, current.
     pub environment: EnvironmentSpec,
+    /// Communication links.
+    pub comms: CommsSpec,
     /// Law weights.
     pub law: LawParams,
     /// How much the law's barrier inflates every collision radius, m (0: the paper's point).
@@ -306,6 +380,16 @@ impl Scenario {
     /// an anchored one for every vehicle), naming each vehicle that cannot.
     pub fn check_plant(&self, plant: PlantKind) -> Result<(), ScenarioError> {
         if plant == PlantKind::Ideal {
+            if matches!(self.comms, CommsSpec::Acoustic(_)) {
+                return Err(ScenarioError {
+                    problems: vec![Problem {
+                        file: self.source.clone(),
+                        key: "comms.model".into(),
+                        line_col: None,
+                        reason: "acoustic links need the rigid plant (the ideal plant's integrators assume every vehicle sees its neighbours' true positions); use plant = \"rigid\" or comms model = \"ideal\"".into(),
+                    }],
+                });
+            }
             return Ok(());
         }
         let problems: Vec<Problem> = self

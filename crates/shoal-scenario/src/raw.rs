@@ -30,6 +30,9 @@ pub struct RawScenario {
     /// Water, gravity and current.
     #[serde(default)]
     pub environment: Option<RawEnvironment>,
+    /// How neighbours' positions reach each vehicle (default ideal).
+    #[serde(default)]
+    pub comms: Option<RawComms>,
     /// The law's weights.
     pub law: RawLaw,
     /// The undirected communication graph.
@@ -103,9 +106,106 @@ pub struct RawEnvironment {
     /// Gravitational acceleration, m/s² (default 9.81).
     #[serde(default)]
     pub gravity_m_s2: Option<f64>,
-    /// Constant current, world frame, m/s (default zero).
+    /// Uniform current, world frame, m/s (default zero). Not with `current-profile`.
     #[serde(default)]
     pub current_m_s: Option<[f64; 3]>,
+    /// A current that varies with depth (depth = −z, z up): points (depth, velocity), piecewise
+    /// linear between them and constant beyond the first and the last. Not with `current-m-s`.
+    #[serde(default)]
+    pub current_profile: Option<Vec<RawCurrentPoint>>,
+    /// A slowly varying part added to the current: a first-order Gauss–Markov process per axis,
+    /// seeded, bounded.
+    #[serde(default)]
+    pub current_gauss_markov: Option<RawGaussMarkov>,
+}
+
+/// One point of a current depth profile.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawCurrentPoint {
+    /// Depth below z = 0, m (depth = −z).
+    pub depth_m: f64,
+    /// Current there, world frame, m/s.
+    pub velocity_m_s: [f64; 3],
+}
+
+/// dc/dt = −c/τ + σ√(2/τ)·w(t) per axis (stationary standard deviation σ), clamped to ±max.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawGaussMarkov {
+    /// Correlation time τ, s.
+    pub time_constant_s: f64,
+    /// Stationary standard deviation σ per axis, m/s.
+    pub sigma_m_s: f64,
+    /// Bound on the deviation per axis, m/s (default 3σ).
+    #[serde(default)]
+    pub max_deviation_m_s: Option<f64>,
+}
+
+/// How vehicles learn their neighbours' positions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawCommsModel {
+    /// Every vehicle knows every neighbour's true position at every control tick (the paper's
+    /// assumption).
+    Ideal,
+    /// Acoustic modems: periodic broadcasts, sound-speed delay, loss, range limit, USBL-like
+    /// position noise.
+    Acoustic,
+}
+
+/// The communication links (each directed edge of the graph is one link).
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawComms {
+    /// "ideal" (default) or "acoustic"; the keys below are for "acoustic" only.
+    #[serde(default)]
+    pub model: Option<RawCommsModel>,
+    /// Each vehicle broadcasts its position every this many seconds, at a phase of its own
+    /// (drawn once from its seeded stream).
+    #[serde(default)]
+    pub period_s: Option<f64>,
+    /// Fixed latency added to the propagation delay, s (default 0).
+    #[serde(default)]
+    pub latency_s: Option<f64>,
+    /// Speed of sound, m/s (default 1500): the delay is range / sound speed + latency.
+    #[serde(default)]
+    pub sound_speed_m_s: Option<f64>,
+    /// Messages between vehicles farther apart than this are lost, m (default: no limit).
+    #[serde(default)]
+    pub range_m: Option<f64>,
+    /// Probability that a message is lost, independently (Bernoulli; default 0). Not with
+    /// `burst`.
+    #[serde(default)]
+    pub loss: Option<f64>,
+    /// A two-state (Gilbert–Elliott) burst-loss model per link instead of `loss`.
+    #[serde(default)]
+    pub burst: Option<RawBurst>,
+    /// Standard deviation of the position error on a received fix, per axis: a fixed part, m.
+    #[serde(default)]
+    pub noise_sigma_m: Option<f64>,
+    /// …plus this fraction of the range (USBL fixes degrade with slant range; e.g. 0.002).
+    #[serde(default)]
+    pub noise_per_m: Option<f64>,
+    /// Standard deviation of a vehicle's error on its own position, per axis, m (default 0).
+    #[serde(default)]
+    pub nav_sigma_m: Option<f64>,
+}
+
+/// Gilbert–Elliott: a good and a bad state, each with its own loss probability.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawBurst {
+    /// Probability of going from good to bad at a message.
+    pub p_good_to_bad: f64,
+    /// Probability of going from bad to good at a message.
+    pub p_bad_to_good: f64,
+    /// Loss probability in the good state (default 0).
+    #[serde(default)]
+    pub loss_good: Option<f64>,
+    /// Loss probability in the bad state (default 1).
+    #[serde(default)]
+    pub loss_bad: Option<f64>,
 }
 
 /// How the ideal plant integrates ẋ = u(x).

@@ -11,8 +11,8 @@ use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
 use crate::{
-    Assertions, ConsensusSpec, EnvironmentSpec, Integrator, PlantKind, Problem, RigidConfig, Scenario, ScenarioError,
-    VehicleModel, VehicleSpec,
+    AcousticSpec, Assertions, CommsSpec, ConsensusSpec, EnvironmentSpec, GaussMarkov, Integrator, LossModel, PlantKind,
+    Problem, RigidConfig, Scenario, ScenarioError, VehicleModel, VehicleSpec,
 };
 
 /// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
@@ -199,6 +199,62 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     }
 }
 
+fn probability(c: &mut Checker<'_>, key: &str, v: f64) -> f64 {
+    if c.finite(key, v) && !(0.0..=1.0).contains(&v) {
+        c.fail(key, format!("must be a probability in [0, 1], got {v}"));
+    }
+    v
+}
+
+fn comms_spec(c: &mut Checker<'_>, raw: Option<&raw::RawComms>) -> CommsSpec {
+    let Some(rc) = raw else { return CommsSpec::Ideal };
+    if rc.model.unwrap_or(raw::RawCommsModel::Ideal) == raw::RawCommsModel::Ideal {
+        let set = [
+            ("period-s", rc.period_s.is_some()),
+            ("latency-s", rc.latency_s.is_some()),
+            ("sound-speed-m-s", rc.sound_speed_m_s.is_some()),
+            ("range-m", rc.range_m.is_some()),
+            ("loss", rc.loss.is_some()),
+            ("burst", rc.burst.is_some()),
+            ("noise-sigma-m", rc.noise_sigma_m.is_some()),
+            ("noise-per-m", rc.noise_per_m.is_some()),
+            ("nav-sigma-m", rc.nav_sigma_m.is_some()),
+        ];
+        for (key, _) in set.iter().filter(|s| s.1) {
+            c.fail(format!("comms.{key}"), "only for model = \"acoustic\" (ideal links have no such property)");
+        }
+        return CommsSpec::Ideal;
+    }
+    let Some(period) = rc.period_s else {
+        c.fail("comms.period-s", "acoustic links need a broadcast period (the paper's sea trial: 8 s)");
+        return CommsSpec::Ideal;
+    };
+    let period = c.positive("comms.period-s", period, Some(3600.0));
+    let loss = match (&rc.loss, &rc.burst) {
+        (Some(_), Some(_)) => {
+            c.fail("comms.burst", "give either loss (independent) or burst (Gilbert–Elliott), not both");
+            LossModel::Bernoulli(0.0)
+        }
+        (_, Some(b)) => LossModel::GilbertElliott {
+            p_good_to_bad: probability(c, "comms.burst.p-good-to-bad", b.p_good_to_bad),
+            p_bad_to_good: probability(c, "comms.burst.p-bad-to-good", b.p_bad_to_good),
+            loss_good: probability(c, "comms.burst.loss-good", b.loss_good.unwrap_or(0.0)),
+            loss_bad: probability(c, "comms.burst.loss-bad", b.loss_bad.unwrap_or(1.0)),
+        },
+        (p, None) => LossModel::Bernoulli(probability(c, "comms.loss", p.unwrap_or(0.0))),
+    };
+    CommsSpec::Acoustic(AcousticSpec {
+        period,
+        latency: non_negative(c, "comms.latency-s", rc.latency_s.unwrap_or(0.0)),
+        sound_speed: c.positive("comms.sound-speed-m-s", rc.sound_speed_m_s.unwrap_or(1500.0), Some(10_000.0)),
+        range: rc.range_m.map_or(f64::INFINITY, |r| c.positive("comms.range-m", r, None)),
+        loss,
+        noise_sigma: non_negative(c, "comms.noise-sigma-m", rc.noise_sigma_m.unwrap_or(0.0)),
+        noise_per_m: non_negative(c, "comms.noise-per-m", rc.noise_per_m.unwrap_or(0.0)),
+        nav_sigma: non_negative(c, "comms.nav-sigma-m", rc.nav_sigma_m.unwrap_or(0.0)),
+    })
+}
+
 fn non_negative(c: &mut Checker<'_>, key: &str, v: f64) -> f64 {
     if c.finite(key, v) && v < 0.0 {
         c.fail(key, format!("must be >= 0, got {v}"));
@@ -313,7 +369,49 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         ),
         gravity: c.positive("environment.gravity-m-s2", re.gravity_m_s2.unwrap_or(9.81), Some(100.0)),
         current: c.point("environment.current-m-s", re.current_m_s.unwrap_or([0.0; 3])),
+        current_profile: Vec::new(),
+        current_gauss_markov: None,
     };
+    let mut environment = environment;
+    if let Some(points) = &re.current_profile {
+        if re.current_m_s.is_some() {
+            c.fail("environment.current-profile", "give either current-m-s or current-profile, not both");
+        }
+        if points.is_empty() {
+            c.fail("environment.current-profile", "needs at least one point");
+        }
+        for (k, p) in points.iter().enumerate() {
+            let d = p.depth_m;
+            if c.finite(&format!("environment.current-profile[{k}].depth-m"), d) && k > 0 && d <= points[k - 1].depth_m
+            {
+                c.fail(
+                    format!("environment.current-profile[{k}].depth-m"),
+                    format!("depths must increase from point to point, got {} then {d}", points[k - 1].depth_m),
+                );
+            }
+            let v = c.point(&format!("environment.current-profile[{k}].velocity-m-s"), p.velocity_m_s);
+            environment.current_profile.push((d, v));
+        }
+    }
+    if let Some(g) = &re.current_gauss_markov {
+        let k = "environment.current-gauss-markov";
+        let time_constant = c.positive(&format!("{k}.time-constant-s"), g.time_constant_s, None);
+        let sigma = non_negative(&mut c, &format!("{k}.sigma-m-s"), g.sigma_m_s);
+        let max_deviation = match g.max_deviation_m_s {
+            Some(m) => c.positive(&format!("{k}.max-deviation-m-s"), m, Some(10.0)),
+            None => 3.0 * sigma,
+        };
+        environment.current_gauss_markov = Some(GaussMarkov { time_constant, sigma, max_deviation });
+    }
+    for (key, v) in [("environment.current-m-s", environment.current)]
+        .into_iter()
+        .chain(environment.current_profile.iter().map(|p| ("environment.current-profile", p.1)))
+    {
+        if v.norm() > 10.0 {
+            c.fail(key, format!("a current of {:.2} m/s is beyond any sea (must be <= 10 m/s)", v.norm()));
+        }
+    }
+    let comms = comms_spec(&mut c, raw.comms.as_ref());
     let rigid = RigidConfig { physics_rate_hz, control_rate_hz, speed_limit, yaw };
     let ideal = raw.ideal.unwrap_or_default();
     let step = ideal.step_s.unwrap_or(0.01);
@@ -646,6 +744,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             integrator,
             rigid,
             environment,
+            comms,
             law,
             law_inflation,
             graph,
