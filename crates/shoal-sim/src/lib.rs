@@ -15,11 +15,13 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod comms;
 mod compare;
 pub mod dopri;
 mod monitor;
 mod record;
 mod run;
+mod streams;
 pub mod summary;
 
 pub use compare::{CompareError, Comparison, PlantFigures, compare};
