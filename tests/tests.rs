@@ -2,6 +2,7 @@
 
 mod bad_scenarios;
 mod cli;
+mod comms;
 mod paper;
 mod rigid;
 mod safety;

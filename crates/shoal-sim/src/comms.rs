@@ -130,11 +130,8 @@ impl Comms {
             return (Fate::Lost, None);
         }
         let sigma = spec.noise_sigma + spec.noise_per_m * range;
-        let fix = Fix {
-            sent: t,
-            arrives: t + range / spec.sound_speed + spec.latency,
-            position: x_from + sigma * noise,
-        };
+        let fix =
+            Fix { sent: t, arrives: t + range / spec.sound_speed + spec.latency, position: x_from + sigma * noise };
         (Fate::InFlight, Some(fix))
     }
 
@@ -205,6 +202,11 @@ impl Comms {
     /// The counters so far.
     pub fn counters(&self) -> CommsCounters {
         self.counters
+    }
+
+    /// Number of directed links.
+    pub fn links(&self) -> usize {
+        self.links.len()
     }
 
     /// The link spec.

@@ -13,7 +13,7 @@ use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
 use crate::summary::{
-    self, AssertionResult, Certificate, ConsensusSummary, GraphSummary, RigidSummary, SafetyCounters,
+    self, AssertionResult, Certificate, CommsSummary, ConsensusSummary, GraphSummary, RigidSummary, SafetyCounters,
     SeparationSummary, Summary, Verdict, Violation,
 };
 
@@ -86,6 +86,8 @@ struct Ctx<'s, 'o> {
     fixed_step: Option<f64>,
     max_step_move: f64,
     rigid: Option<RigidSummary>,
+    /// Acoustic link figures (rigid plant with acoustic comms).
+    comms: Option<CommsSummary>,
     /// λ2 of the (fixed) graph, computed once: it costs O(n³) for a large dense fleet.
     lambda2: Option<shoal_law::Lambda2>,
     /// The obstacles as the law sees them (radii inflated by `law.inflate`).
@@ -201,6 +203,12 @@ impl Ctx<'_, '_> {
                     self.max_step_move
                 ));
             }
+        }
+        if self.s.plant == PlantKind::Ideal && !self.s.environment.still_water() {
+            w.push(
+                "the ideal plant flies the commanded velocity exactly: the scenario's current is ignored (it acts on the rigid plant)"
+                    .to_string(),
+            );
         }
         if let Some(gap) = certificate_gap.filter(|g| *g > 1e-3) {
             w.push(format!(
@@ -326,6 +334,7 @@ impl Ctx<'_, '_> {
             certificate,
             saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
             rigid: self.rigid.clone(),
+            comms: self.comms.clone(),
             assertions,
             separation: s.min_separation.map(|m| {
                 let c = self.monitor.closest_pair();
@@ -434,6 +443,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         },
         max_step_move: 0.0,
         rigid: None,
+        comms: None,
         lambda2: s.graph.algebraic_connectivity(),
         law_obstacles: s.law_obstacles(),
         u: vec![Vec3::zeros(); n],

@@ -267,6 +267,33 @@ pub struct Summary {
     pub separation: Option<SeparationSummary>,
     /// Safety counters.
     pub counters: SafetyCounters,
+    /// Acoustic link figures (null with ideal links).
+    pub comms: Option<CommsSummary>,
+}
+
+/// What the acoustic links did.
+#[derive(Debug, Clone, Serialize)]
+pub struct CommsSummary {
+    /// Broadcast period, s.
+    pub period_s: f64,
+    /// Directed links (two per edge of the graph).
+    pub links: usize,
+    /// Copies sent (one per link per broadcast).
+    pub sent: u64,
+    /// Delivered.
+    pub delivered: u64,
+    /// Lost to the loss model.
+    pub lost: u64,
+    /// Lost beyond the range limit.
+    pub out_of_range: u64,
+    /// lost / sent.
+    pub loss_fraction: f64,
+    /// Largest propagation delay of a delivered fix, s.
+    pub max_delay_s: f64,
+    /// Largest age of a neighbour's fix the law used at a control tick, s.
+    pub max_age_s: f64,
+    /// Mean age of the fixes the law used, s.
+    pub mean_age_s: Option<f64>,
 }
 
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees

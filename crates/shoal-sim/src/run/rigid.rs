@@ -2,12 +2,53 @@
 //! vehicles' states, the command shaped and held; the autopilot, thrusters, hydrodynamics and one
 //! rapier step at the physics rate; the monitor every physics step.
 
+use rand::RngExt;
+use rand_distr::StandardNormal;
 use shoal_core::{Quat, Vec3};
-use shoal_law::ObstacleField;
-use shoal_plant::{Contact, Environment, RigidPlant, VehicleSetup};
+use shoal_law::{ObstacleField, local_command};
+use shoal_plant::{Contact, CurrentProfile, Environment, RigidPlant, VehicleSetup};
+use shoal_scenario::CommsSpec;
 
 use super::{Ctx, SimError};
-use crate::summary::{ContactRecord, RigidSummary, VehicleSpeed, Violation};
+use crate::comms::Comms;
+use crate::streams::stream;
+use crate::summary::{CommsSummary, ContactRecord, RigidSummary, VehicleSpeed, Violation};
+
+fn comms_summary(c: &Comms) -> CommsSummary {
+    let k = c.counters();
+    CommsSummary {
+        period_s: c.spec().period,
+        links: c.links(),
+        sent: k.sent,
+        delivered: k.delivered,
+        lost: k.lost,
+        out_of_range: k.out_of_range,
+        loss_fraction: k.lost as f64 / k.sent.max(1) as f64,
+        max_delay_s: k.max_delay,
+        max_age_s: k.max_age,
+        mean_age_s: (k.age_count > 0).then(|| k.age_sum / k.age_count as f64),
+    }
+}
+
+/// The slowly varying part of the current: a first-order Gauss–Markov process per axis, exact
+/// over a step (e^{−dt/τ} decay, matching variance), clamped to ±max, from its own stream.
+struct GaussMarkovCurrent {
+    decay: f64,
+    kick: f64,
+    max: f64,
+    deviation: Vec3,
+    rng: rand_pcg::Pcg64Mcg,
+}
+
+impl GaussMarkovCurrent {
+    fn step(&mut self) -> Vec3 {
+        for k in 0..3 {
+            let w: f64 = self.rng.sample(StandardNormal);
+            self.deviation[k] = (self.decay * self.deviation[k] + self.kick * w).clamp(-self.max, self.max);
+        }
+        self.deviation
+    }
+}
 
 /// Clips `u` to `limit` keeping its direction; returns whether it was clipped.
 fn shape(u: &mut Vec3, limit: Option<f64>) -> bool {
@@ -44,6 +85,27 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         current: s.environment.current,
     };
     let mut plant = RigidPlant::new(&setups, &s.obstacles, env, dt).map_err(|e| SimError::Plant(e.to_string()))?;
+    if !s.environment.current_profile.is_empty() {
+        plant.set_current_profile(CurrentProfile::new(s.environment.current_profile.clone()));
+    }
+    let mut gauss_markov = s.environment.current_gauss_markov.map(|g| {
+        let decay = (-dt / g.time_constant).exp();
+        GaussMarkovCurrent {
+            decay,
+            kick: g.sigma * (1.0 - decay * decay).sqrt(),
+            max: g.max_deviation,
+            deviation: Vec3::zeros(),
+            rng: stream(ctx.seed, "current", &[]),
+        }
+    });
+    let ids: Vec<&str> = s.vehicles.iter().map(|v| v.id.as_str()).collect();
+    let x0: Vec<Vec3> = s.vehicles.iter().map(|v| v.position).collect();
+    let mut comms = match s.comms {
+        CommsSpec::Ideal => None,
+        CommsSpec::Acoustic(spec) => Some(Comms::new(spec, ctx.law.graph(), &ids, ctx.seed, &x0)),
+    };
+    let nav_sigma = comms.as_ref().map_or(0.0, |c| c.spec().nav_sigma);
+    let mut nav: Vec<_> = ids.iter().map(|id| stream(ctx.seed, "nav", &[id])).collect();
     let driven: Vec<bool> = s.vehicles.iter().map(|v| !v.model.anchored && v.model.rigid.is_some()).collect();
     let n_driven = driven.iter().filter(|d| **d).count() as u64;
     // Validation makes the duration a whole number of physics steps.
@@ -94,7 +156,25 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         if k % per_tick == 0 {
             // Control tick: every vehicle runs the law from the fleet's current states.
             ctx.evaluations += 1;
-            if let Err(e) = ctx.law.fleet_command(&x, &field, &mut u) {
+            let law = match comms.as_mut() {
+                None => ctx.law.fleet_command(&x, &field, &mut u),
+                // Each vehicle runs the law from its own (navigation) position and the newest
+                // fix it holds of each neighbour.
+                Some(c) => (0..n).filter(|&i| driven[i]).try_for_each(|i| {
+                    let own = if nav_sigma > 0.0 {
+                        let r = &mut nav[i];
+                        x[i] + nav_sigma
+                            * Vec3::new(r.sample(StandardNormal), r.sample(StandardNormal), r.sample(StandardNormal))
+                    } else {
+                        x[i]
+                    };
+                    let law = &ctx.law;
+                    let neighbours = c.view(i, t).map(|(w, j, fix)| (w, fix.position - law.offset(j)));
+                    u[i] = local_command(law.params(), i, &own, &(own - law.offset(i)), neighbours, &field)?;
+                    Ok(())
+                }),
+            };
+            if let Err(e) = law {
                 ctx.law_violation(t, e, "rigid control tick", "point");
                 break;
             }
@@ -117,6 +197,9 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 ctx.write_full_rows(0.0, &x, &q, &v, &commands, &thrust)?;
                 ctx.sample_k = 1;
             }
+        }
+        if let Some(g) = gauss_markov.as_mut() {
+            plant.set_current(s.environment.current + g.step());
         }
         let stats = plant.step(&commands);
         ctx.steps += 1;
@@ -141,6 +224,9 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             field = ObstacleField::active_at(&ctx.law_obstacles, t_next);
         }
         read(&plant, &mut x, &mut q, &mut v);
+        if let Some(c) = comms.as_mut() {
+            c.advance(t_next, &x);
+        }
         if let Some(i) = (0..n).find(|&i| !(x[i].iter().chain(v[i].iter()).all(|c| c.is_finite()))) {
             // Never write a NaN: end the run, say where and when, keep the last finite rows.
             ctx.stop_reason = format!(
@@ -193,6 +279,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         if ctx.t >= ctx.next_checkpoint {
             fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
             ctx.rigid = Some(summary.clone());
+            ctx.comms = comms.as_ref().map(comms_summary);
         }
         if ctx.tick()? {
             break;
@@ -200,10 +287,41 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     }
     fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
     ctx.rigid = Some(summary);
+    ctx.comms = comms.as_ref().map(comms_summary);
     let finite = x.iter().chain(&v).all(|p| p.iter().all(|c| c.is_finite()));
     if ctx.last_sample_t != ctx.t && finite {
         total_thrust(&plant, &mut thrust);
         ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gauss_markov_current_has_its_variance_correlation_time_and_bound() {
+        let (dt, tau, sigma): (f64, f64, f64) = (0.01, 5.0, 0.05);
+        let decay = (-dt / tau).exp();
+        let mut g = GaussMarkovCurrent {
+            decay,
+            kick: sigma * (1.0 - decay * decay).sqrt(),
+            max: 10.0,
+            deviation: Vec3::zeros(),
+            rng: stream(11, "current", &[]),
+        };
+        let xs: Vec<f64> = (0..400_000).map(|_| g.step().x).collect();
+        let n = xs.len() as f64;
+        let var = xs.iter().map(|x| x * x).sum::<f64>() / n;
+        assert!((var.sqrt() - sigma).abs() < 0.1 * sigma, "stationary σ {}", var.sqrt());
+        // Autocorrelation at one time constant: e^{−1}.
+        let lag = (tau / dt) as usize;
+        let r = xs.iter().zip(&xs[lag..]).map(|(a, b)| a * b).sum::<f64>() / (n - lag as f64) / var;
+        assert!((r - (-1.0f64).exp()).abs() < 0.1, "ρ(τ) = {r}");
+        // Clamped to its bound.
+        let mut g =
+            GaussMarkovCurrent { max: 0.5 * sigma, deviation: Vec3::zeros(), rng: stream(11, "current", &[]), ..g };
+        assert!((0..100_000).all(|_| g.step().amax() <= 0.5 * sigma));
+    }
 }
