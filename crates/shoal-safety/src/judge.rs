@@ -199,6 +199,7 @@ struct ObstacleGrid {
     cell: f64,
     cells: HashMap<Cell, Vec<u32>>,
     large: Vec<u32>,
+    count: u32,
 }
 
 impl ObstacleGrid {
@@ -206,7 +207,7 @@ impl ObstacleGrid {
         let mut radii: Vec<f64> = (0..obstacles.len()).map(&reach).collect();
         radii.sort_by(f64::total_cmp);
         let cell = radii.get(radii.len() / 2).map_or(1.0, |r| (2.0 * r).max(1.0));
-        let mut grid = Self { cell, cells: HashMap::new(), large: Vec::new() };
+        let mut grid = Self { cell, cells: HashMap::new(), large: Vec::new(), count: obstacles.len() as u32 };
         for (j, o) in obstacles.iter().enumerate() {
             let r = reach(j);
             let (lo, hi) = (grid.key(&(o.centre.add_scalar(-r))), grid.key(&(o.centre.add_scalar(r))));
@@ -232,8 +233,15 @@ impl ObstacleGrid {
     /// Obstacles whose cells the ball (`p`, `r`) overlaps, sorted, without repeats.
     fn candidates(&self, p: &Vec3, r: f64, out: &mut Vec<u32>) {
         out.clear();
-        out.extend_from_slice(&self.large);
         let (lo, hi) = (self.key(&p.add_scalar(-r)), self.key(&p.add_scalar(r)));
+        // A query wider than the grid itself (a long step, a diverging scheme): every obstacle.
+        let span = |a: i64, b: i64| (b.saturating_sub(a) as u64).saturating_add(1);
+        let cells = span(lo.0, hi.0).saturating_mul(span(lo.1, hi.1)).saturating_mul(span(lo.2, hi.2));
+        if !(p.iter().all(|c| c.is_finite()) && r.is_finite()) || cells > self.cells.len() as u64 + 8 {
+            out.extend(0..self.count);
+            return;
+        }
+        out.extend_from_slice(&self.large);
         for cx in lo.0..=hi.0 {
             for cy in lo.1..=hi.1 {
                 for cz in lo.2..=hi.2 {
@@ -905,6 +913,20 @@ mod tests {
                 "seed {seed}: counters other than rebuilds"
             );
         }
+    }
+
+    /// Regression: an explicit scheme that diverges moved a vehicle ~1e100 m in a step, and the
+    /// broad phase walked every grid cell of that motion (a run of 80 s took minutes).
+    #[test]
+    fn a_diverging_vehicle_does_not_stall_the_broad_phase() {
+        let o = Obstacle::new(ObstacleId::new("o"), Vec3::zeros(), 0.5, 1.0);
+        let mut judge =
+            Judge::new(std::slice::from_ref(&o), &[HullShape::Sphere { radius: 0.2 }], JudgeConfig::default());
+        let q = [Quat::identity()];
+        for (k, x) in [3.0, -1e12, 1e100, f64::MAX, f64::INFINITY, f64::NAN, 3.0].into_iter().enumerate() {
+            judge.observe(k as f64, &[Vec3::new(x, 0.0, 0.0)], &q);
+        }
+        assert!(judge.findings().iter().any(|f| f.between_samples), "the jump through the zone is still seen");
     }
 
     #[test]
