@@ -80,6 +80,33 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Run a scenario over a grid of parameter values × seeds, in parallel; one CSV row per run.
+    Sweep {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// A grid axis: a key of the scenario file and its values (repeat for more axes; the
+        /// last varies fastest), e.g. `--param comms.period-s=0.5,2,8`.
+        #[arg(long = "param", value_name = "KEY=V1,V2,…", required = true)]
+        params: Vec<String>,
+        /// A fixed override for every run, e.g. `--set comms.model='"acoustic"'`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Seeds per grid point (seed0, seed0 + 1, …).
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// The first seed.
+        #[arg(long, default_value_t = 0)]
+        seed0: u64,
+        /// CSV file (default: runs/<scenario name>-sweep.csv).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// Parallel runs (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// No progress bar and no table.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Run a scenario on both plants from the same initial state and compare (compare.json).
     Compare {
         /// Scenario file (default: the built-in flagship).
@@ -122,6 +149,9 @@ fn main() -> ExitCode {
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
         Command::Compare { scenario, out, seed } => cmd_compare(scenario, out, seed),
+        Command::Sweep { scenario, params, sets, seeds, seed0, out, jobs, quiet } => {
+            cmd_sweep(&scenario, &params, &sets, (seeds, seed0), out, jobs, quiet, interrupt)
+        }
         Command::Schema { model } => {
             print!(
                 "{}",
@@ -435,6 +465,87 @@ fn junit_xml(rows: &[CheckRow]) -> String {
     }
     x += "</testsuite>\n</testsuites>\n";
     x
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_sweep(
+    scenario: &Path,
+    params: &[String],
+    sets: &[String],
+    (seeds, seed0): (u64, u64),
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    quiet: bool,
+    interrupt: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
+    use shoal::sweep::{Axis, Sweep};
+    let setup = || -> Result<Sweep, shoal::sweep::SweepError> {
+        let mut sw = Sweep::new(scenario)?;
+        sw.axes = params.iter().map(|p| p.parse::<Axis>()).collect::<Result<_, _>>()?;
+        for s in sets {
+            let a: Axis = s.parse()?;
+            if a.values.len() != 1 {
+                return Err(shoal::sweep::SweepError::Argument {
+                    arg: s.clone(),
+                    reason: "--set takes one value".into(),
+                });
+            }
+            sw.fixed.push((a.key, a.values[0].clone()));
+        }
+        (sw.seeds, sw.seed0) = (seeds.max(1), seed0);
+        sw.check()?;
+        Ok(sw)
+    };
+    let sw = match setup() {
+        Ok(sw) => sw,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    let name = shoal::sweep::variant(&sw.text, &sw.origin, &sw.fixed).map(|s| s.name).unwrap_or_default();
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}-sweep.csv")));
+    let n = sw.points().len() * sw.seeds as usize;
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr())
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} runs  {elapsed} elapsed, ~{eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let workers = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let rows = sw.run(workers, Some(interrupt.clone()), &|| bar.inc(1));
+    bar.finish_and_clear();
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = out.with_extension("csv.tmp");
+    let file = std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    shoal::sweep::write_csv(file, &sw.axes, &rows).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &out).with_context(|| format!("writing {}", out.display()))?;
+    if !quiet {
+        let keys: Vec<&str> = sw.axes.iter().map(|a| a.key.as_str()).collect();
+        println!("{:<40} {:>6} {:>20} {:>22}", keys.join(", "), "pass", "median consensus (s)", "median min hull (m)");
+        for (values, runs, passes, ttc, hull) in shoal::sweep::by_point(&rows) {
+            let v: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+            let f = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.3}"));
+            println!("{:<40} {:>6} {:>20} {:>22}", v.join(", "), format!("{passes}/{runs}"), f(ttc), f(hull));
+        }
+        println!("written {} ({} runs)", out.display(), rows.len());
+    }
+    let errors = rows.iter().filter(|r| r.outcome.is_err()).count();
+    if errors > 0 {
+        eprintln!("{errors} of {} runs could not run (see the error column)", rows.len());
+    }
+    Ok(if interrupt.load(Ordering::SeqCst) {
+        EXIT_INTERRUPTED
+    } else if errors > 0 {
+        EXIT_FAIL
+    } else {
+        EXIT_PASS
+    })
 }
 
 fn cmd_compare(scenario: Option<PathBuf>, out: Option<PathBuf>, seed: Option<u64>) -> anyhow::Result<u8> {

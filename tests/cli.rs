@@ -210,3 +210,67 @@ fn assertions_are_evaluated_beside_their_measurements_and_reach_junit() {
     assert_eq!(summary["verdict"], "fail");
     assert!(summary["violations"].as_array().expect("v").is_empty(), "a failed bound, not a violation");
 }
+
+#[test]
+fn sweep_runs_the_grid_times_the_seeds_into_one_csv_row_each_deterministically() {
+    let dir = temp_dir("cli-sweep");
+    let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
+    let sweep = |out: &std::path::Path| {
+        shoal()
+            .arg("sweep")
+            .arg(&flagship)
+            .args(["--set", "comms.model=\"acoustic\"", "--set", "comms.latency-s=0.1", "--set", "duration-s=30.0"])
+            .args(["--param", "comms.period-s=0.5,4", "--param", "comms.loss=0.0,0.3", "--seeds", "2", "--quiet"])
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("run")
+    };
+    let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+    let out = sweep(&a);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(sweep(&b).status.code(), Some(0));
+    let text = std::fs::read_to_string(&a).expect("csv");
+    assert_eq!(text, std::fs::read_to_string(&b).expect("csv"), "same sweep, same bytes (whatever the thread timing)");
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let head: Vec<String> = r.headers().expect("header").iter().map(String::from).collect();
+    assert_eq!(&head[..4], ["comms.period-s", "comms.loss", "seed", "verdict"]);
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.expect("row")).collect();
+    assert_eq!(rows.len(), 2 * 2 * 2, "points × seeds");
+    let col = |name: &str| head.iter().position(|h| h == name).expect(name);
+    let cells: Vec<(String, String, String)> =
+        rows.iter().map(|x| (x[0].to_string(), x[1].to_string(), x[2].to_string())).collect();
+    assert_eq!(cells[0], ("0.5".into(), "0.0".into(), "0".into()));
+    assert_eq!(cells[3], ("0.5".into(), "0.3".into(), "1".into()), "the last axis, then the seed, vary fastest");
+    assert_eq!(cells[7], ("4".into(), "0.3".into(), "1".into()), "values as given");
+    for x in &rows {
+        let loss: f64 = x[col("comms_loss_fraction")].parse().expect("measured loss");
+        let asked: f64 = x[1].parse().expect("loss");
+        assert!((loss - asked).abs() < 0.2, "{x:?}");
+        let age: f64 = x[col("comms_max_age_s")].parse().expect("age");
+        let period: f64 = x[0].parse().expect("period");
+        assert!(age >= period * 0.5, "{x:?}");
+    }
+    // Seeds matter with loss: the two seeds of a lossy point differ.
+    assert_ne!(rows[2][col("comms_loss_fraction")], rows[3][col("comms_loss_fraction")]);
+    // A bad value is refused before anything runs, naming its key.
+    let bad = shoal()
+        .arg("sweep")
+        .arg(&flagship)
+        .args([
+            "--set",
+            "comms.model=\"acoustic\"",
+            "--set",
+            "comms.period-s=1",
+            "--param",
+            "comms.loss=0.1,1.5",
+            "--quiet",
+            "--out",
+        ])
+        .arg(dir.join("bad.csv"))
+        .output()
+        .expect("run");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("comms.loss"), "{}", String::from_utf8_lossy(&bad.stderr));
+    assert!(!dir.join("bad.csv").exists());
+}
