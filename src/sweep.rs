@@ -74,7 +74,7 @@ fn split_top(s: &str) -> Vec<&str> {
 
 /// A TOML value from its text (`8`, `0.5`, `"acoustic"`, `[0.5, 0.0, 0.0]`).
 pub fn parse_value(text: &str) -> Result<toml::Value, String> {
-    let t: toml::Table = toml::from_str(&format!("v = {}", text.trim())).map_err(|e| format!("{}", e.message()))?;
+    let t: toml::Table = toml::from_str(&format!("v = {}", text.trim())).map_err(|e| e.message().to_string())?;
     t.get("v").cloned().ok_or_else(|| "no value".to_string())
 }
 
