@@ -103,6 +103,10 @@ enum Command {
         /// Parallel runs (default: the cores).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Also draw the time to consensus and the smallest hull clearance against the (single,
+        /// numeric) axis into this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         /// No progress bar and no table.
         #[arg(long, short)]
         quiet: bool,
@@ -149,8 +153,8 @@ fn main() -> ExitCode {
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
         Command::Compare { scenario, out, seed } => cmd_compare(scenario, out, seed),
-        Command::Sweep { scenario, params, sets, seeds, seed0, out, jobs, quiet } => {
-            cmd_sweep(&scenario, &params, &sets, (seeds, seed0), out, jobs, quiet, interrupt)
+        Command::Sweep { scenario, params, sets, seeds, seed0, out, jobs, plot, quiet } => {
+            cmd_sweep(&scenario, &params, &sets, (seeds, seed0), (out, plot), jobs, quiet, interrupt)
         }
         Command::Schema { model } => {
             print!(
@@ -473,7 +477,7 @@ fn cmd_sweep(
     params: &[String],
     sets: &[String],
     (seeds, seed0): (u64, u64),
-    out: Option<PathBuf>,
+    (out, plot): (Option<PathBuf>, Option<PathBuf>),
     jobs: Option<usize>,
     quiet: bool,
     interrupt: Arc<AtomicBool>,
@@ -493,6 +497,12 @@ fn cmd_sweep(
             sw.fixed.push((a.key, a.values[0].clone()));
         }
         (sw.seeds, sw.seed0) = (seeds.max(1), seed0);
+        if plot.is_some() && sw.axes.len() != 1 {
+            return Err(shoal::sweep::SweepError::Argument {
+                arg: "--plot".into(),
+                reason: format!("a plot needs exactly one --param axis, got {}", sw.axes.len()),
+            });
+        }
         sw.check()?;
         Ok(sw)
     };
@@ -503,7 +513,7 @@ fn cmd_sweep(
             return Ok(EXIT_BAD_INPUT);
         }
     };
-    let name = shoal::sweep::variant(&sw.text, &sw.origin, &sw.fixed).map(|s| s.name).unwrap_or_default();
+    let name = sw.points().first().and_then(|p| sw.scenario(p).ok()).map(|s| s.name).unwrap_or_default();
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}-sweep.csv")));
     let n = sw.points().len() * sw.seeds as usize;
     let bar = if quiet {
@@ -525,6 +535,11 @@ fn cmd_sweep(
     let file = std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
     shoal::sweep::write_csv(file, &sw.axes, &rows).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &out).with_context(|| format!("writing {}", out.display()))?;
+    if let Some(p) = &plot {
+        let fixed: Vec<String> = sw.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        let title = format!("{name}: {} seeds per point{}{}", sw.seeds, if fixed.is_empty() { "" } else { "; " }, fixed.join(", "));
+        shoal::sweep::plot_svg(p, &sw.axes[0], &rows, &title).map_err(|e| anyhow::anyhow!("plotting {}: {e}", p.display()))?;
+    }
     if !quiet {
         let keys: Vec<&str> = sw.axes.iter().map(|a| a.key.as_str()).collect();
         println!("{:<40} {:>6} {:>20} {:>22}", keys.join(", "), "pass", "median consensus (s)", "median min hull (m)");

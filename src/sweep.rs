@@ -224,7 +224,8 @@ impl Sweep {
         Ok(())
     }
 
-    fn scenario(&self, point: &[toml::Value]) -> Result<Scenario, SweepError> {
+    /// The scenario of one grid point (axis values in axis order), validated.
+    pub fn scenario(&self, point: &[toml::Value]) -> Result<Scenario, SweepError> {
         let mut sets = self.fixed.clone();
         sets.extend(self.axes.iter().zip(point).map(|(a, v)| (a.key.clone(), v.clone())));
         variant(&self.text, &self.origin, &sets)
@@ -249,13 +250,14 @@ impl Sweep {
 }
 
 /// The CSV columns after the axis keys.
-pub const COLUMNS: [&str; 16] = [
+pub const COLUMNS: [&str; 17] = [
     "seed",
     "verdict",
     "time_to_consensus_s",
     "final_spread_m",
     "min_point_clearance_m",
     "min_hull_clearance_m",
+    "closest_hull_pair_m",
     "violations",
     "first_violation_kind",
     "first_violation_t_s",
@@ -289,6 +291,7 @@ pub fn write_csv(w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Re
                     s.consensus.spread_m.to_string(),
                     opt(min_over(s, |o| o.min_point_clearance_m)),
                     opt(min_over(s, |o| o.min_hull_clearance_m)),
+                    opt(s.separation.as_ref().and_then(|p| p.closest_m)),
                     s.violations.len().to_string(),
                     first.map_or(String::new(), |v| v.kind.clone()),
                     opt(first.map(|v| v.t)),
@@ -303,7 +306,7 @@ pub fn write_csv(w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Re
             }
             Err(e) => {
                 rec.push("error".into());
-                rec.extend((0..13).map(|_| String::new()));
+                rec.extend((0..COLUMNS.len() - 3).map(|_| String::new()));
                 rec.push(e.clone());
             }
         }
@@ -344,4 +347,100 @@ pub fn by_point(rows: &[Row]) -> Vec<PointSummary> {
         k = end;
     }
     out
+}
+
+/// Per grid point of a one-axis sweep: x, and (median, min, max) over seeds of the time to
+/// consensus, of the smallest hull clearance to an obstacle, and of the closest hull pair.
+type Band = (f64, Option<(f64, f64, f64)>, Option<(f64, f64, f64)>, Option<(f64, f64, f64)>);
+
+fn bands(rows: &[Row]) -> Result<Vec<Band>, String> {
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < rows.len() {
+        let end = rows[k..].iter().position(|r| r.values != rows[k].values).map_or(rows.len(), |e| k + e);
+        let x = match rows[k].values.first() {
+            Some(toml::Value::Float(f)) => *f,
+            Some(toml::Value::Integer(i)) => *i as f64,
+            v => return Err(format!("a plot needs a numeric axis, got {v:?}")),
+        };
+        let ok: Vec<&Summary> = rows[k..end].iter().filter_map(|r| r.outcome.as_ref().ok()).collect();
+        let band = |vals: Vec<Option<f64>>| {
+            let m = median(vals.clone())?;
+            let finite: Vec<f64> = vals.into_iter().flatten().collect();
+            let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Some((m, lo, hi))
+        };
+        out.push((
+            x,
+            band(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect()),
+            band(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect()),
+            band(ok.iter().filter_map(|s| s.separation.as_ref().map(|p| p.closest_m)).collect()),
+        ));
+        k = end;
+    }
+    Ok(out)
+}
+
+/// An SVG figure of a one-axis sweep: the time to consensus, the smallest hull clearance to an
+/// obstacle and (with `[safety] min-separation-m`) the closest hull pair against the axis
+/// (median over seeds, with the seeds' range as a bar; the clearance panels mark zero, where a
+/// hull touches, and the minimum separation). A log x axis when the values span more than a
+/// decade.
+pub fn plot_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(), String> {
+    use plotters::prelude::*;
+    let b = bands(rows)?;
+    let xs: Vec<f64> = b.iter().map(|p| p.0).collect();
+    let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    if !(x0.is_finite() && x1.is_finite()) {
+        return Err("nothing to plot".into());
+    }
+    let log = x0 > 0.0 && x1 / x0 > 10.0;
+    let pad = if log { 1.0 } else { 0.05 * (x1 - x0).max(1e-9) };
+    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
+    let min_sep = rows.iter().find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.as_ref()).map(|p| p.min_separation_m));
+    type Getter = Box<dyn Fn(&Band) -> Option<(f64, f64, f64)>>;
+    let mut series: Vec<(&str, Getter, Option<f64>)> = vec![
+        ("time to consensus (s)", Box::new(|p: &Band| p.1), None),
+        ("min hull clearance to an obstacle (m)", Box::new(|p: &Band| p.2), Some(0.0)),
+    ];
+    if min_sep.is_some() {
+        series.push(("closest hull pair (m)", Box::new(|p: &Band| p.3), min_sep));
+    }
+    let panels = root.split_evenly((series.len(), 1));
+    for ((label, get, mark), area) in series.iter().zip(&panels) {
+        let pts: Vec<(f64, (f64, f64, f64))> = b.iter().filter_map(|p| get(p).map(|v| (p.0, v))).collect();
+        let lo = pts.iter().map(|p| p.1.1).fold(mark.map_or(f64::INFINITY, |m| m.min(0.0)), f64::min);
+        let hi = pts.iter().map(|p| p.1.2).fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = if lo.is_finite() && hi.is_finite() { (lo, hi) } else { (0.0, 1.0) };
+        let margin = 0.08 * (hi - lo).max(1e-6);
+        let mut builder = ChartBuilder::on(area);
+        builder.margin(12).x_label_area_size(40).y_label_area_size(70);
+        let y = (lo - margin)..(hi + margin);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart.map_err(|e| e.to_string())?;
+                chart.configure_mesh().x_desc(axis.key.as_str()).y_desc(*label).draw().map_err(|e| e.to_string())?;
+                for &(x, (_, l, h)) in &pts {
+                    chart.draw_series(LineSeries::new([(x, l), (x, h)], BLUE.mix(0.4).stroke_width(3))).map_err(|e| e.to_string())?;
+                }
+                chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1.0)), BLUE.stroke_width(2))).map_err(|e| e.to_string())?;
+                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1.0), 4, BLUE.filled()))).map_err(|e| e.to_string())?;
+                if let Some(m) = mark {
+                    let (a, c) = (x0 / if log { 1.2 } else { 1.0 } - if log { 0.0 } else { pad }, x1 * if log { 1.2 } else { 1.0 } + if log { 0.0 } else { pad });
+                    chart.draw_series(LineSeries::new([(a, *m), (c, *m)], RED.stroke_width(1))).map_err(|e| e.to_string())?;
+                }
+            }};
+        }
+        if log {
+            draw!(builder.build_cartesian_2d((x0 / 1.2..x1 * 1.2).log_scale(), y));
+        } else {
+            draw!(builder.build_cartesian_2d((x0 - pad)..(x1 + pad), y));
+        }
+    }
+    root.present().map_err(e)?;
+    Ok(())
 }
