@@ -537,8 +537,14 @@ fn cmd_sweep(
     std::fs::rename(&tmp, &out).with_context(|| format!("writing {}", out.display()))?;
     if let Some(p) = &plot {
         let fixed: Vec<String> = sw.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        let title = format!("{name}: {} seeds per point{}{}", sw.seeds, if fixed.is_empty() { "" } else { "; " }, fixed.join(", "));
-        shoal::sweep::plot_svg(p, &sw.axes[0], &rows, &title).map_err(|e| anyhow::anyhow!("plotting {}: {e}", p.display()))?;
+        let title = format!(
+            "{name}: {} seeds per point{}{}",
+            sw.seeds,
+            if fixed.is_empty() { "" } else { "; " },
+            fixed.join(", ")
+        );
+        shoal::sweep::plot_svg(p, &sw.axes[0], &rows, &title)
+            .map_err(|e| anyhow::anyhow!("plotting {}: {e}", p.display()))?;
     }
     if !quiet {
         let keys: Vec<&str> = sw.axes.iter().map(|a| a.key.as_str()).collect();

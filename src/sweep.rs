@@ -391,7 +391,8 @@ pub fn plot_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(
     use plotters::prelude::*;
     let b = bands(rows)?;
     let xs: Vec<f64> = b.iter().map(|p| p.0).collect();
-    let (x0, x1) = (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let (x0, x1) =
+        (xs.iter().copied().fold(f64::INFINITY, f64::min), xs.iter().copied().fold(f64::NEG_INFINITY, f64::max));
     if !(x0.is_finite() && x1.is_finite()) {
         return Err("nothing to plot".into());
     }
@@ -401,7 +402,9 @@ pub fn plot_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
-    let min_sep = rows.iter().find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.as_ref()).map(|p| p.min_separation_m));
+    let min_sep = rows
+        .iter()
+        .find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.as_ref()).map(|p| p.min_separation_m));
     type Getter = Box<dyn Fn(&Band) -> Option<(f64, f64, f64)>>;
     let mut series: Vec<(&str, Getter, Option<f64>)> = vec![
         ("time to consensus (s)", Box::new(|p: &Band| p.1), None),
@@ -425,13 +428,24 @@ pub fn plot_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(
                 let mut chart = $chart.map_err(|e| e.to_string())?;
                 chart.configure_mesh().x_desc(axis.key.as_str()).y_desc(*label).draw().map_err(|e| e.to_string())?;
                 for &(x, (_, l, h)) in &pts {
-                    chart.draw_series(LineSeries::new([(x, l), (x, h)], BLUE.mix(0.4).stroke_width(3))).map_err(|e| e.to_string())?;
+                    chart
+                        .draw_series(LineSeries::new([(x, l), (x, h)], BLUE.mix(0.4).stroke_width(3)))
+                        .map_err(|e| e.to_string())?;
                 }
-                chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1.0)), BLUE.stroke_width(2))).map_err(|e| e.to_string())?;
-                chart.draw_series(pts.iter().map(|p| Circle::new((p.0, p.1.0), 4, BLUE.filled()))).map_err(|e| e.to_string())?;
+                chart
+                    .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1.0)), BLUE.stroke_width(2)))
+                    .map_err(|e| e.to_string())?;
+                chart
+                    .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1.0), 4, BLUE.filled())))
+                    .map_err(|e| e.to_string())?;
                 if let Some(m) = mark {
-                    let (a, c) = (x0 / if log { 1.2 } else { 1.0 } - if log { 0.0 } else { pad }, x1 * if log { 1.2 } else { 1.0 } + if log { 0.0 } else { pad });
-                    chart.draw_series(LineSeries::new([(a, *m), (c, *m)], RED.stroke_width(1))).map_err(|e| e.to_string())?;
+                    let (a, c) = (
+                        x0 / if log { 1.2 } else { 1.0 } - if log { 0.0 } else { pad },
+                        x1 * if log { 1.2 } else { 1.0 } + if log { 0.0 } else { pad },
+                    );
+                    chart
+                        .draw_series(LineSeries::new([(a, *m), (c, *m)], RED.stroke_width(1)))
+                        .map_err(|e| e.to_string())?;
                 }
             }};
         }

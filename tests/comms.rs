@@ -124,3 +124,24 @@ fn on_the_rigid_plant_a_vehicle_reacts_to_an_obstacle_only_inside_its_diagnostic
     assert!(upto(&c, t_a) == upto(&b, t_a), "absent until t = {t_a} s: the run without it");
     assert!(c.iter().zip(&b).any(|(p, q)| p[0] > t_a && p != q), "present from t = {t_a} s: auv1 reacts");
 }
+
+#[test]
+fn navigation_noise_and_a_wandering_current_are_seeded_streams() {
+    let noisy = edited("fleet-5-bluerov2-hull-aware.toml", |t| {
+        t.replace("duration-s = 240.0", "duration-s = 20.0")
+            .replace(
+                "current-m-s = [0.0, 0.0, 0.0]",
+                "current-m-s = [0.1, 0.0, 0.0]\n\n[environment.current-gauss-markov]\ntime-constant-s = 30.0\nsigma-m-s = 0.05",
+            )
+            .replace("[consensus]", "[comms]\nmodel = \"acoustic\"\nperiod-s = 1.0\nnav-sigma-m = 0.05\n\n[consensus]")
+    });
+    let rows = |seed: u64, name: &str| {
+        let dir = temp_dir(name);
+        let opts = RunOptions { out_dir: Some(dir.clone()), seed: Some(seed), ..Default::default() };
+        shoal::run(&noisy, opts).expect("run");
+        std::fs::read(dir.join("trajectory.csv")).expect("csv")
+    };
+    let (a, b, c) = (rows(3, "nav-a"), rows(3, "nav-b"), rows(4, "nav-c"));
+    assert!(a.len() > 1000 && a == b, "the same seed, the same bytes");
+    assert_ne!(a, c, "another seed draws other noise and another current");
+}

@@ -300,6 +300,36 @@ mod tests {
     }
 
     #[test]
+    fn fixes_beyond_the_range_limit_are_lost_and_fix_noise_grows_with_range() {
+        let s = AcousticSpec { range: 500.0, noise_sigma: 0.1, noise_per_m: 0.002, ..spec(LossModel::Bernoulli(0.0)) };
+        let g = Graph::line(2).unwrap();
+        for (range, sigma) in [(100.0, 0.3), (400.0, 0.9)] {
+            let x = [Vec3::zeros(), Vec3::new(range, 0.0, 0.0)];
+            let mut c = Comms::new(s, &g, &["a", "b"], 2, &x);
+            let (mut err, mut last) = (Vec::new(), 0.0);
+            for k in 1..=20_000 {
+                let t = k as f64 * 0.5;
+                c.advance(t, &x);
+                let fix = c.view(1, t).next().expect("a neighbour").2;
+                if fix.sent > last {
+                    err.push(fix.position - x[0]);
+                    last = fix.sent;
+                }
+            }
+            let n = err.len() as f64;
+            let sd = (err.iter().map(|e| e.norm_squared()).sum::<f64>() / (3.0 * n)).sqrt();
+            // σ = 0.1 m + 0.2 % of the range, per axis.
+            assert!((sd - sigma).abs() < 0.03 * sigma, "range {range}: σ {sd} vs {sigma}");
+            assert_eq!(c.counters().out_of_range, 0);
+        }
+        let x = [Vec3::zeros(), Vec3::new(600.0, 0.0, 0.0)];
+        let mut c = Comms::new(s, &g, &["a", "b"], 2, &x);
+        let fates: Vec<Fate> = (1..=100).flat_map(|k| c.advance(k as f64, &x)).map(|f| f.2).collect();
+        assert!(!fates.is_empty() && fates.iter().all(|f| *f == Fate::OutOfRange), "{fates:?}");
+        assert_eq!(c.view(1, 100.0).next().expect("held").2.sent, 0.0, "still the initial fix");
+    }
+
+    #[test]
     fn gilbert_elliott_losses_come_in_bursts_at_the_stationary_rate() {
         let x = [Vec3::zeros(), Vec3::new(10.0, 0.0, 0.0)];
         let ge = LossModel::GilbertElliott { p_good_to_bad: 0.05, p_bad_to_good: 0.25, loss_good: 0.0, loss_bad: 1.0 };
