@@ -248,7 +248,13 @@ fn cmd_run(
     let mut cb = |t: f64| progress.update(t);
     let summary = shoal::run(
         &s,
-        RunOptions { out_dir: Some(out.clone()), seed, interrupt: Some(interrupt), progress: Some(&mut cb) },
+        RunOptions {
+            out_dir: Some(out.clone()),
+            seed,
+            interrupt: Some(interrupt),
+            progress: Some(&mut cb),
+            external: None,
+        },
     )
     .with_context(|| format!("running {}", s.source.display()))?;
     progress.finish();

@@ -347,6 +347,13 @@ impl RigidPlant {
     /// One physics step; `wrenches` (body frame, per vehicle) bypasses the autopilot and the
     /// allocator and applies the given wrench directly (tests, external low-level control).
     pub fn step_with(&mut self, commands: &[Vec3], wrenches: Option<&[Six]>) -> StepStats {
+        self.step_mixed(commands, |i| wrenches.map(|w| w[i]))
+    }
+
+    /// One physics step where `wrench(i)`, when `Some`, replaces vehicle i's autopilot and
+    /// allocator with that body wrench (an external low-level controller), the others tracking
+    /// `commands`.
+    pub fn step_mixed(&mut self, commands: &[Vec3], wrench: impl Fn(usize) -> Option<Six>) -> StepStats {
         let dt = self.params.dt;
         let env = self.env;
         let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
@@ -361,7 +368,7 @@ impl RigidPlant {
                 Some(p) => env.current + p.at(&nv(b.translation())),
                 None => env.current,
             };
-            let out = d.forces(b, &v.command, wrenches.map(|w| w[i]), &env, &current, dt);
+            let out = d.forces(b, &v.command, wrench(i), &env, &current, dt);
             stats.saturated += usize::from(out.saturated);
             stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);
             let b = &mut self.bodies[v.body];

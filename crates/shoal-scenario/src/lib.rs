@@ -358,6 +358,58 @@ pub struct Scenario {
     pub assertions: Assertions,
     /// Smallest allowed hull-to-hull distance, m (`[safety] min-separation-m`; None: not checked).
     pub min_separation: Option<f64>,
+    /// External control over the bridge (used only when a run is given a controller).
+    pub bridge: BridgeSpec,
+}
+
+/// Lockstep or free-running external control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BridgeMode {
+    /// Each control tick waits for the command stamped with it.
+    Lockstep,
+    /// Each control tick uses the newest command.
+    Free,
+}
+
+/// What a bridge fault does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultPolicy {
+    /// Hold the vehicle's position.
+    Hold,
+    /// Fly it with the built-in law.
+    Fallback,
+    /// End the run.
+    Abort,
+}
+
+impl FaultPolicy {
+    /// The name used in files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FaultPolicy::Hold => "hold",
+            FaultPolicy::Fallback => "fallback",
+            FaultPolicy::Abort => "abort",
+        }
+    }
+}
+
+/// External control settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BridgeSpec {
+    /// Per vehicle: whether the external controller flies it.
+    pub external: Vec<bool>,
+    /// Lockstep or free.
+    pub mode: BridgeMode,
+    /// Lockstep wait per tick, s (wall clock).
+    pub timeout: f64,
+    /// Wait for a controller at the start, s (wall clock).
+    pub connect_timeout: f64,
+    /// What a fault does.
+    pub on_fault: FaultPolicy,
+    /// Fastest valid velocity command, m/s.
+    pub max_velocity: f64,
+    /// Largest valid wrench component, N or N·m.
+    pub max_wrench: f64,
 }
 
 impl Scenario {

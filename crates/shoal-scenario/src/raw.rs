@@ -33,6 +33,10 @@ pub struct RawScenario {
     /// How neighbours' positions reach each vehicle (default ideal).
     #[serde(default)]
     pub comms: Option<RawComms>,
+    /// Vehicles flown by an external controller over shared memory (`shoal run --controller
+    /// external`), and what to do when it fails.
+    #[serde(default)]
+    pub bridge: Option<RawBridge>,
     /// The law's weights.
     pub law: RawLaw,
     /// The undirected communication graph.
@@ -330,6 +334,59 @@ pub struct RawObstacle {
     /// Time at which the obstacle appears, s (default 0: present from the start).
     #[serde(default)]
     pub appear_at_s: Option<f64>,
+}
+
+/// External control over the shared-memory bridge.
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawBridge {
+    /// Ids of the vehicles the external controller flies (default: every driven vehicle).
+    #[serde(default)]
+    pub external: Option<Vec<String>>,
+    /// "lockstep" (default: each control tick waits for the command stamped with it) or "free"
+    /// (each tick takes the newest command and records its age).
+    #[serde(default)]
+    pub mode: Option<RawBridgeMode>,
+    /// How long a lockstep tick waits for its command, ms of wall-clock time (default 1000).
+    #[serde(default)]
+    pub timeout_ms: Option<f64>,
+    /// How long the run waits for a controller to appear at the start, ms (default 10000).
+    #[serde(default)]
+    pub connect_timeout_ms: Option<f64>,
+    /// What a fault (timeout, dead controller, invalid or stale command) does: "hold" (default:
+    /// the vehicle holds its position), "fallback" (the built-in law flies it), "abort" (the run
+    /// ends).
+    #[serde(default)]
+    pub on_fault: Option<RawFaultPolicy>,
+    /// A velocity command faster than this is invalid, m/s (default 10).
+    #[serde(default)]
+    pub max_velocity_m_s: Option<f64>,
+    /// A wrench with a force or moment component larger than this is invalid, N or N·m
+    /// (default 1000).
+    #[serde(default)]
+    pub max_wrench: Option<f64>,
+}
+
+/// Lockstep or free-running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawBridgeMode {
+    /// Each control tick waits for the command stamped with it.
+    Lockstep,
+    /// Each control tick uses the newest command.
+    Free,
+}
+
+/// What a bridge fault does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawFaultPolicy {
+    /// Hold the vehicle's position.
+    Hold,
+    /// Fly it with the built-in law.
+    Fallback,
+    /// End the run.
+    Abort,
 }
 
 /// What the safety judge checks beyond the collision zones.

@@ -11,8 +11,9 @@ use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
 use crate::{
-    AcousticSpec, Assertions, CommsSpec, ConsensusSpec, EnvironmentSpec, GaussMarkov, Integrator, LossModel, PlantKind,
-    Problem, RigidConfig, Scenario, ScenarioError, VehicleModel, VehicleSpec,
+    AcousticSpec, Assertions, BridgeMode, BridgeSpec, CommsSpec, ConsensusSpec, EnvironmentSpec, FaultPolicy,
+    GaussMarkov, Integrator, LossModel, PlantKind, Problem, RigidConfig, Scenario, ScenarioError, VehicleModel,
+    VehicleSpec,
 };
 
 /// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
@@ -197,6 +198,12 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     } else {
         Err(ScenarioError { problems: c.problems })
     }
+}
+
+/// Every vehicle is external by default (the caller picks ids on the command line or in
+/// `[bridge] external`); anchored stations are never flown, so they are left out later.
+fn vehicles_driven_by_default(raw: &raw::RawScenario) -> Vec<bool> {
+    vec![true; raw.vehicles.len()]
 }
 
 fn probability(c: &mut Checker<'_>, key: &str, v: f64) -> f64 {
@@ -412,6 +419,40 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         }
     }
     let comms = comms_spec(&mut c, raw.comms.as_ref());
+    let rb = raw.bridge.clone().unwrap_or_default();
+    let external = match &rb.external {
+        None => vehicles_driven_by_default(&raw),
+        Some(ids) => {
+            let mut ext = vec![false; raw.vehicles.len()];
+            for (k, id) in ids.iter().enumerate() {
+                match raw.vehicles.iter().position(|v| &v.id == id) {
+                    Some(i) => ext[i] = true,
+                    None => c.fail(format!("bridge.external[{k}]"), format!("no vehicle has the id \"{id}\"")),
+                }
+            }
+            ext
+        }
+    };
+    let bridge = BridgeSpec {
+        external,
+        mode: match rb.mode.unwrap_or(raw::RawBridgeMode::Lockstep) {
+            raw::RawBridgeMode::Lockstep => BridgeMode::Lockstep,
+            raw::RawBridgeMode::Free => BridgeMode::Free,
+        },
+        timeout: c.positive("bridge.timeout-ms", rb.timeout_ms.unwrap_or(1000.0), Some(3.6e6)) / 1000.0,
+        connect_timeout: c.positive(
+            "bridge.connect-timeout-ms",
+            rb.connect_timeout_ms.unwrap_or(10_000.0),
+            Some(3.6e6),
+        ) / 1000.0,
+        on_fault: match rb.on_fault.unwrap_or(raw::RawFaultPolicy::Hold) {
+            raw::RawFaultPolicy::Hold => FaultPolicy::Hold,
+            raw::RawFaultPolicy::Fallback => FaultPolicy::Fallback,
+            raw::RawFaultPolicy::Abort => FaultPolicy::Abort,
+        },
+        max_velocity: c.positive("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(10.0), None),
+        max_wrench: c.positive("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0), None),
+    };
     let rigid = RigidConfig { physics_rate_hz, control_rate_hz, speed_limit, yaw };
     let ideal = raw.ideal.unwrap_or_default();
     let step = ideal.step_s.unwrap_or(0.01);
@@ -745,6 +786,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             rigid,
             environment,
             comms,
+            bridge,
             law,
             law_inflation,
             graph,

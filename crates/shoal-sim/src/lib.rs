@@ -18,6 +18,7 @@
 pub mod comms;
 mod compare;
 pub mod dopri;
+pub mod external;
 mod monitor;
 mod record;
 mod run;

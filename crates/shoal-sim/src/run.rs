@@ -13,8 +13,8 @@ use crate::dopri::{Dopri5, StepError};
 use crate::monitor::Monitor;
 use crate::record::Trajectory;
 use crate::summary::{
-    self, AssertionResult, Certificate, CommsSummary, ConsensusSummary, GraphSummary, RigidSummary, SafetyCounters,
-    SeparationSummary, Summary, Verdict, Violation,
+    self, AssertionResult, BridgeSummary, Certificate, CommsSummary, ConsensusSummary, GraphSummary, RigidSummary,
+    SafetyCounters, SeparationSummary, Summary, Verdict, Violation,
 };
 
 mod rigid;
@@ -22,6 +22,9 @@ mod rigid;
 /// A run's output could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// What the run was asked cannot be done (e.g. an external controller on the ideal plant).
+    #[error("{0}")]
+    Unsupported(String),
     /// The rigid plant could not be built (a scenario that validated should never cause this).
     #[error("cannot build the rigid plant: {0}")]
     Plant(String),
@@ -46,6 +49,8 @@ pub struct RunOptions<'a> {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// Called after every step with the simulated time reached.
     pub progress: Option<&'a mut dyn FnMut(f64)>,
+    /// An external controller for the scenario's `[bridge] external` vehicles (rigid plant).
+    pub external: Option<&'a mut dyn crate::external::External>,
 }
 
 /// Interior points per dopri5 step at which clearance and zone boundaries are sampled.
@@ -64,6 +69,8 @@ struct Ctx<'s, 'o> {
     seed: u64,
     interrupt: Option<Arc<AtomicBool>>,
     progress: Option<&'o mut dyn FnMut(f64)>,
+    external: Option<&'o mut dyn crate::external::External>,
+    bridge: Option<BridgeSummary>,
     started: Instant,
     sample_k: u64,
     last_sample_t: f64,
@@ -335,6 +342,7 @@ impl Ctx<'_, '_> {
             saturation_fraction: self.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction),
             rigid: self.rigid.clone(),
             comms: self.comms.clone(),
+            bridge: self.bridge.clone(),
             assertions,
             separation: s.min_separation.map(|m| {
                 let c = self.monitor.closest_pair();
@@ -407,6 +415,11 @@ impl Ctx<'_, '_> {
 /// run directory when one is given). The returned verdict is never `Interrupted` unless the
 /// interrupt flag was raised.
 pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
+    if opts.external.is_some() && s.plant == PlantKind::Ideal {
+        return Err(SimError::Unsupported(
+            "an external controller flies the rigid plant (its commands are tracked by the autopilot); run with --plant rigid".into(),
+        ));
+    }
     let n = s.vehicles.len();
     let mut ctx = Ctx {
         s,
@@ -419,6 +432,8 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         seed: opts.seed.unwrap_or(s.seed),
         interrupt: opts.interrupt,
         progress: opts.progress,
+        external: opts.external,
+        bridge: None,
         started: Instant::now(),
         sample_k: 0,
         last_sample_t: f64::NAN,

@@ -269,6 +269,50 @@ pub struct Summary {
     pub counters: SafetyCounters,
     /// Acoustic link figures (null with ideal links).
     pub comms: Option<CommsSummary>,
+    /// External control over the bridge (null without an external controller).
+    pub bridge: Option<BridgeSummary>,
+}
+
+/// What the external controller did.
+#[derive(Debug, Clone, Serialize)]
+pub struct BridgeSummary {
+    /// The run id: the iceoryx2 global prefix every service of the run lives under.
+    pub run_id: String,
+    /// "lockstep" or "free".
+    pub mode: String,
+    /// What a fault did: "hold", "fallback" or "abort".
+    pub on_fault: String,
+    /// The vehicles it flew.
+    pub external: Vec<String>,
+    /// Control ticks handed to it.
+    pub ticks: u64,
+    /// Ticks it answered in full with valid commands.
+    pub answered_ticks: u64,
+    /// Faults, in order (at most the first 1000).
+    pub faults: Vec<FaultRecord>,
+    /// All faults, including those left out of `faults`.
+    pub faults_total: u64,
+    /// The tick at which the controller was found dead, if it was.
+    pub dead_at_tick: Option<u64>,
+    /// Free mode: the largest age of a command used, ticks.
+    pub max_command_age_ticks: Option<u64>,
+}
+
+/// One bridge fault.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultRecord {
+    /// Control tick.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub t: f64,
+    /// The vehicle it concerns (null: all external vehicles, e.g. a timeout).
+    pub vehicle: Option<String>,
+    /// "timeout", "dead", "invalid", "stale", "unknown-vehicle", "missing" or "transport".
+    pub kind: String,
+    /// In words.
+    pub detail: String,
+    /// The policy applied.
+    pub policy: String,
 }
 
 /// What the acoustic links did.

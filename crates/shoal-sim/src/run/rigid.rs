@@ -11,8 +11,141 @@ use shoal_scenario::CommsSpec;
 
 use super::{Ctx, SimError};
 use crate::comms::Comms;
+use crate::external::{Answer, Command, Fault, TickState};
 use crate::streams::stream;
-use crate::summary::{CommsSummary, ContactRecord, RigidSummary, VehicleSpeed, Violation};
+use crate::summary::{BridgeSummary, CommsSummary, ContactRecord, FaultRecord, RigidSummary, VehicleSpeed, Violation};
+use shoal_plant::Six;
+use shoal_scenario::{BridgeMode, FaultPolicy};
+
+/// Gain of the position hold a faulted vehicle falls back to, 1/s (then the speed limit).
+const HOLD_GAIN: f64 = 0.5;
+/// Faults kept in the summary (all are counted).
+const MAX_FAULTS: usize = 1000;
+
+/// The loop's side of external control: which vehicles, their last commands, holds, faults.
+struct Bridged {
+    external: Vec<bool>,
+    /// This tick's accepted commands.
+    fresh: Vec<Option<Command>>,
+    /// The last accepted command per vehicle (free mode reuses it).
+    last: Vec<Option<(u64, Command)>>,
+    hold: Vec<Option<Vec3>>,
+    /// Permanently on the built-in law (fallback after the controller died).
+    gone: bool,
+    summary: BridgeSummary,
+    abort: Option<String>,
+}
+
+impl Bridged {
+    fn fault(&mut self, tick: u64, t: f64, vehicle: Option<&str>, kind: &str, detail: String, policy: FaultPolicy) {
+        self.summary.faults_total += 1;
+        if self.summary.faults.len() < MAX_FAULTS {
+            self.summary.faults.push(FaultRecord {
+                tick,
+                t,
+                vehicle: vehicle.map(str::to_string),
+                kind: kind.into(),
+                detail: detail.clone(),
+                policy: policy.as_str().into(),
+            });
+        }
+        if policy == FaultPolicy::Abort && self.abort.is_none() {
+            self.abort = Some(format!(
+                "external controller fault at tick {tick} (t = {t} s): {kind}{}: {detail}; policy abort",
+                vehicle.map_or(String::new(), |v| format!(" ({v})"))
+            ));
+        }
+    }
+
+    /// Checks and takes the controller's answer to `tick`.
+    fn accept(&mut self, tick: u64, t: f64, answer: Answer, s: &shoal_scenario::Scenario, ids: &[String]) {
+        let b = &s.bridge;
+        let policy = b.on_fault;
+        self.fresh.iter_mut().for_each(|f| *f = None);
+        for (vid, stamp, cmd) in answer.commands {
+            let i = vid as usize;
+            if i >= ids.len() || !self.external[i] {
+                self.fault(
+                    tick,
+                    t,
+                    None,
+                    "unknown-vehicle",
+                    format!("a command for vehicle index {vid}, which the controller does not fly"),
+                    policy,
+                );
+                continue;
+            }
+            let stale = match b.mode {
+                BridgeMode::Lockstep => stamp != tick,
+                BridgeMode::Free => stamp > tick,
+            };
+            if stale {
+                self.fault(
+                    tick,
+                    t,
+                    Some(&ids[i]),
+                    "stale",
+                    format!("stamped with tick {stamp}, this is tick {tick}"),
+                    policy,
+                );
+                continue;
+            }
+            let problem = match cmd {
+                Command::Velocity(v) if !v.iter().all(|c| c.is_finite()) => Some(format!("non-finite velocity {v:?}")),
+                Command::Velocity(v) if v.norm() > b.max_velocity => {
+                    Some(format!("velocity {:.3} m/s over the {} m/s limit", v.norm(), b.max_velocity))
+                }
+                Command::Wrench(w) if !w.to_array().iter().all(|c| c.is_finite()) => Some("non-finite wrench".into()),
+                Command::Wrench(w) if w.to_array().iter().any(|c| c.abs() > b.max_wrench) => {
+                    Some(format!("a wrench component over the {} limit", b.max_wrench))
+                }
+                _ => None,
+            };
+            if let Some(p) = problem {
+                self.fault(tick, t, Some(&ids[i]), "invalid", p, policy);
+                continue;
+            }
+            self.fresh[i] = Some(cmd);
+            self.last[i] = Some((stamp, cmd));
+            if b.mode == BridgeMode::Free {
+                let age = tick - stamp;
+                self.summary.max_command_age_ticks =
+                    Some(self.summary.max_command_age_ticks.map_or(age, |m| m.max(age)));
+            }
+        }
+        let mut complete = true;
+        for i in 0..ids.len() {
+            if !self.external[i] || self.fresh[i].is_some() {
+                continue;
+            }
+            match b.mode {
+                BridgeMode::Free => {
+                    // The newest command, however old; none yet: hold (not a fault).
+                    self.fresh[i] = self.last[i].map(|(stamp, c)| {
+                        let age = tick - stamp;
+                        self.summary.max_command_age_ticks =
+                            Some(self.summary.max_command_age_ticks.map_or(age, |m| m.max(age)));
+                        c
+                    });
+                }
+                BridgeMode::Lockstep => {
+                    complete = false;
+                    if !self
+                        .summary
+                        .faults
+                        .last()
+                        .is_some_and(|f| f.tick == tick && f.vehicle.as_deref() == Some(ids[i].as_str()))
+                    {
+                        self.fault(tick, t, Some(&ids[i]), "missing", "no valid command for this tick".into(), policy);
+                    }
+                }
+            }
+        }
+        if complete {
+            self.summary.answered_ticks += 1;
+        }
+    }
+}
 
 fn comms_summary(c: &Comms) -> CommsSummary {
     let k = c.counters();
@@ -108,6 +241,46 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     let mut nav: Vec<_> = ids.iter().map(|id| stream(ctx.seed, "nav", &[id])).collect();
     let driven: Vec<bool> = s.vehicles.iter().map(|v| !v.model.anchored && v.model.rigid.is_some()).collect();
     let n_driven = driven.iter().filter(|d| **d).count() as u64;
+    // External control: the scenario's [bridge] vehicles that the plant drives.
+    let mut external = ctx.external.take();
+    let mut wrench: Vec<Option<Six>> = vec![None; n];
+    let mut bridged = match external.as_mut() {
+        None => None,
+        Some(ext) => {
+            let flags: Vec<bool> = (0..n).map(|i| s.bridge.external[i] && driven[i]).collect();
+            let mut b = Bridged {
+                fresh: vec![None; n],
+                last: vec![None; n],
+                hold: vec![None; n],
+                gone: false,
+                summary: BridgeSummary {
+                    run_id: ext.run_id(),
+                    mode: ext.mode(),
+                    on_fault: s.bridge.on_fault.as_str().into(),
+                    external: (0..n).filter(|&i| flags[i]).map(|i| ctx.ids[i].clone()).collect(),
+                    ticks: 0,
+                    answered_ticks: 0,
+                    faults: Vec::new(),
+                    faults_total: 0,
+                    dead_at_tick: None,
+                    max_command_age_ticks: None,
+                },
+                external: flags,
+                abort: None,
+            };
+            if let Err(f) = ext.start(s, &b.external) {
+                let (kind, detail) = match f {
+                    Fault::Timeout => ("timeout", "no controller appeared".to_string()),
+                    Fault::Dead(why) => ("dead", why),
+                    Fault::Transport(why) => ("transport", why),
+                };
+                b.gone = true;
+                b.summary.dead_at_tick = Some(0);
+                b.fault(0, 0.0, None, kind, detail, s.bridge.on_fault);
+            }
+            Some(b)
+        }
+    };
     // Validation makes the duration a whole number of physics steps.
     let steps = (s.duration * cfg.physics_rate_hz).round().max(1.0) as u64;
     let mut appear: Vec<(f64, usize)> =
@@ -178,13 +351,71 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 ctx.law_violation(t, e, "rigid control tick", "point");
                 break;
             }
+            let tick = k / per_tick;
+            if let (Some(b), Some(ext)) = (bridged.as_mut(), external.as_mut())
+                && !b.gone
+            {
+                b.summary.ticks += 1;
+                let state = TickState { tick, t, position: &x, attitude: &q, velocity: &v, commanded: &commands };
+                let policy = s.bridge.on_fault;
+                match ext.tick(&state) {
+                    Ok(answer) => b.accept(tick, t, answer, s, &ctx.ids),
+                    Err(f) => {
+                        b.fresh.iter_mut().for_each(|c| *c = None);
+                        let (kind, detail) = match f {
+                            Fault::Timeout => ("timeout", format!("no command within {} ms", s.bridge.timeout * 1e3)),
+                            Fault::Dead(why) => {
+                                b.gone = true;
+                                b.summary.dead_at_tick = Some(tick);
+                                ("dead", why)
+                            }
+                            Fault::Transport(why) => ("transport", why),
+                        };
+                        b.fault(tick, t, None, kind, detail, policy);
+                    }
+                }
+                if let Some(reason) = b.abort.take() {
+                    ctx.stop_reason = reason;
+                    ctx.monitor.violations.push(Violation {
+                        t,
+                        vehicle: String::new(),
+                        obstacle: String::new(),
+                        kind: "controller".into(),
+                        depth_m: 0.0,
+                        between_samples: false,
+                    });
+                    break;
+                }
+            }
             for i in 0..n {
+                wrench[i] = None;
                 if !driven[i] {
                     commands[i] = Vec3::zeros();
                     continue;
                 }
                 ctx.max_command = ctx.max_command.max(u[i].norm());
                 let mut c = u[i];
+                if let Some(b) = bridged.as_mut().filter(|b| b.external[i]) {
+                    let mine = if b.gone { None } else { b.fresh[i] };
+                    c = match mine {
+                        Some(Command::Velocity(cv)) => {
+                            b.hold[i] = None;
+                            cv
+                        }
+                        Some(Command::Wrench(w)) => {
+                            b.hold[i] = None;
+                            wrench[i] = Some(w);
+                            Vec3::zeros()
+                        }
+                        // No valid command this tick: the policy (abort has ended the run).
+                        None => match s.bridge.on_fault {
+                            FaultPolicy::Fallback => u[i],
+                            FaultPolicy::Hold | FaultPolicy::Abort => {
+                                HOLD_GAIN * (*b.hold[i].get_or_insert(x[i]) - x[i])
+                            }
+                        },
+                    };
+                }
                 ticks += 1;
                 if shape(&mut c, cfg.speed_limit) {
                     clipped += 1;
@@ -201,7 +432,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         if let Some(g) = gauss_markov.as_mut() {
             plant.set_current(s.environment.current + g.step());
         }
-        let stats = plant.step(&commands);
+        let stats = plant.step_mixed(&commands, |i| wrench[i]);
         ctx.steps += 1;
         saturated_steps += stats.saturated as u64;
         ctx.actuator_limit_steps += stats.saturated as u64;
@@ -280,6 +511,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
             ctx.rigid = Some(summary.clone());
             ctx.comms = comms.as_ref().map(comms_summary);
+            ctx.bridge = bridged.as_ref().map(|b| b.summary.clone());
         }
         if ctx.tick()? {
             break;
@@ -288,6 +520,24 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
     ctx.rigid = Some(summary);
     ctx.comms = comms.as_ref().map(comms_summary);
+    if let Some(mut b) = bridged {
+        if let Some(reason) = b.abort.take() {
+            // A fault before the first tick (no controller) with policy abort.
+            ctx.stop_reason = reason;
+            ctx.monitor.violations.push(Violation {
+                t: 0.0,
+                vehicle: String::new(),
+                obstacle: String::new(),
+                kind: "controller".into(),
+                depth_m: 0.0,
+                between_samples: false,
+            });
+        }
+        if let Some(ext) = external.as_mut() {
+            ext.end(b.summary.ticks, ctx.t);
+        }
+        ctx.bridge = Some(b.summary);
+    }
     let finite = x.iter().chain(&v).all(|p| p.iter().all(|c| c.is_finite()));
     if ctx.last_sample_t != ctx.t && finite {
         total_thrust(&plant, &mut thrust);
