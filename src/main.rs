@@ -49,6 +49,27 @@ impl PlantArg {
     }
 }
 
+/// External control over the shared-memory bridge.
+#[derive(clap::Args, Default)]
+struct BridgeArgs {
+    /// Fly vehicles with an external controller: `external` (the scenario's `[bridge]
+    /// external`, default every driven vehicle) or `external:auv1,auv2`.
+    #[arg(long, value_name = "external[:IDS]")]
+    controller: Option<String>,
+    /// Each control tick waits for the command stamped with it (the default).
+    #[arg(long, conflicts_with = "free")]
+    lockstep: bool,
+    /// Each control tick takes the newest command and records its age.
+    #[arg(long)]
+    free: bool,
+    /// How long a lockstep tick waits for its command, ms (overrides the scenario).
+    #[arg(long)]
+    timeout_ms: Option<f64>,
+    /// The run id (the iceoryx2 prefix of its services; default: a fresh one, printed).
+    #[arg(long)]
+    run_id: Option<String>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario and write its run directory (summary.json, trajectory.csv).
@@ -67,6 +88,8 @@ enum Command {
         /// Print nothing but errors.
         #[arg(long, short)]
         quiet: bool,
+        #[command(flatten)]
+        bridge: BridgeArgs,
     },
     /// Run scenarios headless and report pass/fail (exit 0 pass, 1 a violation, 2 bad input).
     Check {
@@ -149,7 +172,9 @@ fn main() -> ExitCode {
         });
     }
     let code = match cli.command {
-        Command::Run { scenario, plant, out, seed, quiet } => cmd_run(scenario, plant, out, seed, quiet, interrupt),
+        Command::Run { scenario, plant, out, seed, quiet, bridge } => {
+            cmd_run(scenario, plant, out, seed, quiet, bridge, interrupt)
+        }
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
         Command::Compare { scenario, out, seed } => cmd_compare(scenario, out, seed),
@@ -230,19 +255,33 @@ fn cmd_run(
     out: Option<PathBuf>,
     seed: Option<u64>,
     quiet: bool,
+    bridge: BridgeArgs,
     interrupt: Arc<AtomicBool>,
 ) -> anyhow::Result<u8> {
     let loaded = load(scenario.as_deref()).and_then(|s| match plant {
         Some(p) => s.with_plant(p.kind()),
         None => Ok(s),
     });
-    let s = match loaded {
+    let mut s = match loaded {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
             return Ok(EXIT_BAD_INPUT);
         }
     };
+    #[cfg(feature = "bridge")]
+    let mut server = match external_server(&mut s, &bridge) {
+        Ok(server) => server,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    #[cfg(not(feature = "bridge"))]
+    if bridge.controller.is_some() {
+        eprintln!("--controller: this shoal was built without the \"bridge\" feature");
+        return Ok(EXIT_BAD_INPUT);
+    }
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
     let mut progress = Progress::new(s.duration, !quiet);
     let mut cb = |t: f64| progress.update(t);
@@ -253,15 +292,72 @@ fn cmd_run(
             seed,
             interrupt: Some(interrupt),
             progress: Some(&mut cb),
+            #[cfg(feature = "bridge")]
+            external: server.as_mut().map(|s| s as &mut dyn shoal::sim::external::External),
+            #[cfg(not(feature = "bridge"))]
             external: None,
         },
     )
     .with_context(|| format!("running {}", s.source.display()))?;
     progress.finish();
+    #[cfg(feature = "bridge")]
+    if let Some(server) = server.take() {
+        let id = shoal::sim::external::External::run_id(&server);
+        drop(server);
+        shoal_bridge::remove_run_counter(&id);
+    }
     if !quiet {
         print_summary(&summary, &out);
     }
     Ok(exit_for(summary.verdict))
+}
+
+/// The bridge's server for `--controller`, with the scenario's `[bridge]` settings overridden
+/// by the flags; `None` without `--controller`.
+#[cfg(feature = "bridge")]
+fn external_server(s: &mut Scenario, a: &BridgeArgs) -> Result<Option<shoal_bridge::Server>, String> {
+    let Some(spec) = &a.controller else {
+        if a.lockstep || a.free || a.timeout_ms.is_some() || a.run_id.is_some() {
+            return Err("--lockstep, --free, --timeout-ms and --run-id need --controller external".into());
+        }
+        return Ok(None);
+    };
+    let ids = match spec.split_once(':') {
+        None if spec == "external" => None,
+        Some(("external", ids)) => Some(ids.split(',').map(str::trim).filter(|i| !i.is_empty()).collect::<Vec<_>>()),
+        _ => return Err(format!("--controller {spec}: expected \"external\" or \"external:ID,ID,…\"")),
+    };
+    if let Some(ids) = ids {
+        let mut flags = vec![false; s.vehicles.len()];
+        for id in ids {
+            let i = s
+                .vehicles
+                .iter()
+                .position(|v| v.id.as_str() == id)
+                .ok_or_else(|| format!("--controller: no vehicle has the id \"{id}\" in {}", s.source.display()))?;
+            flags[i] = true;
+        }
+        s.bridge.external = flags;
+    }
+    if a.free {
+        s.bridge.mode = shoal::scenario::BridgeMode::Free;
+    }
+    if a.lockstep {
+        s.bridge.mode = shoal::scenario::BridgeMode::Lockstep;
+    }
+    if let Some(ms) = a.timeout_ms {
+        if !(ms > 0.0 && ms.is_finite()) {
+            return Err(format!("--timeout-ms {ms}: must be a positive number of milliseconds"));
+        }
+        s.bridge.timeout = ms / 1000.0;
+    }
+    if s.plant != PlantKind::Rigid {
+        return Err("--controller: external controllers fly the rigid plant".into());
+    }
+    let run_id = a.run_id.clone().unwrap_or_else(shoal_bridge::fresh_run_id);
+    let server = shoal_bridge::Server::new(&run_id, s).map_err(|e| format!("--controller: {e}"))?;
+    eprintln!("run id {run_id}: waiting for a controller (e.g. shoal-rust-controller --run-id {run_id})");
+    Ok(Some(server))
 }
 
 fn exit_for(v: Verdict) -> u8 {

@@ -358,7 +358,8 @@ pub struct RawBridge {
     /// ends).
     #[serde(default)]
     pub on_fault: Option<RawFaultPolicy>,
-    /// A velocity command faster than this is invalid, m/s (default 10).
+    /// A velocity command faster than this is invalid, m/s (default 100: garbage, not a fast
+    /// law — the speed limit shapes valid commands as it shapes the built-in law's).
     #[serde(default)]
     pub max_velocity_m_s: Option<f64>,
     /// A wrench with a force or moment component larger than this is invalid, N or N·m

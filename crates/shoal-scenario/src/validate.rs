@@ -450,7 +450,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             raw::RawFaultPolicy::Fallback => FaultPolicy::Fallback,
             raw::RawFaultPolicy::Abort => FaultPolicy::Abort,
         },
-        max_velocity: c.positive("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(10.0), None),
+        max_velocity: c.positive("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(100.0), None),
         max_wrench: c.positive("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0), None),
     };
     let rigid = RigidConfig { physics_rate_hz, control_rate_hz, speed_limit, yaw };

@@ -21,6 +21,8 @@ use shoal_scenario::{BridgeMode, FaultPolicy};
 const HOLD_GAIN: f64 = 0.5;
 /// Faults kept in the summary (all are counted).
 const MAX_FAULTS: usize = 1000;
+/// Timeouts in a row after which a controller counts as gone (no more waiting).
+const TIMEOUTS_BEFORE_GONE: u32 = 5;
 
 /// The loop's side of external control: which vehicles, their last commands, holds, faults.
 struct Bridged {
@@ -30,8 +32,10 @@ struct Bridged {
     /// The last accepted command per vehicle (free mode reuses it).
     last: Vec<Option<(u64, Command)>>,
     hold: Vec<Option<Vec3>>,
-    /// Permanently on the built-in law (fallback after the controller died).
+    /// The controller is gone (dead, or stopped answering): no more ticks are handed over.
     gone: bool,
+    /// Timeouts in a row.
+    timeouts: u32,
     summary: BridgeSummary,
     abort: Option<String>,
 }
@@ -253,6 +257,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 last: vec![None; n],
                 hold: vec![None; n],
                 gone: false,
+                timeouts: 0,
                 summary: BridgeSummary {
                     run_id: ext.run_id(),
                     mode: ext.mode(),
@@ -359,11 +364,22 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 let state = TickState { tick, t, position: &x, attitude: &q, velocity: &v, commanded: &commands };
                 let policy = s.bridge.on_fault;
                 match ext.tick(&state) {
-                    Ok(answer) => b.accept(tick, t, answer, s, &ctx.ids),
+                    Ok(answer) => {
+                        b.timeouts = 0;
+                        b.accept(tick, t, answer, s, &ctx.ids);
+                    }
                     Err(f) => {
                         b.fresh.iter_mut().for_each(|c| *c = None);
                         let (kind, detail) = match f {
-                            Fault::Timeout => ("timeout", format!("no command within {} ms", s.bridge.timeout * 1e3)),
+                            Fault::Timeout if b.timeouts + 1 >= TIMEOUTS_BEFORE_GONE => {
+                                b.gone = true;
+                                b.summary.dead_at_tick = Some(tick);
+                                ("dead", format!("stopped answering: {TIMEOUTS_BEFORE_GONE} timeouts in a row"))
+                            }
+                            Fault::Timeout => {
+                                b.timeouts += 1;
+                                ("timeout", format!("no command within {} ms", s.bridge.timeout * 1e3))
+                            }
                             Fault::Dead(why) => {
                                 b.gone = true;
                                 b.summary.dead_at_tick = Some(tick);
