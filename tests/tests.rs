@@ -1,6 +1,8 @@
 //! Integration tests, built as one binary so CI links once.
 
 mod bad_scenarios;
+#[cfg(feature = "bridge")]
+mod bridge;
 mod cli;
 mod comms;
 mod paper;

@@ -697,6 +697,18 @@ pub fn leftover_files(run_id: &str) -> Vec<std::path::PathBuf> {
     out
 }
 
+/// Cleans up after a run whose participants crashed when nobody was left to notice (a
+/// controller killed after its run ended): removes the stale resources of every dead node under
+/// the run's prefix, then the run's node counter. Returns how many dead nodes were cleaned.
+pub fn cleanup_run(run_id: &str) -> Result<usize, BridgeError> {
+    let cleaned = {
+        let node = node_of(run_id, "shoal-cleanup")?;
+        node.try_cleanup_dead_nodes().cleanups as usize
+    };
+    remove_run_counter(run_id);
+    Ok(cleaned)
+}
+
 /// Removes iceoryx2's per-prefix node counter of run `run_id` (it outlives every node by design).
 pub fn remove_run_counter(run_id: &str) {
     let prefix = prefix_of(run_id);

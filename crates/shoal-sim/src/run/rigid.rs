@@ -66,6 +66,7 @@ impl Bridged {
         let b = &s.bridge;
         let policy = b.on_fault;
         self.fresh.iter_mut().for_each(|f| *f = None);
+        let mut faulted = vec![false; ids.len()];
         for (vid, stamp, cmd) in answer.commands {
             let i = vid as usize;
             if i >= ids.len() || !self.external[i] {
@@ -84,6 +85,7 @@ impl Bridged {
                 BridgeMode::Free => stamp > tick,
             };
             if stale {
+                faulted[i] = true;
                 self.fault(
                     tick,
                     t,
@@ -106,6 +108,7 @@ impl Bridged {
                 _ => None,
             };
             if let Some(p) = problem {
+                faulted[i] = true;
                 self.fault(tick, t, Some(&ids[i]), "invalid", p, policy);
                 continue;
             }
@@ -134,13 +137,8 @@ impl Bridged {
                 }
                 BridgeMode::Lockstep => {
                     complete = false;
-                    if !self
-                        .summary
-                        .faults
-                        .last()
-                        .is_some_and(|f| f.tick == tick && f.vehicle.as_deref() == Some(ids[i].as_str()))
-                    {
-                        self.fault(tick, t, Some(&ids[i]), "missing", "no valid command for this tick".into(), policy);
+                    if !faulted[i] {
+                        self.fault(tick, t, Some(&ids[i]), "missing", "no command for this tick".into(), policy);
                     }
                 }
             }

@@ -1,0 +1,235 @@
+//! The bridge with real processes: the example controllers over iceoryx2, faults, isolation,
+//! observers and cleanup. The sim runs in this process (through the library, as `shoal run
+//! --controller external` does); every controller is a child process.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+use shoal::sim::external::External;
+use shoal::{RunOptions, Scenario, Summary, Verdict};
+use shoal_bridge::Server;
+
+use crate::paper::{root, scenario, temp_dir};
+
+/// A run id no other test (or test run) shares.
+fn run_id(name: &str) -> String {
+    format!("t{}{name}", std::process::id())
+}
+
+fn controller(id: &str, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_shoal-rust-controller"))
+        .args(["--run-id", id, "--wait-s", "20"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start the controller")
+}
+
+/// Runs `s` with the bridge under `id`, starting `spawn` once the services exist.
+fn run_bridged(
+    s: &Scenario,
+    id: &str,
+    out: Option<PathBuf>,
+    spawn: impl FnOnce() -> Vec<Child>,
+) -> (Summary, Vec<Child>) {
+    let mut server = Server::new(id, s).expect("bridge");
+    let children = spawn();
+    let summary =
+        shoal::run(s, RunOptions { out_dir: out, external: Some(&mut server), ..Default::default() }).expect("run");
+    assert_eq!(summary.bridge.as_ref().map(|b| b.run_id.as_str()), Some(id));
+    drop(server);
+    (summary, children)
+}
+
+fn finish(children: Vec<Child>) {
+    for mut c in children {
+        let _ = c.wait();
+    }
+}
+
+fn no_leftovers(id: &str) {
+    shoal_bridge::remove_run_counter(id);
+    let left = shoal_bridge::leftover_files(id);
+    assert!(left.is_empty(), "shared memory of run {id} left behind: {left:?}");
+}
+
+fn flagship(edit: impl Fn(String) -> String) -> Scenario {
+    let path = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
+    let text = std::fs::read_to_string(&path).expect("read");
+    Scenario::from_toml_str(&edit(text), &path).expect("valid")
+}
+
+fn with_bridge(table: &str) -> Scenario {
+    flagship(|t| t.replace("[consensus]", &format!("[bridge]\n{table}\n\n[consensus]")))
+}
+
+fn trajectory(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("trajectory.csv")).expect("trajectory")
+}
+
+#[test]
+fn the_rust_controller_in_lockstep_reproduces_the_built_in_law_bit_for_bit_with_observers() {
+    let s = scenario("fleet-5-bluerov2-hull-aware.toml");
+    let (a, b) = (temp_dir("bridge-builtin"), temp_dir("bridge-external"));
+    let builtin = shoal::run(&s, RunOptions { out_dir: Some(a.clone()), ..Default::default() }).expect("run");
+    let id = run_id("bitwise");
+    // The controller, and two observers that read every state and never answer.
+    let (r, children) = run_bridged(&s, &id, Some(b.clone()), || {
+        vec![controller(&id, &[]), controller(&id, &["--observe"]), controller(&id, &["--observe"])]
+    });
+    finish(children);
+    let br = r.bridge.as_ref().expect("bridge figures");
+    assert_eq!((br.faults_total, br.ticks, br.answered_ticks), (0, br.ticks, br.ticks), "{br:?}");
+    assert!(br.ticks > 500);
+    assert_eq!(r.verdict, builtin.verdict);
+    assert_eq!(trajectory(&a), trajectory(&b), "the external law flies the same bits, observers or not");
+    no_leftovers(&id);
+}
+
+#[test]
+fn faults_are_recorded_at_their_tick_and_the_policy_is_applied() {
+    let short = |policy: &str| with_bridge(&format!("timeout-ms = 300.0\non-fault = \"{policy}\""));
+    // A NaN velocity at tick 30: one invalid command, auv1 holds for that tick, the run goes on.
+    let id = run_id("nan");
+    let (r, ch) = run_bridged(&short("hold"), &id, None, || vec![controller(&id, &["--fault", "nan@30"])]);
+    finish(ch);
+    let b = r.bridge.as_ref().expect("bridge");
+    assert_eq!(b.faults.len(), 1, "{:?}", b.faults);
+    let f = &b.faults[0];
+    assert_eq!(
+        (f.tick, f.kind.as_str(), f.vehicle.as_deref(), f.policy.as_str()),
+        (30, "invalid", Some("auv1"), "hold")
+    );
+    assert!(f.detail.contains("non-finite"), "{f:?}");
+    assert_eq!(b.answered_ticks, b.ticks - 1);
+    assert_eq!(r.verdict, Verdict::Pass, "a held tick is not a violation: {:?}", r.violations);
+    no_leftovers(&id);
+
+    // A stale stamp at tick 40: every vehicle's command is stale there.
+    let id = run_id("stale");
+    let (r, ch) = run_bridged(&short("hold"), &id, None, || vec![controller(&id, &["--fault", "stale@40"])]);
+    finish(ch);
+    let b = r.bridge.as_ref().expect("bridge");
+    assert!(!b.faults.is_empty() && b.faults.iter().all(|f| f.tick == 40 && f.kind == "stale"), "{:?}", b.faults);
+    assert_eq!(b.faults.len(), 5, "one per vehicle");
+    assert!(b.faults[0].detail.contains("tick 39"), "{:?}", b.faults[0]);
+    no_leftovers(&id);
+
+    // With abort, the NaN ends the run at tick 30 as a failure.
+    let id = run_id("abort");
+    let (r, ch) = run_bridged(&short("abort"), &id, None, || vec![controller(&id, &["--fault", "nan@30"])]);
+    finish(ch);
+    assert_eq!(r.verdict, Verdict::Fail);
+    assert!(r.stop_reason.contains("tick 30") && r.stop_reason.contains("abort"), "{}", r.stop_reason);
+    assert!((r.duration_s - 3.0).abs() < 0.01, "stops at t = 3 s: {}", r.duration_s);
+    assert_eq!(r.violations.last().map(|v| v.kind.as_str()), Some("controller"));
+    no_leftovers(&id);
+}
+
+#[test]
+fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
+    // Stops answering at tick 50: five timeouts (ticks 50–54), then it counts as gone and the
+    // vehicles hold where they were; the run finishes.
+    let s = with_bridge("timeout-ms = 100.0\non-fault = \"hold\"");
+    let id = run_id("hang");
+    let (r, mut ch) = run_bridged(&s, &id, None, || vec![controller(&id, &["--fault", "hang@50"])]);
+    let b = r.bridge.as_ref().expect("bridge");
+    let kinds: Vec<(u64, &str)> = b.faults.iter().map(|f| (f.tick, f.kind.as_str())).collect();
+    assert_eq!(kinds, [(50, "timeout"), (51, "timeout"), (52, "timeout"), (53, "timeout"), (54, "dead")], "{kinds:?}");
+    assert_eq!(b.dead_at_tick, Some(54));
+    assert_eq!(r.stop_reason, format!("reached duration-s = {} s", s.duration), "the run went to its end");
+    for c in &mut ch {
+        let _ = c.kill();
+    }
+    finish(ch);
+    // Killed after its run had ended, nobody of the run was left to notice: the cleanup tool.
+    let cleaned = shoal_bridge::cleanup_run(&id).expect("cleanup");
+    assert!(cleaned <= 1, "at most the one dead controller: {cleaned}");
+    no_leftovers(&id);
+
+    // kill -9 at about tick 100, with the fallback policy: the built-in law takes over and the
+    // fleet still gathers.
+    let s = with_bridge("timeout-ms = 2000.0\non-fault = \"fallback\"");
+    let id = run_id("kill");
+    let killed_at = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let k2 = killed_at.clone();
+    let (r, ch) = run_bridged(&s, &id, None, || {
+        let mut c = controller(&id, &["--verbose"]);
+        let out = c.stdout.take().expect("stdout");
+        let mut c = c;
+        std::thread::spawn(move || {
+            for line in BufReader::new(out).lines().map_while(Result::ok) {
+                if let Some(t) = line.strip_prefix("tick ").and_then(|t| t.parse::<u64>().ok())
+                    && t >= 100
+                {
+                    k2.store(t, std::sync::atomic::Ordering::SeqCst);
+                    c.kill().expect("SIGKILL");
+                    let _ = c.wait();
+                    break;
+                }
+            }
+        });
+        Vec::new()
+    });
+    let b = r.bridge.as_ref().expect("bridge");
+    let t_kill = killed_at.load(std::sync::atomic::Ordering::SeqCst);
+    assert!(t_kill >= 100);
+    let dead = b.faults.iter().find(|f| f.kind == "dead").expect("the death is recorded");
+    assert!(dead.tick >= t_kill && dead.tick <= t_kill + 2, "killed after tick {t_kill}, found dead at {}", dead.tick);
+    assert!(dead.detail.contains("died"), "{dead:?}");
+    assert_eq!(dead.policy, "fallback");
+    assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
+    assert!(r.consensus.time_to_consensus_s.is_some(), "the built-in law gathered the fleet");
+    finish(ch);
+    no_leftovers(&id);
+}
+
+#[test]
+fn two_runs_at_once_do_not_see_each_other() {
+    let s = scenario("fleet-5-bluerov2-hull-aware.toml");
+    let reference = temp_dir("bridge-two-ref");
+    shoal::run(&s, RunOptions { out_dir: Some(reference.clone()), ..Default::default() }).expect("run");
+    let expected = trajectory(&reference);
+    // Run B flies only auv2 externally: if its controller read run A's states or A's controller
+    // answered B, the trajectories would differ from the built-in ones.
+    let runs: Vec<_> = [("twoa", None), ("twob", Some("auv2"))]
+        .into_iter()
+        .map(|(name, only)| {
+            let s = s.clone();
+            std::thread::spawn(move || {
+                let mut s = s;
+                if let Some(v) = only {
+                    s.bridge.external = s.vehicles.iter().map(|x| x.id.as_str() == v).collect();
+                }
+                let id = run_id(name);
+                let dir = temp_dir(&format!("bridge-{name}"));
+                let (r, ch) = run_bridged(&s, &id, Some(dir.clone()), || vec![controller(&id, &[])]);
+                finish(ch);
+                no_leftovers(&id);
+                (r, trajectory(&dir))
+            })
+        })
+        .collect();
+    for h in runs {
+        let (r, traj) = h.join().expect("thread");
+        let b = r.bridge.as_ref().expect("bridge");
+        assert_eq!(b.faults_total, 0, "{:?}", b.faults);
+        assert_eq!(traj, expected, "run {} saw only its own samples", b.run_id);
+    }
+}
+
+#[test]
+fn a_run_without_a_controller_times_out_cleanly_and_says_so() {
+    let s = with_bridge("connect-timeout-ms = 300.0\non-fault = \"fallback\"");
+    let id = run_id("nobody");
+    let (r, ch) = run_bridged(&s, &id, None, Vec::new);
+    finish(ch);
+    let b = r.bridge.as_ref().expect("bridge");
+    assert_eq!((b.faults[0].tick, b.faults[0].kind.as_str()), (0, "timeout"));
+    assert_eq!(b.ticks, 0, "nothing is handed to a controller that never came");
+    assert_eq!(r.verdict, Verdict::Pass, "the built-in law flew the fleet");
+    no_leftovers(&id);
+    let _ = temp_dir("unused");
+    let _: Option<&dyn External> = None;
+}
