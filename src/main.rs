@@ -262,6 +262,7 @@ fn cmd_run(
         Some(p) => s.with_plant(p.kind()),
         None => Ok(s),
     });
+    #[cfg_attr(not(feature = "bridge"), allow(unused_mut))]
     let mut s = match loaded {
         Ok(s) => s,
         Err(e) => {

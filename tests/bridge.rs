@@ -233,3 +233,77 @@ fn a_run_without_a_controller_times_out_cleanly_and_says_so() {
     let _ = temp_dir("unused");
     let _: Option<&dyn External> = None;
 }
+
+fn python() -> Command {
+    Command::new(std::env::var("SHOAL_PYTHON").unwrap_or_else(|_| "python3".into()))
+}
+
+fn python_ready() {
+    let ok = python().args(["-c", "import iceoryx2, numpy"]).status().is_ok_and(|s| s.success());
+    assert!(ok, "the Python controller needs `pip install -r examples/python/requirements.txt` (.ci/run does it)");
+}
+
+#[test]
+fn the_python_ctypes_mirrors_match_the_rust_wire_layout() {
+    python_ready();
+    let out = python().arg(root().join("examples/python/shoal_wire.py")).output().expect("python");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let rust = shoal_bridge::wire::layouts();
+    let py = py.as_array().expect("a list");
+    assert_eq!(py.len(), rust.len());
+    for ((name, size, fields), p) in rust.iter().zip(py) {
+        assert_eq!(p[0].as_str(), Some(*name), "type names in the same order");
+        assert_eq!(p[1].as_u64(), Some(*size as u64), "{name}: size");
+        let pf: Vec<(String, u64)> = p[2]
+            .as_array()
+            .expect("fields")
+            .iter()
+            .map(|f| (f[0].as_str().unwrap_or("").to_string(), f[1].as_u64().unwrap_or(u64::MAX)))
+            .collect();
+        let rf: Vec<(String, u64)> = fields.iter().map(|(f, o)| (f.to_string(), *o as u64)).collect();
+        assert_eq!(pf, rf, "{name}: fields and offsets");
+    }
+}
+
+#[test]
+fn the_python_controller_drives_the_flagship_to_consensus_in_lockstep() {
+    python_ready();
+    let s = scenario("fleet-5-bluerov2-hull-aware.toml");
+    let (a, b) = (temp_dir("py-builtin"), temp_dir("py-external"));
+    shoal::run(&s, RunOptions { out_dir: Some(a.clone()), ..Default::default() }).expect("run");
+    let id = run_id("python");
+    let (r, ch) = run_bridged(&s, &id, Some(b.clone()), || {
+        vec![
+            python()
+                .arg(root().join("examples/python/controller.py"))
+                .args(["--run-id", &id, "--wait-s", "20"])
+                .spawn()
+                .expect("start the Python controller"),
+        ]
+    });
+    for mut c in ch {
+        assert!(c.wait().expect("wait").success(), "the controller exits cleanly when the run ends");
+    }
+    let br = r.bridge.as_ref().expect("bridge");
+    assert_eq!((br.faults_total, br.answered_ticks), (0, br.ticks), "{:?}", br.faults);
+    assert_eq!(r.verdict, Verdict::Pass, "{:?}", r.violations);
+    assert!(r.consensus.spread_m <= s.consensus.tolerance && r.consensus.time_to_consensus_s.is_some());
+    // NumPy sums in another order than shoal-law: the same law, not the same bits. How far apart:
+    let rows = |d: &Path| -> Vec<[f64; 3]> {
+        std::fs::read_to_string(d.join("trajectory.csv"))
+            .expect("csv")
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').skip(2).take(3).map(|c| c.parse().expect("number")).collect();
+                [v[0], v[1], v[2]]
+            })
+            .collect()
+    };
+    let (pa, pb) = (rows(&a), rows(&b));
+    assert_eq!(pa.len(), pb.len(), "same samples");
+    let worst = pa.iter().zip(&pb).flat_map(|(p, q)| (0..3).map(move |k| (p[k] - q[k]).abs())).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "the Python law's trajectory is {worst:e} m from the built-in one");
+    no_leftovers(&id);
+}
