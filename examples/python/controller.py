@@ -98,6 +98,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run-id", required=True, help="the id shoal run prints")
     ap.add_argument("--wait-s", type=float, default=30.0, help="how long to wait for the run and between ticks")
+    ap.add_argument("--echo", action="store_true", help="answer zero velocities without the law (round-trip benchmark)")
     args = ap.parse_args()
 
     config = iox2.config.default()
@@ -171,7 +172,7 @@ def main():
                 continue
             last_state = time.monotonic()
             tick, t, x = newest
-            u = law.command(x, t)
+            u = np.zeros((n, 3)) if args.echo else law.command(x, t)
             out = cmd_pub.loan_slice_uninit(len(mine))
             out.user_header().contents.tick = tick
             out.user_header().contents.count = len(mine)

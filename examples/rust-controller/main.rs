@@ -6,6 +6,7 @@
 //!     shoal run scenarios/fleet-5-bluerov2-hull-aware.toml --controller external --run-id demo &
 //!     shoal-rust-controller --run-id demo
 //!
+//! `--echo` answers zero velocities without running the law (the round-trip benchmark).
 //! `--fault KIND@TICK` misbehaves on purpose, for the bridge's fault tests: `hang` stops
 //! answering (and sleeps), `nan` sends a NaN velocity once, `stale` stamps one answer with the
 //! previous tick, `exit` leaves cleanly, `abort` dies without cleanup.
@@ -21,13 +22,14 @@ struct Args {
     run_id: String,
     wait: Duration,
     observe: bool,
+    echo: bool,
     fault: Option<(String, u64)>,
     verbose: bool,
 }
 
 fn parse() -> Result<Args, String> {
     let mut a =
-        Args { run_id: String::new(), wait: Duration::from_secs(30), observe: false, fault: None, verbose: false };
+        Args { run_id: String::new(), wait: Duration::from_secs(30), observe: false, echo: false, fault: None, verbose: false };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
         match arg.as_str() {
@@ -37,6 +39,7 @@ fn parse() -> Result<Args, String> {
                 a.wait = Duration::try_from_secs_f64(s).map_err(|e| format!("--wait-s: {e}"))?;
             }
             "--observe" => a.observe = true,
+            "--echo" => a.echo = true,
             "--verbose" => a.verbose = true,
             "--fault" => {
                 let f = it.next().ok_or("--fault needs KIND@TICK")?;
@@ -49,7 +52,7 @@ fn parse() -> Result<Args, String> {
             }
             "-h" | "--help" => {
                 return Err(
-                    "usage: shoal-rust-controller --run-id ID [--wait-s S] [--observe] [--verbose] [--fault KIND@TICK]"
+                    "usage: shoal-rust-controller --run-id ID [--wait-s S] [--observe] [--echo] [--verbose] [--fault KIND@TICK]"
                         .into(),
                 );
             }
@@ -110,6 +113,12 @@ fn run(args: &Args) -> Result<u64, String> {
             Some("exit") => return Ok(ticks),
             Some("abort") => std::process::abort(),
             _ => {}
+        }
+        if args.echo {
+            // Transport only (for the round-trip benchmark): zero velocity, no law.
+            let zeros: Vec<(u32, Command)> = mine.iter().map(|&i| (i, Command::Velocity(Vec3::zeros()))).collect();
+            client.send(state.tick, &zeros).map_err(|e| e.to_string())?;
+            continue;
         }
         for (xi, v) in x.iter_mut().zip(&state.vehicles) {
             *xi = Vec3::from(v.position);
