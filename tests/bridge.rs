@@ -307,3 +307,42 @@ fn the_python_controller_drives_the_flagship_to_consensus_in_lockstep() {
     assert!(worst < 1e-6, "the Python law's trajectory is {worst:e} m from the built-in one");
     no_leftovers(&id);
 }
+
+#[test]
+fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
+    let dir = temp_dir("bridge-cli");
+    let id = run_id("cli");
+    let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
+    let sim = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(&flagship)
+        .args(["--controller", "external:auv1,auv3", "--free", "--run-id", &id, "--quiet", "--out"])
+        .arg(&dir)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("shoal run");
+    let ctl = controller(&id, &[]);
+    let out = sim.wait_with_output().expect("sim");
+    finish(vec![ctl]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("run id {id}")), "the id is printed");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+    let b = &summary["bridge"];
+    assert_eq!(b["run_id"], id.as_str());
+    assert_eq!(b["mode"], "free");
+    assert_eq!(b["external"], serde_json::json!(["auv1", "auv3"]));
+    // Free-running: a tick takes the newest command, which may be a tick or more old.
+    assert!(b["max_command_age_ticks"].as_u64().is_some(), "{b}");
+    assert_eq!(summary["verdict"], "pass");
+    no_leftovers(&id);
+
+    let bad = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(&flagship)
+        .args(["--controller", "external:nobody", "--quiet"])
+        .output()
+        .expect("run");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("nobody"));
+}

@@ -28,8 +28,14 @@ struct Args {
 }
 
 fn parse() -> Result<Args, String> {
-    let mut a =
-        Args { run_id: String::new(), wait: Duration::from_secs(30), observe: false, echo: false, fault: None, verbose: false };
+    let mut a = Args {
+        run_id: String::new(),
+        wait: Duration::from_secs(30),
+        observe: false,
+        echo: false,
+        fault: None,
+        verbose: false,
+    };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
         match arg.as_str() {
