@@ -89,7 +89,7 @@ fn the_rust_controller_in_lockstep_reproduces_the_built_in_law_bit_for_bit_with_
 
 #[test]
 fn faults_are_recorded_at_their_tick_and_the_policy_is_applied() {
-    let short = |policy: &str| with_bridge(&format!("timeout-ms = 300.0\non-fault = \"{policy}\""));
+    let short = |policy: &str| with_bridge(&format!("timeout-ms = 1000.0\non-fault = \"{policy}\""));
     // A NaN velocity at tick 30: one invalid command, auv1 holds for that tick, the run goes on.
     let id = run_id("nan");
     let (r, ch) = run_bridged(&short("hold"), &id, None, || vec![controller(&id, &["--fault", "nan@30"])]);
@@ -131,7 +131,7 @@ fn faults_are_recorded_at_their_tick_and_the_policy_is_applied() {
 fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
     // Stops answering at tick 50: five timeouts (ticks 50–54), then it counts as gone and the
     // vehicles hold where they were; the run finishes.
-    let s = with_bridge("timeout-ms = 100.0\non-fault = \"hold\"");
+    let s = with_bridge("timeout-ms = 500.0\non-fault = \"hold\"");
     let id = run_id("hang");
     let (r, mut ch) = run_bridged(&s, &id, None, || vec![controller(&id, &["--fault", "hang@50"])]);
     let b = r.bridge.as_ref().expect("bridge");

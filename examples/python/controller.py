@@ -44,6 +44,17 @@ def open_services(node):
     return s
 
 
+STATE_DOUBLES = ctypes.sizeof(w.VehicleState) // 8  # position 3, attitude 4, velocity 3, commanded 3
+COMMAND_DTYPE = np.dtype([("vehicle", "<u4"), ("kind", "<u4"), ("value", "<f8", (6,))])
+assert COMMAND_DTYPE.itemsize == ctypes.sizeof(w.Command)
+
+
+def positions(sl, count):
+    """Positions of a state slice as a (count, 3) array, in one copy."""
+    raw = ctypes.string_at(sl.as_ptr(), count * ctypes.sizeof(w.VehicleState))
+    return np.frombuffer(raw, dtype="<f8").reshape(count, STATE_DOUBLES)[:, 0:3].copy()
+
+
 def elements(sl, count):
     """The first `count` elements of an iceoryx2 Slice from a Rust publisher, copied. (The 0.10
     wheel's `len()` of such a slice counts bytes, not elements: the count comes from the run.)"""
@@ -144,6 +155,7 @@ def main():
             smp.delete()
         law = Law(header, roster, edges, obstacles)
         mine = [i for i, v in enumerate(roster) if v.external and not v.anchored]
+        mine_idx = np.array(mine, dtype=np.int64)
         notifier.notify_with_custom_event_id(iox2.EventId.new(w.EVENT_HELLO))
 
         n = header.vehicles
@@ -159,7 +171,7 @@ def main():
                 if h.flags & w.FLAG_FINAL:
                     smp.delete()
                     return 0
-                x = np.array([list(v.position) for v in elements(smp.payload(), n)]).reshape(n, 3)
+                x = positions(smp.payload(), n)
                 newest = (h.tick, h.t, x)
                 smp.delete()
             if newest is None:
@@ -176,11 +188,11 @@ def main():
             out = cmd_pub.loan_slice_uninit(len(mine))
             out.user_header().contents.tick = tick
             out.user_header().contents.count = len(mine)
-            cmds = (w.Command * len(mine))()
-            for k, i in enumerate(mine):
-                cmds[k].vehicle, cmds[k].kind = i, w.KIND_VELOCITY
-                cmds[k].value[0], cmds[k].value[1], cmds[k].value[2] = u[i]
-            ctypes.memmove(out.payload().as_ptr(), cmds, ctypes.sizeof(cmds))
+            cmds = np.zeros(len(mine), dtype=COMMAND_DTYPE)
+            cmds["vehicle"] = mine_idx
+            cmds["kind"] = w.KIND_VELOCITY
+            cmds["value"][:, 0:3] = u[mine_idx]
+            ctypes.memmove(out.payload().as_ptr(), cmds.ctypes.data, cmds.nbytes)
             out.assume_init().send()
             notifier.notify_with_custom_event_id(iox2.EventId.new(w.EVENT_COMMAND))
             ticks += 1

@@ -326,11 +326,23 @@ impl Server {
         if now >= until {
             return Ok(false);
         }
-        // Wake at least every 50 ms to look for a dead controller.
+        // Wake at least every 50 ms to look for a dead controller — only then: listing the
+        // service's nodes costs more than the round trip itself, so a wake-up by an event skips it
+        // (a dead notifier's event, EVENT_DEAD, is one such event and is checked at once).
         let slice = (until - now).min(Duration::from_millis(50));
-        let mut any = false;
-        self.listen.timed_wait(|_| any = true, slice).map_err(|e| Fault::Transport(format!("{e:?}")))?;
-        if let Some(why) = self.controller_gone() {
+        let (mut any, mut dead) = (false, false);
+        self.listen
+            .timed_wait(
+                |a| {
+                    any = true;
+                    dead |= a.id.as_value() == wire::EVENT_DEAD;
+                },
+                slice,
+            )
+            .map_err(|e| Fault::Transport(format!("{e:?}")))?;
+        if (!any || dead)
+            && let Some(why) = self.controller_gone()
+        {
             return Err(Fault::Dead(why));
         }
         Ok(true)
