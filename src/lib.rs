@@ -16,6 +16,7 @@ pub use shoal_safety as safety;
 pub use shoal_scenario as scenario;
 pub use shoal_sim as sim;
 
+pub mod plot;
 pub mod sweep;
 pub mod testing;
 

@@ -134,6 +134,14 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Draw the figures of a run directory (or a `shoal compare` directory, overlaid) as SVG.
+    Plot {
+        /// The run directory (summary.json, trajectory.csv) or compare directory.
+        run_dir: PathBuf,
+        /// Where the figures go (default: RUN_DIR/figures).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
     /// Run a scenario on both plants from the same initial state and compare (compare.json).
     Compare {
         /// Scenario file (default: the built-in flagship).
@@ -178,6 +186,19 @@ fn main() -> ExitCode {
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
         Command::Compare { scenario, out, seed } => cmd_compare(scenario, out, seed),
+        Command::Plot { run_dir, out } => {
+            let out = out.unwrap_or_else(|| run_dir.join("figures"));
+            match shoal::plot::plot(&run_dir, &out) {
+                Ok(files) => {
+                    println!("{} figures in {}", files.len(), out.display());
+                    Ok(EXIT_PASS)
+                }
+                Err(e) => {
+                    eprintln!("{e}");
+                    Ok(EXIT_BAD_INPUT)
+                }
+            }
+        }
         Command::Sweep { scenario, params, sets, seeds, seed0, out, jobs, plot, quiet } => {
             cmd_sweep(&scenario, &params, &sets, (seeds, seed0), (out, plot), jobs, quiet, interrupt)
         }

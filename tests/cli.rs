@@ -274,3 +274,84 @@ fn sweep_runs_the_grid_times_the_seeds_into_one_csv_row_each_deterministically()
     assert!(String::from_utf8_lossy(&bad.stderr).contains("comms.loss"), "{}", String::from_utf8_lossy(&bad.stderr));
     assert!(!dir.join("bad.csv").exists());
 }
+
+#[test]
+fn plot_writes_every_figure_for_the_paper_scenarios_and_each_svg_parses() {
+    for name in ["paper-5-1", "paper-5-2"] {
+        let dir = temp_dir(&format!("plot-{name}"));
+        let run = shoal()
+            .args(["run", &format!("{}/scenarios/{name}.toml", root().display()), "--quiet", "--out"])
+            .arg(&dir)
+            .output()
+            .expect("run");
+        assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+        let out = shoal().arg("plot").arg(&dir).output().expect("plot");
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        for f in shoal::plot::FIGURES {
+            let path = dir.join("figures").join(f);
+            let svg = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert_eq!(doc.root_element().tag_name().name(), "svg");
+            // Something was drawn: lines (polylines/paths) beyond the frame.
+            let lines = doc.descendants().filter(|n| n.has_tag_name("polyline") || n.has_tag_name("path")).count();
+            assert!(lines >= 5, "{}: {lines} lines", path.display());
+        }
+    }
+    // A compare directory is drawn overlaid; a directory without a run is bad input.
+    let dir = temp_dir("plot-compare");
+    let c = shoal().args(["compare", "--out"]).arg(&dir).output().expect("compare");
+    assert_eq!(c.status.code(), Some(0), "{}", String::from_utf8_lossy(&c.stderr));
+    assert_eq!(shoal().arg("plot").arg(&dir).output().expect("plot").status.code(), Some(0));
+    assert!(dir.join("figures/xy.svg").exists());
+    let empty = temp_dir("plot-empty");
+    let bad = shoal().arg("plot").arg(&empty).output().expect("plot");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("trajectory.csv"));
+}
+
+#[test]
+fn the_mcap_log_reads_back_with_one_transform_per_vehicle_per_recorded_tick() {
+    let path = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
+    let text = std::fs::read_to_string(&path)
+        .expect("read")
+        .replace("[output]\nrate-hz = 10.0", "[output]\nrate-hz = 10.0\nmcap = true");
+    let s = shoal::Scenario::from_toml_str(&text, &path).expect("valid");
+    assert!(s.output_mcap);
+    let dir = temp_dir("mcap");
+    shoal::run(&s, shoal::RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
+    let samples = rows.len() / s.vehicles.len();
+    assert!(samples > 100 && rows.len().is_multiple_of(s.vehicles.len()));
+    let bytes = std::fs::read(dir.join("trajectory.mcap")).expect("mcap");
+    let (mut tf, mut scene) = (Vec::new(), 0usize);
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a message");
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+        match m.channel.topic.as_str() {
+            "/tf" => {
+                assert_eq!(m.channel.schema.as_ref().map(|s| s.name.as_str()), Some("foxglove.FrameTransform"));
+                tf.push((m.log_time, v));
+            }
+            "/scene" => {
+                assert_eq!(m.channel.schema.as_ref().map(|s| s.name.as_str()), Some("foxglove.SceneUpdate"));
+                let entities = v["entities"].as_array().expect("entities");
+                assert_eq!(entities.len(), s.vehicles.len() + s.obstacles.len(), "every vehicle and obstacle");
+                scene += 1;
+            }
+            other => panic!("unexpected topic {other}"),
+        }
+    }
+    assert_eq!(tf.len(), rows.len(), "one transform per vehicle per recorded tick");
+    assert_eq!(scene, samples, "one scene per recorded tick");
+    // The transforms are the CSV's poses, stamped with simulated time.
+    for ((ns, v), row) in tf.iter().zip(&rows) {
+        let t: f64 = row[0].parse().expect("t");
+        assert_eq!(*ns, (t * 1e9).round() as u64);
+        assert_eq!(v["child_frame_id"], row[1].as_str());
+        let x: f64 = row[2].parse().expect("x");
+        // (serde_json parses floats to within an ulp unless built with float_roundtrip.)
+        let got = v["translation"]["x"].as_f64().expect("x");
+        assert!((got - x).abs() <= 1e-12 * x.abs().max(1.0), "{got} vs {x}");
+    }
+}

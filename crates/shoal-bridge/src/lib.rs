@@ -352,37 +352,22 @@ impl Server {
 impl External for Server {
     fn start(&mut self, s: &Scenario, external: &[bool]) -> Result<(), Fault> {
         self.publish_setup(s, external).map_err(|e| Fault::Transport(e.to_string()))?;
-        let until = Instant::now() + self.connect_timeout;
-        loop {
-            // A subscriber that joins later gets the setup (history) when the publishers
-            // update their connections.
-            let _ = self.setup.0.update_connections();
-            let _ = self.setup.1.update_connections();
-            let _ = self.setup.2.update_connections();
-            if self.services.command.dynamic_config().number_of_publishers() > 0 {
-                break;
-            }
-            if !self.wait_until(until)? {
-                return Err(Fault::Timeout);
-            }
-        }
-        // The controller has its command port: keep serving the setup until it has read it
-        // (it says hello once it has).
+        // A subscriber that joins later gets the setup (history) when the publishers update
+        // their connections: keep doing so until the controller says hello, which it does once
+        // it has read the setup and opened its command port. (The hello is looked for in every
+        // wake-up: it can come at any time.)
         let until = Instant::now() + self.connect_timeout;
         let mut hello = false;
-        while !hello && Instant::now() < until {
+        while !hello {
             let _ = self.setup.0.update_connections();
             let _ = self.setup.1.update_connections();
             let _ = self.setup.2.update_connections();
+            if Instant::now() >= until {
+                return Err(Fault::Timeout);
+            }
             self.listen
                 .timed_wait(|a| hello |= a.id.as_value() == wire::EVENT_HELLO, Duration::from_millis(20))
                 .map_err(|e| Fault::Transport(format!("{e:?}")))?;
-            if let Some(why) = self.controller_gone() {
-                return Err(Fault::Dead(why));
-            }
-        }
-        if !hello {
-            return Err(Fault::Timeout);
         }
         self.connected = true;
         Ok(())

@@ -354,6 +354,8 @@ pub struct Scenario {
     pub consensus: ConsensusSpec,
     /// Trajectory rows per second of simulated time.
     pub output_rate_hz: f64,
+    /// Whether the run directory also gets `trajectory.mcap`.
+    pub output_mcap: bool,
     /// Bounds the run must meet (`[assert]`).
     pub assertions: Assertions,
     /// Smallest allowed hull-to-hull distance, m (`[safety] min-separation-m`; None: not checked).

@@ -451,6 +451,9 @@ pub struct RawOutput {
     /// Rows per second of simulated time in trajectory.csv (default 10).
     #[serde(default)]
     pub rate_hz: Option<f64>,
+    /// Also write `trajectory.mcap` (Foxglove: transforms and scene per sample; default false).
+    #[serde(default)]
+    pub mcap: Option<bool>,
 }
 
 /// A vehicle model file.

@@ -772,7 +772,9 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             h
         },
     };
-    let output_rate_hz = c.positive("output.rate-hz", raw.output.and_then(|o| o.rate_hz).unwrap_or(10.0), Some(1.0e6));
+    let output_rate_hz =
+        c.positive("output.rate-hz", raw.output.as_ref().and_then(|o| o.rate_hz).unwrap_or(10.0), Some(1.0e6));
+    let output_mcap = raw.output.as_ref().and_then(|o| o.mcap).unwrap_or(false);
 
     match graph {
         Some(graph) if c.problems.is_empty() => Ok(Scenario {
@@ -795,6 +797,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             obstacles,
             consensus,
             output_rate_hz,
+            output_mcap,
             assertions,
             min_separation,
         }),

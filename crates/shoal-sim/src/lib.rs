@@ -19,6 +19,7 @@ pub mod comms;
 mod compare;
 pub mod dopri;
 pub mod external;
+pub mod mcap_log;
 mod monitor;
 mod record;
 mod run;

@@ -64,6 +64,7 @@ struct Ctx<'s, 'o> {
     monitor: Monitor,
     ids: Vec<String>,
     traj: Option<Trajectory>,
+    mcap: Option<crate::mcap_log::McapLog>,
     traj_path: PathBuf,
     summary_path: Option<PathBuf>,
     seed: u64,
@@ -139,6 +140,11 @@ impl Ctx<'_, '_> {
         if let Some(tr) = self.traj.as_mut() {
             let r = tr.rows(t, &self.ids, x, q, v, u, thrust);
             let path = self.traj_path.clone();
+            self.io(&path, r)?;
+        }
+        if let Some(m) = self.mcap.as_mut() {
+            let r = m.rows(t, &self.ids, x, q);
+            let path = self.traj_path.with_extension("mcap");
             self.io(&path, r)?;
         }
         self.last_sample_t = t;
@@ -427,6 +433,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         monitor: Monitor::new(s),
         ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
         traj: None,
+        mcap: None,
         traj_path: PathBuf::new(),
         summary_path: None,
         seed: opts.seed.unwrap_or(s.seed),
@@ -469,6 +476,12 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         ctx.traj_path = dir.join("trajectory.csv");
         let tr = Trajectory::create(&ctx.traj_path);
         ctx.traj = Some(ctx.io(&ctx.traj_path.clone(), tr)?);
+        if s.output_mcap {
+            let path = dir.join("trajectory.mcap");
+            let hulls = s.vehicles.iter().map(|v| v.model.hull.clone()).collect();
+            let m = crate::mcap_log::McapLog::create(&path, hulls, s.obstacles.clone());
+            ctx.mcap = Some(ctx.io(&path, m)?);
+        }
         ctx.summary_path = Some(dir.join("summary.json"));
         ctx.stop_reason = "started".into();
         ctx.checkpoint()?;
@@ -521,6 +534,11 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     if let Some(tr) = ctx.traj.as_mut() {
         let r = tr.flush();
         let p = ctx.traj_path.clone();
+        ctx.io(&p, r)?;
+    }
+    if let Some(m) = ctx.mcap.as_mut() {
+        let r = m.finish();
+        let p = ctx.traj_path.with_extension("mcap");
         ctx.io(&p, r)?;
     }
     let summary = ctx.summary(verdict);

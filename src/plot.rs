@@ -1,0 +1,355 @@
+//! `shoal plot RUN_DIR`: the figures of a run, as SVG (plotters): the paper's Figures 3–6
+//! analogues — 3-D trajectories with the obstacles, X–Y and Y–Z projections, positions and
+//! control inputs against time — plus the clearance to each obstacle, the fleet's spread (log
+//! scale), V(t) and h(t) of the law, and the thrust. A `shoal compare` directory (ideal/ and
+//! rigid/) is drawn overlaid: ideal dashed, rigid solid.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+use shoal_core::Vec3;
+use shoal_law::{ConsensusLaw, ObstacleField};
+
+use crate::Scenario;
+
+/// The figures written, by file name.
+pub const FIGURES: [&str; 9] = [
+    "trajectories-3d.svg",
+    "xy.svg",
+    "yz.svg",
+    "positions.svg",
+    "controls.svg",
+    "clearance.svg",
+    "spread.svg",
+    "lyapunov.svg",
+    "thrust.svg",
+];
+
+/// One recorded run: per vehicle, its samples (t, x, u, thrust).
+struct Run {
+    label: String,
+    ids: Vec<String>,
+    t: Vec<f64>,
+    x: Vec<Vec<Vec3>>,
+    u: Vec<Vec<Vec3>>,
+    thrust: Vec<Vec<f64>>,
+}
+
+fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
+    let path = dir.join("trajectory.csv");
+    let mut r = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut by: BTreeMap<String, usize> = BTreeMap::new();
+    let mut run =
+        Run { label: label.into(), ids: Vec::new(), t: Vec::new(), x: Vec::new(), u: Vec::new(), thrust: Vec::new() };
+    for (k, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 2))?;
+        let num = |c: usize| -> Result<f64, String> {
+            rec.get(c)
+                .and_then(|v| v.parse::<f64>().ok())
+                .ok_or_else(|| format!("{}: row {}: column {} is not a number", path.display(), k + 2, c + 1))
+        };
+        let id = rec.get(1).unwrap_or("").to_string();
+        let i = match by.get(&id) {
+            Some(&i) => i,
+            None => {
+                by.insert(id.clone(), run.ids.len());
+                run.ids.push(id);
+                run.x.push(Vec::new());
+                run.u.push(Vec::new());
+                run.thrust.push(Vec::new());
+                run.ids.len() - 1
+            }
+        };
+        if i == 0 {
+            run.t.push(num(0)?);
+        }
+        run.x[i].push(Vec3::new(num(2)?, num(3)?, num(4)?));
+        run.u[i].push(Vec3::new(num(12)?, num(13)?, num(14)?));
+        run.thrust[i].push(num(15)?);
+    }
+    if run.t.is_empty() {
+        return Err(format!("{}: no rows", path.display()));
+    }
+    let n = run.t.len();
+    for x in &mut run.x {
+        x.truncate(n);
+    }
+    Ok(run)
+}
+
+/// One series of a time panel: per vehicle of a run, its values at the run's sample times.
+type Series<'a> = dyn Fn(&Run, usize) -> Vec<f64> + 'a;
+
+fn colour(i: usize) -> RGBColor {
+    let (r, g, b) = Palette99::pick(i).to_rgba().rgb();
+    RGBColor(r, g, b)
+}
+
+fn e<E: std::fmt::Display>(x: E) -> String {
+    x.to_string()
+}
+
+fn bounds(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) =
+        vals.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+/// Lines against time in one panel per series: `series(run, vehicle) -> values`.
+fn time_panels(
+    path: &Path,
+    title: &str,
+    runs: &[Run],
+    panels: &[(&str, &Series<'_>)],
+    log_y: bool,
+) -> Result<(), String> {
+    let root = SVGBackend::new(path, (1100, 300 * panels.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
+    let areas = root.split_evenly((panels.len(), 1));
+    let t1 = runs.iter().filter_map(|r| r.t.last().copied()).fold(0.0, f64::max).max(1e-9);
+    for ((label, f), area) in panels.iter().zip(&areas) {
+        let all: Vec<(usize, usize, Vec<f64>)> =
+            runs.iter().enumerate().flat_map(|(k, r)| (0..r.ids.len()).map(move |i| (k, i, f(r, i)))).collect();
+        let vals = all.iter().flat_map(|a| a.2.iter().copied()).filter(|v| !log_y || *v > 0.0);
+        let (lo, hi) = bounds(vals);
+        let mut b = ChartBuilder::on(area);
+        b.margin(10).x_label_area_size(35).y_label_area_size(70);
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart.map_err(e)?;
+                chart.configure_mesh().x_desc("t (s)").y_desc(*label).draw().map_err(e)?;
+                for (k, i, v) in &all {
+                    let r = &runs[*k];
+                    let style = colour(*i).stroke_width(if runs.len() > 1 && *k == 0 { 1 } else { 2 });
+                    let pts =
+                        r.t.iter()
+                            .zip(v)
+                            .filter(|(_, y)| y.is_finite() && (!log_y || **y > 0.0))
+                            .map(|(t, y)| (*t, *y));
+                    let s = chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
+                    if *k + 1 == runs.len() {
+                        s.label(r.ids[*i].clone())
+                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour(*i)));
+                    }
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(e)?;
+            }};
+        }
+        if log_y {
+            let lo = lo.max(hi * 1e-12).max(1e-300);
+            draw!(b.build_cartesian_2d(0.0..t1, (lo..hi).log_scale()));
+        } else {
+            draw!(b.build_cartesian_2d(0.0..t1, lo..hi));
+        }
+    }
+    root.present().map_err(e)
+}
+
+/// A projection on two axes with the obstacles' collision (solid) and diagnostic (thin) circles.
+fn projection(
+    path: &Path,
+    title: &str,
+    runs: &[Run],
+    s: &Scenario,
+    axes: (usize, usize),
+    names: (&str, &str),
+) -> Result<(), String> {
+    let root = SVGBackend::new(path, (900, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let pts = runs.iter().flat_map(|r| r.x.iter().flatten());
+    let (a0, a1) = bounds(pts.clone().map(|p| p[axes.0]).chain(s.obstacles.iter().map(|o| o.centre[axes.0])));
+    let (b0, b1) = bounds(pts.map(|p| p[axes.1]).chain(s.obstacles.iter().map(|o| o.centre[axes.1])));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(a0..a1, b0..b1)
+        .map_err(e)?;
+    chart.configure_mesh().x_desc(names.0).y_desc(names.1).draw().map_err(e)?;
+    for o in &s.obstacles {
+        for (r, w, a) in [(o.collision_radius, 2, 1.0), (o.diagnostic_radius, 1, 0.5)] {
+            let circle = (0..=72).map(|k| {
+                let th = k as f64 * std::f64::consts::TAU / 72.0;
+                (o.centre[axes.0] + r * th.cos(), o.centre[axes.1] + r * th.sin())
+            });
+            chart.draw_series(LineSeries::new(circle, RED.mix(a).stroke_width(w))).map_err(e)?;
+        }
+    }
+    for (k, r) in runs.iter().enumerate() {
+        for (i, x) in r.x.iter().enumerate() {
+            let style = colour(i).stroke_width(if runs.len() > 1 && k == 0 { 1 } else { 2 });
+            let s = chart.draw_series(LineSeries::new(x.iter().map(|p| (p[axes.0], p[axes.1])), style)).map_err(e)?;
+            if k + 1 == runs.len() {
+                s.label(format!("{} ({})", r.ids[i], r.label))
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour(i)));
+            }
+            if let Some(p) = x.first() {
+                chart.draw_series([Circle::new((p[axes.0], p[axes.1]), 4, colour(i).filled())]).map_err(e)?;
+            }
+        }
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
+    root.present().map_err(e)
+}
+
+fn three_d(path: &Path, title: &str, runs: &[Run], s: &Scenario) -> Result<(), String> {
+    let root = SVGBackend::new(path, (1000, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let pts = runs.iter().flat_map(|r| r.x.iter().flatten()).copied().chain(s.obstacles.iter().map(|o| o.centre));
+    let pts: Vec<Vec3> = pts.collect();
+    let (x0, x1) = bounds(pts.iter().map(|p| p.x));
+    let (y0, y1) = bounds(pts.iter().map(|p| p.y));
+    let (z0, z1) = bounds(pts.iter().map(|p| p.z));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(20)
+        .build_cartesian_3d(x0..x1, z0..z1, y0..y1)
+        .map_err(e)?;
+    chart.with_projection(|mut p| {
+        p.yaw = 0.6;
+        p.pitch = 0.35;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart.configure_axes().draw().map_err(e)?;
+    for o in &s.obstacles {
+        // The collision sphere as three great circles.
+        let r = o.collision_radius;
+        for plane in 0..3 {
+            let circle = (0..=48).map(|k| {
+                let th = k as f64 * std::f64::consts::TAU / 48.0;
+                let (a, b) = (r * th.cos(), r * th.sin());
+                let d = match plane {
+                    0 => Vec3::new(a, b, 0.0),
+                    1 => Vec3::new(a, 0.0, b),
+                    _ => Vec3::new(0.0, a, b),
+                };
+                let p = o.centre + d;
+                (p.x, p.z, p.y)
+            });
+            chart.draw_series(LineSeries::new(circle, RED.stroke_width(1))).map_err(e)?;
+        }
+    }
+    for (k, r) in runs.iter().enumerate() {
+        for (i, x) in r.x.iter().enumerate() {
+            let style = colour(i).stroke_width(if runs.len() > 1 && k == 0 { 1 } else { 2 });
+            chart.draw_series(LineSeries::new(x.iter().map(|p| (p.x, p.z, p.y)), style)).map_err(e)?;
+        }
+    }
+    root.present().map_err(e)
+}
+
+/// Writes every figure of the run (or compare) directory `dir` into `out`; returns their paths.
+pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
+    let compare = dir.join("compare.json").exists();
+    let runs: Vec<Run> = if compare {
+        vec![read_run(&dir.join("ideal"), "ideal")?, read_run(&dir.join("rigid"), "rigid")?]
+    } else {
+        vec![read_run(dir, "run")?]
+    };
+    let summary_dir = if compare { dir.join("rigid") } else { dir.to_path_buf() };
+    let summary_path = summary_dir.join("summary.json");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&summary_path).map_err(|e| format!("{}: {e}", summary_path.display()))?,
+    )
+    .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+    let file =
+        summary["scenario_file"].as_str().ok_or_else(|| format!("{}: no scenario_file", summary_path.display()))?;
+    let s = Scenario::from_file(Path::new(file))
+        .or_else(|_| crate::builtin_scenario())
+        .map_err(|e| format!("the run's scenario {file}: {e}"))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let name = summary["scenario"].as_str().unwrap_or("run").to_string();
+    let title = |what: &str| format!("{name}: {what}{}", if compare { " (ideal thin, rigid thick)" } else { "" });
+    let p = |f: &str| out.join(f);
+    three_d(&p(FIGURES[0]), &title("trajectories"), &runs, &s)?;
+    projection(&p(FIGURES[1]), &title("X–Y projection"), &runs, &s, (0, 1), ("x (m)", "y (m)"))?;
+    projection(&p(FIGURES[2]), &title("Y–Z projection"), &runs, &s, (1, 2), ("y (m)", "z (m)"))?;
+    let coord = |k: usize| move |r: &Run, i: usize| r.x[i].iter().map(|p| p[k]).collect::<Vec<f64>>();
+    let (cx, cy, cz) = (coord(0), coord(1), coord(2));
+    time_panels(&p(FIGURES[3]), &title("positions"), &runs, &[("x (m)", &cx), ("y (m)", &cy), ("z (m)", &cz)], false)?;
+    let ctrl = |k: usize| move |r: &Run, i: usize| r.u[i].iter().map(|p| p[k]).collect::<Vec<f64>>();
+    let (ux, uy, uz) = (ctrl(0), ctrl(1), ctrl(2));
+    time_panels(
+        &p(FIGURES[4]),
+        &title("control inputs"),
+        &runs,
+        &[("u_x (m/s)", &ux), ("u_y (m/s)", &uy), ("u_z (m/s)", &uz)],
+        false,
+    )?;
+    // Clearance: per vehicle, to each obstacle (one panel per obstacle).
+    let clearances: Vec<Box<Series<'static>>> = s
+        .obstacles
+        .iter()
+        .map(|o| {
+            let o = o.clone();
+            Box::new(move |r: &Run, i: usize| {
+                r.x[i]
+                    .iter()
+                    .zip(&r.t)
+                    .map(|(p, t)| if o.is_present(*t) { o.point_clearance(p) } else { f64::NAN })
+                    .collect()
+            }) as Box<Series<'static>>
+        })
+        .collect();
+    let labels: Vec<String> = s.obstacles.iter().map(|o| format!("clearance to {} (m)", o.id)).collect();
+    let panels: Vec<(&str, &Series<'_>)> =
+        labels.iter().zip(&clearances).map(|(l, f)| (l.as_str(), f.as_ref())).collect();
+    if panels.is_empty() {
+        let none = |_: &Run, _: usize| vec![f64::NAN];
+        time_panels(&p(FIGURES[5]), &title("no obstacles"), &runs, &[("clearance (m)", &none)], false)?;
+    } else {
+        time_panels(&p(FIGURES[5]), &title("point clearance per obstacle"), &runs, &panels, false)?;
+    }
+    // Spread of x − δ about its mean (the same for every vehicle: drawn once per run, as vehicle 0).
+    let offsets = s.offsets();
+    let spread = |r: &Run, i: usize| -> Vec<f64> {
+        if i != 0 {
+            return vec![f64::NAN; r.t.len()];
+        }
+        (0..r.t.len())
+            .map(|k| {
+                let y: Vec<Vec3> =
+                    (0..r.ids.len()).map(|j| r.x[j][k] - offsets.get(j).copied().unwrap_or_default()).collect();
+                let mean = y.iter().sum::<Vec3>() / y.len() as f64;
+                y.iter().map(|v| (v - mean).norm()).fold(0.0, f64::max)
+            })
+            .collect()
+    };
+    time_panels(
+        &p(FIGURES[6]),
+        &title("fleet spread max |y_i − mean| (log)"),
+        &runs,
+        &[("spread (m)", &spread)],
+        true,
+    )?;
+    // V(t) and h(t) of the law along the recorded positions.
+    let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(offsets.clone()));
+    let law_obstacles = s.law_obstacles();
+    let terms = |r: &Run, k: usize| {
+        let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
+        law.cost_terms(&x, &ObstacleField::active_at(&law_obstacles, r.t[k])).ok()
+    };
+    let v_of = |r: &Run, i: usize| -> Vec<f64> {
+        (0..r.t.len()).map(|k| if i == 0 { terms(r, k).map_or(f64::NAN, |c| c.v) } else { f64::NAN }).collect()
+    };
+    let h_of = |r: &Run, i: usize| -> Vec<f64> {
+        (0..r.t.len()).map(|k| if i == 0 { terms(r, k).map_or(f64::NAN, |c| c.h) } else { f64::NAN }).collect()
+    };
+    time_panels(&p(FIGURES[7]), &title("V(t) and h(t) of the law"), &runs, &[("V", &v_of), ("h", &h_of)], false)?;
+    let thrust = |r: &Run, i: usize| r.thrust[i].clone();
+    time_panels(&p(FIGURES[8]), &title("total thrust Σ|f| per vehicle"), &runs, &[("thrust (N)", &thrust)], false)?;
+    Ok(FIGURES.iter().map(|f| out.join(f)).collect())
+}
