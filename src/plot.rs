@@ -1,4 +1,4 @@
-//! `shoal plot RUN_DIR`: the figures of a run, as SVG (plotters): the paper's Figures 3–6
+//! `shoal plot RUN_DIR`: the figures of a run, as SVG and PNG (plotters): the paper's Figures 3–6
 //! analogues — 3-D trajectories with the obstacles, X–Y and Y–Z projections, positions and
 //! control inputs against time — plus the clearance to each obstacle, the fleet's spread (log
 //! scale), V(t) and h(t) of the law, and the thrust. A `shoal compare` directory (ideal/ and
@@ -13,7 +13,7 @@ use shoal_law::{ConsensusLaw, ObstacleField};
 
 use crate::Scenario;
 
-/// The figures written, by file name.
+/// The figures written, by file name (each also as `.png`).
 pub const FIGURES: [&str; 9] = [
     "trajectories-3d.svg",
     "xy.svg",
@@ -25,6 +25,21 @@ pub const FIGURES: [&str; 9] = [
     "lyapunov.svg",
     "thrust.svg",
 ];
+
+/// DejaVu Sans (assets/fonts, Bitstream Vera licence): plotters lays out and draws the text of
+/// every figure with it, so figures look the same on every machine.
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the figures' font with plotters, once.
+fn fonts() -> Result<(), String> {
+    static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    READY
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the built-in font is unreadable".to_string())
+        })
+        .clone()
+}
 
 /// One recorded run: per vehicle, its samples (t, x, u, thrust).
 struct Run {
@@ -108,7 +123,22 @@ fn time_panels(
     panels: &[(&str, &Series<'_>)],
     log_y: bool,
 ) -> Result<(), String> {
-    let root = SVGBackend::new(path, (1100, 300 * panels.len() as u32)).into_drawing_area();
+    let size = (1100, 300 * panels.len() as u32);
+    draw_time_panels(SVGBackend::new(path, size).into_drawing_area(), title, runs, panels, log_y)?;
+    {
+        let png = path.with_extension("png");
+        draw_time_panels(BitMapBackend::new(&png, size).into_drawing_area(), title, runs, panels, log_y)?;
+    }
+    Ok(())
+}
+
+fn draw_time_panels<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    runs: &[Run],
+    panels: &[(&str, &Series<'_>)],
+    log_y: bool,
+) -> Result<(), String> {
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
     let areas = root.split_evenly((panels.len(), 1));
@@ -124,7 +154,7 @@ fn time_panels(
             ($chart:expr) => {{
                 let mut chart = $chart.map_err(e)?;
                 chart.configure_mesh().x_desc("t (s)").y_desc(*label).draw().map_err(e)?;
-                for (k, i, v) in &all {
+                for (k, i, v) in all.iter().filter(|a| a.2.iter().any(|y| y.is_finite())) {
                     let r = &runs[*k];
                     let style = colour(*i).stroke_width(if runs.len() > 1 && *k == 0 { 1 } else { 2 });
                     let pts =
@@ -133,8 +163,10 @@ fn time_panels(
                             .filter(|(_, y)| y.is_finite() && (!log_y || **y > 0.0))
                             .map(|(t, y)| (*t, *y));
                     let s = chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
+                    // A fleet-level series (drawn once, as vehicle 0's) is labelled as the fleet.
+                    let fleet = all.iter().filter(|a| a.0 == *k && a.2.iter().any(|y| y.is_finite())).count() == 1;
                     if *k + 1 == runs.len() {
-                        s.label(r.ids[*i].clone())
+                        s.label(if fleet { "fleet".to_string() } else { r.ids[*i].clone() })
                             .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour(*i)));
                     }
                 }
@@ -165,7 +197,22 @@ fn projection(
     axes: (usize, usize),
     names: (&str, &str),
 ) -> Result<(), String> {
-    let root = SVGBackend::new(path, (900, 800)).into_drawing_area();
+    draw_projection(SVGBackend::new(path, (900, 800)).into_drawing_area(), title, runs, s, axes, names)?;
+    {
+        let png = path.with_extension("png");
+        draw_projection(BitMapBackend::new(&png, (900, 800)).into_drawing_area(), title, runs, s, axes, names)?;
+    }
+    Ok(())
+}
+
+fn draw_projection<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    runs: &[Run],
+    s: &Scenario,
+    axes: (usize, usize),
+    names: (&str, &str),
+) -> Result<(), String> {
     root.fill(&WHITE).map_err(e)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten());
     let (a0, a1) = bounds(pts.clone().map(|p| p[axes.0]).chain(s.obstacles.iter().map(|o| o.centre[axes.0])));
@@ -205,7 +252,20 @@ fn projection(
 }
 
 fn three_d(path: &Path, title: &str, runs: &[Run], s: &Scenario) -> Result<(), String> {
-    let root = SVGBackend::new(path, (1000, 900)).into_drawing_area();
+    draw_three_d(SVGBackend::new(path, (1000, 900)).into_drawing_area(), title, runs, s)?;
+    {
+        let png = path.with_extension("png");
+        draw_three_d(BitMapBackend::new(&png, (1000, 900)).into_drawing_area(), title, runs, s)?;
+    }
+    Ok(())
+}
+
+fn draw_three_d<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    runs: &[Run],
+    s: &Scenario,
+) -> Result<(), String> {
     root.fill(&WHITE).map_err(e)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten()).copied().chain(s.obstacles.iter().map(|o| o.centre));
     let pts: Vec<Vec3> = pts.collect();
@@ -253,6 +313,7 @@ fn three_d(path: &Path, title: &str, runs: &[Run], s: &Scenario) -> Result<(), S
 
 /// Writes every figure of the run (or compare) directory `dir` into `out`; returns their paths.
 pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
+    fonts()?;
     let compare = dir.join("compare.json").exists();
     let runs: Vec<Run> = if compare {
         vec![read_run(&dir.join("ideal"), "ideal")?, read_run(&dir.join("rigid"), "rigid")?]

@@ -295,6 +295,8 @@ fn plot_writes_every_figure_for_the_paper_scenarios_and_each_svg_parses() {
             // Something was drawn: lines (polylines/paths) beyond the frame.
             let lines = doc.descendants().filter(|n| n.has_tag_name("polyline") || n.has_tag_name("path")).count();
             assert!(lines >= 5, "{}: {lines} lines", path.display());
+            let png = std::fs::read(path.with_extension("png")).expect("the PNG beside it");
+            assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{}", path.display());
         }
     }
     // A compare directory is drawn overlaid; a directory without a run is bad input.
