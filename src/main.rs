@@ -292,7 +292,7 @@ fn cmd_run(
         }
     };
     #[cfg(feature = "bridge")]
-    let mut server = match external_server(&mut s, &bridge) {
+    let mut server = match external_server(&mut s, &bridge, interrupt.clone()) {
         Ok(server) => server,
         Err(e) => {
             eprintln!("{e}");
@@ -337,7 +337,11 @@ fn cmd_run(
 /// The bridge's server for `--controller`, with the scenario's `[bridge]` settings overridden
 /// by the flags; `None` without `--controller`.
 #[cfg(feature = "bridge")]
-fn external_server(s: &mut Scenario, a: &BridgeArgs) -> Result<Option<shoal_bridge::Server>, String> {
+fn external_server(
+    s: &mut Scenario,
+    a: &BridgeArgs,
+    interrupt: Arc<AtomicBool>,
+) -> Result<Option<shoal_bridge::Server>, String> {
     let Some(spec) = &a.controller else {
         if a.lockstep || a.free || a.timeout_ms.is_some() || a.run_id.is_some() {
             return Err("--lockstep, --free, --timeout-ms and --run-id need --controller external".into());
@@ -377,7 +381,8 @@ fn external_server(s: &mut Scenario, a: &BridgeArgs) -> Result<Option<shoal_brid
         return Err("--controller: external controllers fly the rigid plant".into());
     }
     let run_id = a.run_id.clone().unwrap_or_else(shoal_bridge::fresh_run_id);
-    let server = shoal_bridge::Server::new(&run_id, s).map_err(|e| format!("--controller: {e}"))?;
+    let server =
+        shoal_bridge::Server::new(&run_id, s).map_err(|e| format!("--controller: {e}"))?.with_interrupt(interrupt);
     eprintln!("run id {run_id}: waiting for a controller (e.g. shoal-rust-controller --run-id {run_id})");
     Ok(Some(server))
 }

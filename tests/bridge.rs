@@ -230,8 +230,38 @@ fn a_run_without_a_controller_times_out_cleanly_and_says_so() {
     assert_eq!(b.ticks, 0, "nothing is handed to a controller that never came");
     assert_eq!(r.verdict, Verdict::Pass, "the built-in law flew the fleet");
     no_leftovers(&id);
-    let _ = temp_dir("unused");
+    // With abort, nothing runs at all.
+    let s = with_bridge("connect-timeout-ms = 300.0\non-fault = \"abort\"");
+    let id = run_id("nobodyabort");
+    let (r, ch) = run_bridged(&s, &id, None, Vec::new);
+    finish(ch);
+    assert_eq!(r.verdict, Verdict::Fail);
+    assert!(r.stop_reason.contains("abort") && r.duration_s == 0.0, "{} at {} s", r.stop_reason, r.duration_s);
+    no_leftovers(&id);
     let _: Option<&dyn External> = None;
+}
+
+#[test]
+fn a_killed_observer_is_not_the_controller() {
+    let s = flagship(|t| t.replace("duration-s = 240.0", "duration-s = 20.0"));
+    let id = run_id("obskill");
+    let (r, ch) = run_bridged(&s, &id, None, || {
+        let mut obs = controller(&id, &["--observe", "--verbose"]);
+        let out = obs.stdout.take().expect("stdout");
+        std::thread::spawn(move || {
+            let lines = BufReader::new(out).lines().map_while(Result::ok);
+            if lines.into_iter().any(|l| l == "tick 30") {
+                obs.kill().expect("SIGKILL");
+            }
+            let _ = obs.wait();
+        });
+        vec![controller(&id, &[])]
+    });
+    finish(ch);
+    let b = r.bridge.as_ref().expect("bridge");
+    assert_eq!((b.faults_total, b.answered_ticks, b.dead_at_tick), (0, b.ticks, None), "{:?}", b.faults);
+    let _ = shoal_bridge::cleanup_run(&id);
+    no_leftovers(&id);
 }
 
 fn python() -> Command {

@@ -202,8 +202,9 @@ pub struct Server {
     listen: Listener<ipc::Service>,
     n: usize,
     connected: bool,
-    /// Free mode: the newest command per vehicle, with its tick.
-    newest: Vec<Option<(u64, Command)>>,
+    /// The nodes of the controller (its command publishers' nodes): only their death counts.
+    controllers: Vec<iceoryx2::identifiers::UniqueNodeId>,
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 fn command_of(c: &wire::Command) -> Option<Command> {
@@ -256,8 +257,19 @@ impl Server {
             listen,
             n,
             connected: false,
-            newest: vec![None; n],
+            controllers: Vec::new(),
+            interrupt: None,
         })
+    }
+
+    /// Makes every wait give up when `flag` is set (Ctrl-C), as a transport fault.
+    pub fn with_interrupt(mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) -> Self {
+        self.interrupt = Some(flag);
+        self
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst))
     }
 
     fn publish_setup(&self, s: &Scenario, external: &[bool]) -> Result<(), BridgeError> {
@@ -309,8 +321,12 @@ impl Server {
         let _ = self.services.to_sim.nodes(|st| {
             if let NodeState::Dead(v) = st {
                 let name = v.details().as_ref().map(|d| d.name().as_str().to_string()).unwrap_or_default();
+                // An observer's death is cleaned up too, but only the controller's is a fault.
+                let mine = self.controllers.iter().any(|id| id == v.id());
                 let _ = v.try_remove_stale_resources();
-                dead = Some(format!("controller node \"{name}\" died (its process is gone)"));
+                if mine {
+                    dead = Some(format!("controller node \"{name}\" died (its process is gone)"));
+                }
             }
             CallbackProgression::Continue
         });
@@ -329,6 +345,9 @@ impl Server {
         // Wake at least every 50 ms to look for a dead controller — only then: listing the
         // service's nodes costs more than the round trip itself, so a wake-up by an event skips it
         // (a dead notifier's event, EVENT_DEAD, is one such event and is checked at once).
+        if self.interrupted() {
+            return Err(Fault::Transport("interrupted while waiting for the controller".into()));
+        }
         let slice = (until - now).min(Duration::from_millis(50));
         let (mut any, mut dead) = (false, false);
         self.listen
@@ -365,10 +384,19 @@ impl External for Server {
             if Instant::now() >= until {
                 return Err(Fault::Timeout);
             }
+            if self.interrupted() {
+                return Err(Fault::Transport("interrupted while waiting for a controller".into()));
+            }
             self.listen
                 .timed_wait(|a| hello |= a.id.as_value() == wire::EVENT_HELLO, Duration::from_millis(20))
                 .map_err(|e| Fault::Transport(format!("{e:?}")))?;
         }
+        let mut controllers = Vec::new();
+        self.services.command.dynamic_config().list_publishers(|p| {
+            controllers.push(p.node_id);
+            CallbackProgression::Continue
+        });
+        self.controllers = controllers;
         self.connected = true;
         Ok(())
     }
@@ -400,29 +428,17 @@ impl External for Server {
                         answer.commands.push((w.vehicle, stamp, Command::Velocity(Vec3::repeat(f64::NAN))));
                         continue;
                     };
-                    match self.mode {
-                        BridgeMode::Lockstep => answer.commands.push((w.vehicle, stamp, cmd)),
-                        BridgeMode::Free => {
-                            if let Some(slot) = self.newest.get_mut(w.vehicle as usize) {
-                                if slot.is_none_or(|(s0, _)| stamp >= s0) {
-                                    *slot = Some((stamp, cmd));
-                                }
-                            } else {
-                                answer.commands.push((w.vehicle, stamp, cmd));
-                            }
-                        }
-                    }
+                    // Each command is handed over once; the loop keeps the newest valid one per
+                    // vehicle (free mode reuses it) and judges the rest once.
+                    answer.commands.push((w.vehicle, stamp, cmd));
                 }
                 answered |= stamp == st.tick;
             }
             if self.mode == BridgeMode::Free {
-                if let Some(why) = self.controller_gone() {
+                if answer.commands.is_empty()
+                    && let Some(why) = self.controller_gone()
+                {
                     return Err(Fault::Dead(why));
-                }
-                for (i, slot) in self.newest.iter().enumerate() {
-                    if let Some((stamp, cmd)) = slot {
-                        answer.commands.push((i as u32, *stamp, *cmd));
-                    }
                 }
                 return Ok(answer);
             }
@@ -562,24 +578,37 @@ impl Client {
             }
             std::thread::sleep(Duration::from_millis(5));
         };
+        let incomplete = |what: &str| BridgeError::NoRun(run_id.into(), wait, format!("its {what} were not published"));
         let edges = loop {
+            if header.edges == 0 {
+                break Vec::new();
+            }
             if let Some(s) = edge_sub.receive().map_err(ipc)? {
                 break s.payload().iter().map(|e| (e.a as usize, e.b as usize, e.weight)).collect::<Vec<_>>();
             }
-            if Instant::now() >= until || header.edges == 0 {
-                break Vec::new();
+            if Instant::now() >= until {
+                return Err(incomplete("graph edges"));
             }
             std::thread::sleep(Duration::from_millis(5));
         };
         let obstacles = loop {
+            if header.obstacles == 0 {
+                break Vec::new();
+            }
             if let Some(s) = obst_sub.receive().map_err(ipc)? {
                 break s.payload().to_vec();
             }
-            if Instant::now() >= until || header.obstacles == 0 {
-                break Vec::new();
+            if Instant::now() >= until {
+                return Err(incomplete("obstacles"));
             }
             std::thread::sleep(Duration::from_millis(5));
         };
+        if vehicles.len() != header.vehicles as usize
+            || edges.len() != header.edges as usize
+            || obstacles.len() != header.obstacles as usize
+        {
+            return Err(incomplete("setup samples (lengths disagree with the header)"));
+        }
         let setup = Setup {
             header,
             names: vehicles.iter().map(|v| wire::name_str(&v.name)).collect(),
@@ -608,8 +637,9 @@ impl Client {
         Ok(client)
     }
 
-    /// The next state, waiting up to `wait` for it; `Ok(None)` when the run has ended (or did
-    /// not send a state in time: then check `ended`).
+    /// The next state, waiting up to `wait` for it; `Ok(None)` when the run has ended or sent no
+    /// state within `wait` (a run waits for its controller at every lockstep tick, so a quiet
+    /// `wait` means it is gone). A controller answers each state with one `send`.
     pub fn next_state(&mut self, wait: Duration) -> Result<Option<State>, BridgeError> {
         let until = Instant::now() + wait;
         loop {

@@ -431,6 +431,24 @@ impl Judge {
             || self.prev.as_ref().is_some_and(|p| p.x.iter().zip(x).any(|(a, b)| (a - b).norm_squared() > half * half))
     }
 
+    /// Rebuilds the lists at `x`; pairs dropped are farther than watch + skin now, so outside
+    /// every zone: their leaving is recorded at `t`.
+    fn refresh(&mut self, t: f64, x: &[Vec3]) {
+        let before = self.obstacle_pairs.clone();
+        self.rebuild(x);
+        let mut dropped = Vec::new();
+        let mut now = self.obstacle_pairs.iter().peekable();
+        for p in before.iter().filter(|p| p.zone != Zone::Safe) {
+            while now.next_if(|k| (k.i, k.j) < (p.i, p.j)).is_some() {}
+            if now.peek().is_none_or(|k| (k.i, k.j) != (p.i, p.j)) {
+                dropped.push(*p);
+            }
+        }
+        for p in dropped {
+            self.leave(t, p.i as usize, p.j as usize, p.zone);
+        }
+    }
+
     /// Judges the fleet at poses (`x`, `q`) at time `t` (after the previous observation). Returns
     /// whether some reference point is inside a collision zone.
     pub fn observe(&mut self, t: f64, x: &[Vec3], q: &[Quat]) -> bool {
@@ -441,20 +459,7 @@ impl Judge {
         }
         self.far_minima(t, x, q);
         if self.needs_rebuild(x) {
-            // Pairs dropped now are farther than watch + skin: outside every zone.
-            let before = self.obstacle_pairs.clone();
-            self.rebuild(x);
-            let mut dropped = Vec::new();
-            let mut now = self.obstacle_pairs.iter().peekable();
-            for p in before.iter().filter(|p| p.zone != Zone::Safe) {
-                while now.next_if(|k| (k.i, k.j) < (p.i, p.j)).is_some() {}
-                if now.peek().is_none_or(|k| (k.i, k.j) != (p.i, p.j)) {
-                    dropped.push(*p);
-                }
-            }
-            for p in dropped {
-                self.leave(t, p.i as usize, p.j as usize, p.zone);
-            }
+            self.refresh(t, x);
         }
         let prev = if self.cfg.continuous { self.prev.take() } else { None };
         let mut pairs = std::mem::take(&mut self.obstacle_pairs);
@@ -488,13 +493,16 @@ impl Judge {
     /// zone crossings or the continuous check: for integrators that locate crossings themselves
     /// and sample the dense output in between.
     pub fn sample(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+        if self.needs_rebuild(x) {
+            self.refresh(t, x);
+        }
         let mut pairs = std::mem::take(&mut self.obstacle_pairs);
         for p in &mut pairs {
             let (i, j) = (p.i as usize, p.j as usize);
             if self.obstacles[j].is_present(t) {
                 let c = self.obstacles[j].point_clearance(&x[i]);
                 lower(&mut self.figures[j].min_point, (c, t, i));
-                self.judge_hull(t, i, j, c, &x[i], &q[i], None, p);
+                self.judge_hull(t, i, j, c, &x[i], &q[i], None, false, p);
             }
         }
         self.obstacle_pairs = pairs;
@@ -512,7 +520,8 @@ impl Judge {
             let far = &mut self.far[j];
             if far.built_at.is_none_or(|b| self.travel - b > span) {
                 let nearest = x.iter().map(|xi| (xi - o.centre).norm_squared()).fold(f64::INFINITY, f64::min).sqrt();
-                let lim = (nearest + 2.0 * span).powi(2);
+                // Wide enough that a bigger hull behind the nearest point is not left out.
+                let lim = (nearest + 2.0 * span + 2.0 * self.max_radius).powi(2);
                 far.members.clear();
                 far.members.extend((0..x.len() as u32).filter(|&i| (x[i as usize] - o.centre).norm_squared() <= lim));
                 far.built_at = Some(self.travel);
@@ -551,6 +560,7 @@ impl Judge {
         x: &Vec3,
         q: &Quat,
         prev: Option<&Previous>,
+        quiet: bool,
         p: &mut ObstaclePair,
     ) {
         // The hull is at least (point clearance − bounding radius) away: ask parry only when that
@@ -572,7 +582,7 @@ impl Judge {
         if inside && c > 0.0 {
             self.counters.inside_collision_samples += 1;
         }
-        if inside && !p.hull_inside && c > 0.0 {
+        if inside && !p.hull_inside && c > 0.0 && !quiet {
             // Entered at this sample: the continuous check dates the first touch.
             let when = prev.and_then(|pv| {
                 hull_sweep(hull, &pv.x[i], &pv.q[i], x, q, o).map(|s| pv.t + s.clamp(0.0, 1.0) * (t - pv.t))
@@ -642,10 +652,18 @@ impl Judge {
                 fig.point_entries += 1;
                 lower(&mut fig.min_point, (closest - r, pv.t + s_closest * dt, i));
                 lower(&mut fig.min_hull, (closest - r, pv.t + s_closest * dt, i));
-                let t_in = pv.t + s * dt;
+                let (t_in, t_out) = (pv.t + s * dt, pv.t + s_out.min(1.0) * dt);
                 let crossing = |t, crossing| ZoneCrossing { t, vehicle: i, obstacle: j, crossing };
+                if p.zone == Zone::Safe {
+                    self.crossings.push(crossing(t_in, Crossing::EnterReaction));
+                }
                 self.crossings.push(crossing(t_in, Crossing::EnterCollision));
-                self.crossings.push(crossing(pv.t + s_out.min(1.0) * dt, Crossing::LeaveCollision));
+                self.crossings.push(crossing(t_out, Crossing::LeaveCollision));
+                if z == Zone::Safe {
+                    self.crossings.push(crossing(t_out, Crossing::LeaveReaction));
+                }
+                // The sample's own zone is where the motion ended: no second crossing below.
+                p.zone = z;
                 let f = Finding {
                     t: t_in,
                     vehicle: i,
@@ -684,9 +702,9 @@ impl Judge {
             };
             push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
         }
-        if !swept_point {
-            self.judge_hull(t, i, j, c, &xi, &q[i], prev, p);
-        }
+        // With a point entry in the motion the hull's entry is that same event: its state is
+        // still kept current, without a second finding.
+        self.judge_hull(t, i, j, c, &xi, &q[i], if swept_point { None } else { prev }, swept_point, p);
         // Point zones at the sample.
         let before = p.zone;
         if z != before {
@@ -708,6 +726,9 @@ impl Judge {
                     let o = &self.obstacles[j];
                     let when = prev.and_then(|pv| point_sweep(&pv.x[i], &xi, o).map(|s| pv.t + s * (t - pv.t)));
                     let t_in = when.unwrap_or(t);
+                    if before == Zone::Safe {
+                        self.crossings.push(crossing(t_in, Crossing::EnterReaction));
+                    }
                     self.crossings.push(crossing(t_in, Crossing::EnterCollision));
                     let f = Finding {
                         t: t_in,
@@ -720,7 +741,12 @@ impl Judge {
                     };
                     push(&mut self.findings, &mut self.counters, &mut self.emitted, f);
                 }
-                (Zone::Collision, _) => self.crossings.push(crossing(t, Crossing::LeaveCollision)),
+                (Zone::Collision, _) => {
+                    self.crossings.push(crossing(t, Crossing::LeaveCollision));
+                    if z == Zone::Safe {
+                        self.crossings.push(crossing(t, Crossing::LeaveReaction));
+                    }
+                }
                 _ => {}
             }
             p.zone = z;
@@ -944,7 +970,10 @@ mod tests {
         assert!(f[0].between_samples && (f[0].t - 2.5 / 6.0).abs() < 1e-12 && (f[0].depth - 0.5).abs() < 1e-12);
         assert!(!f[1].between_samples && (f[1].t - (1.0 + 2.5 / 3.0)).abs() < 1e-12, "{:?}", f[1]);
         let c: Vec<_> = judge.take_crossings().iter().map(|c| c.crossing).collect();
-        assert_eq!(c, [Crossing::EnterCollision, Crossing::LeaveCollision, Crossing::EnterCollision]);
+        use Crossing::*;
+        // Through both zones and out between the samples; then in again, from outside.
+        assert_eq!(c, [EnterReaction, EnterCollision, LeaveCollision, LeaveReaction, EnterReaction, EnterCollision]);
+        assert_eq!(judge.figures()[0].reaction_entries, 2, "each entry into the reaction zone counted once");
         assert_eq!(judge.figures()[0].point_entries, 2);
         assert_eq!(judge.counters().between_samples_entries, 1);
     }

@@ -112,8 +112,13 @@ impl Bridged {
                 self.fault(tick, t, Some(&ids[i]), "invalid", p, policy);
                 continue;
             }
-            self.fresh[i] = Some(cmd);
-            self.last[i] = Some((stamp, cmd));
+            // Several commands for one vehicle in one answer: the newest stamp wins.
+            if self.fresh[i].is_none() || self.last[i].is_none_or(|(s0, _)| stamp >= s0) {
+                self.fresh[i] = Some(cmd);
+            }
+            if self.last[i].is_none_or(|(s0, _)| stamp >= s0) {
+                self.last[i] = Some((stamp, cmd));
+            }
             if b.mode == BridgeMode::Free {
                 let age = tick - stamp;
                 self.summary.max_command_age_ticks =
@@ -328,6 +333,10 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     ctx.monitor.observe(0.0, &x, None);
 
     for k in 0..steps {
+        // No controller came and the policy is abort: the run ends before its first step.
+        if bridged.as_ref().is_some_and(|b| b.abort.is_some()) {
+            break;
+        }
         let t = k as f64 * dt;
         if k % per_tick == 0 {
             // Control tick: every vehicle runs the law from the fleet's current states.
