@@ -74,10 +74,18 @@ fn the_rust_controller_in_lockstep_reproduces_the_built_in_law_bit_for_bit_with_
     let (a, b) = (temp_dir("bridge-builtin"), temp_dir("bridge-external"));
     let builtin = shoal::run(&s, RunOptions { out_dir: Some(a.clone()), ..Default::default() }).expect("run");
     let id = run_id("bitwise");
-    // The controller, and two observers that read every state and never answer.
-    let (r, children) = run_bridged(&s, &id, Some(b.clone()), || {
-        vec![controller(&id, &[]), controller(&id, &["--observe"]), controller(&id, &["--observe"])]
-    });
+    // The controller, and two observers that read every state and never answer, all attached
+    // before the first tick.
+    let mut server = Server::new(&id, &s).expect("bridge");
+    let children = vec![controller(&id, &["--observe"]), controller(&id, &["--observe"]), controller(&id, &[])];
+    let t0 = std::time::Instant::now();
+    while server.state_subscribers() < 3 {
+        assert!(t0.elapsed().as_secs() < 20, "the controller and observers attach");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let r = shoal::run(&s, RunOptions { out_dir: Some(b.clone()), external: Some(&mut server), ..Default::default() })
+        .expect("run");
+    drop(server);
     finish(children);
     let br = r.bridge.as_ref().expect("bridge figures");
     assert_eq!((br.faults_total, br.ticks, br.answered_ticks), (0, br.ticks, br.ticks), "{br:?}");
@@ -245,19 +253,24 @@ fn a_run_without_a_controller_times_out_cleanly_and_says_so() {
 fn a_killed_observer_is_not_the_controller() {
     let s = flagship(|t| t.replace("duration-s = 240.0", "duration-s = 20.0"));
     let id = run_id("obskill");
+    let killed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let k2 = killed.clone();
     let (r, ch) = run_bridged(&s, &id, None, || {
         let mut obs = controller(&id, &["--observe", "--verbose"]);
         let out = obs.stdout.take().expect("stdout");
         std::thread::spawn(move || {
-            let lines = BufReader::new(out).lines().map_while(Result::ok);
-            if lines.into_iter().any(|l| l == "tick 30") {
+            // An observer sees the newest state, so it may skip ticks: kill it from tick 30 on.
+            let mut lines = BufReader::new(out).lines().map_while(Result::ok);
+            if lines.any(|l| l.strip_prefix("tick ").and_then(|t| t.parse::<u64>().ok()).is_some_and(|t| t >= 30)) {
                 obs.kill().expect("SIGKILL");
+                k2.store(true, std::sync::atomic::Ordering::SeqCst);
             }
             let _ = obs.wait();
         });
         vec![controller(&id, &[])]
     });
     finish(ch);
+    assert!(killed.load(std::sync::atomic::Ordering::SeqCst), "the observer was killed mid-run");
     let b = r.bridge.as_ref().expect("bridge");
     assert_eq!((b.faults_total, b.answered_ticks, b.dead_at_tick), (0, b.ticks, None), "{:?}", b.faults);
     let _ = shoal_bridge::cleanup_run(&id);

@@ -268,6 +268,11 @@ impl Server {
         self
     }
 
+    /// Subscribers to the run's state: the controller and any observers.
+    pub fn state_subscribers(&self) -> usize {
+        self.services.state.dynamic_config().number_of_subscribers()
+    }
+
     fn interrupted(&self) -> bool {
         self.interrupt.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst))
     }
