@@ -49,14 +49,22 @@ struct Run {
     x: Vec<Vec<Vec3>>,
     u: Vec<Vec<Vec3>>,
     thrust: Vec<Vec<f64>>,
+    saturated: Vec<Vec<f64>>,
 }
 
 fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
     let path = dir.join("trajectory.csv");
     let mut r = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut by: BTreeMap<String, usize> = BTreeMap::new();
-    let mut run =
-        Run { label: label.into(), ids: Vec::new(), t: Vec::new(), x: Vec::new(), u: Vec::new(), thrust: Vec::new() };
+    let mut run = Run {
+        label: label.into(),
+        ids: Vec::new(),
+        t: Vec::new(),
+        x: Vec::new(),
+        u: Vec::new(),
+        thrust: Vec::new(),
+        saturated: Vec::new(),
+    };
     for (k, rec) in r.records().enumerate() {
         let rec = rec.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 2))?;
         let num = |c: usize| -> Result<f64, String> {
@@ -73,6 +81,7 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
                 run.x.push(Vec::new());
                 run.u.push(Vec::new());
                 run.thrust.push(Vec::new());
+                run.saturated.push(Vec::new());
                 run.ids.len() - 1
             }
         };
@@ -82,6 +91,7 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
         run.x[i].push(Vec3::new(num(2)?, num(3)?, num(4)?));
         run.u[i].push(Vec3::new(num(12)?, num(13)?, num(14)?));
         run.thrust[i].push(num(15)?);
+        run.saturated[i].push(num(16).unwrap_or(0.0));
     }
     if run.t.is_empty() {
         return Err(format!("{}: no rows", path.display()));
@@ -411,6 +421,24 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
     };
     time_panels(&p(FIGURES[7]), &title("V(t) and h(t) of the law"), &runs, &[("V", &v_of), ("h", &h_of)], false)?;
     let thrust = |r: &Run, i: usize| r.thrust[i].clone();
-    time_panels(&p(FIGURES[8]), &title("total thrust Σ|f| per vehicle"), &runs, &[("thrust (N)", &thrust)], false)?;
+    // The share of the fleet at a thruster limit, sample by sample.
+    let share = |r: &Run, i: usize| -> Vec<f64> {
+        (0..r.t.len())
+            .map(|k| {
+                if i != 0 {
+                    return f64::NAN;
+                }
+                let n = r.ids.len() as f64;
+                r.saturated.iter().map(|s| s.get(k).copied().unwrap_or(0.0)).sum::<f64>() / n
+            })
+            .collect()
+    };
+    time_panels(
+        &p(FIGURES[8]),
+        &title("thrust and thruster saturation"),
+        &runs,
+        &[("total thrust Σ|f| (N)", &thrust), ("share of the fleet saturated", &share)],
+        false,
+    )?;
     Ok(FIGURES.iter().map(|f| out.join(f)).collect())
 }

@@ -150,6 +150,8 @@ struct Vehicle {
     body: RigidBodyHandle,
     driven: Option<Driven>,
     command: Vec3,
+    /// Whether its allocation hit a thruster limit in the last step.
+    saturated: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -282,7 +284,7 @@ impl RigidPlant {
                 let ch = plant.colliders.insert_with_parent(co, handle, &mut plant.bodies);
                 plant.owners.insert(ch, Owner::Vehicle(i));
             }
-            plant.vehicles.push(Vehicle { body: handle, driven, command: Vec3::zeros() });
+            plant.vehicles.push(Vehicle { body: handle, driven, command: Vec3::zeros(), saturated: false });
         }
         for (j, o) in obstacles.iter().enumerate() {
             let body = plant.bodies.insert(RigidBodyBuilder::fixed().translation(dv(&o.centre)));
@@ -321,6 +323,11 @@ impl RigidPlant {
             velocity: nv(b.linvel()),
             command: v.command,
         }
+    }
+
+    /// Whether vehicle `i`'s allocation hit a thruster limit in the last step.
+    pub fn saturated(&self, i: usize) -> bool {
+        self.vehicles[i].saturated
     }
 
     /// Vehicle `i`'s current thrust per thruster, N.
@@ -370,6 +377,7 @@ impl RigidPlant {
             };
             let out = d.forces(b, &v.command, wrench(i), &env, &current, dt);
             stats.saturated += usize::from(out.saturated);
+            v.saturated = out.saturated;
             stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);
             let b = &mut self.bodies[v.body];
             b.reset_forces(false);

@@ -7,9 +7,24 @@ use std::path::Path;
 use shoal_core::{Quat, Vec3};
 
 /// Column names of trajectory.csv, in order.
-pub const TRAJECTORY_COLUMNS: [&str; 16] = [
-    "t_s", "vehicle", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "vx_m_s", "vy_m_s", "vz_m_s", "ux_m_s", "uy_m_s",
-    "uz_m_s", "thrust_n",
+pub const TRAJECTORY_COLUMNS: [&str; 17] = [
+    "t_s",
+    "vehicle",
+    "x_m",
+    "y_m",
+    "z_m",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "ux_m_s",
+    "uy_m_s",
+    "uz_m_s",
+    "thrust_n",
+    "saturated",
 ];
 
 pub(crate) struct Trajectory {
@@ -38,6 +53,7 @@ impl Trajectory {
         v: &[Vec3],
         u: &[Vec3],
         thrust: &[f64],
+        saturated: &[bool],
     ) -> std::io::Result<()> {
         for i in 0..x.len() {
             self.row.clear();
@@ -49,6 +65,8 @@ impl Trajectory {
             self.row.extend(v[i].iter().map(|c| num(*c)));
             self.row.extend(u[i].iter().map(|c| num(*c)));
             self.row.push(num(thrust[i]));
+            // 1 when a thruster was at its limit in the step before the sample (rigid plant).
+            self.row.push(if saturated[i] { "1" } else { "0" }.to_string());
             self.w.write_record(&self.row).map_err(std::io::Error::other)?;
         }
         Ok(())

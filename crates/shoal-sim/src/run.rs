@@ -123,7 +123,7 @@ impl Ctx<'_, '_> {
     /// Rows of the ideal plant: level attitude, velocity = command, no thrust.
     fn write_rows(&mut self, t: f64, x: &[Vec3], u: &[Vec3]) -> Result<(), SimError> {
         let (q, zero) = (std::mem::take(&mut self.quat), vec![0.0; x.len()]);
-        let r = self.write_full_rows(t, x, &q, u, u, &zero);
+        let r = self.write_full_rows(t, x, &q, u, u, &zero, &vec![false; x.len()]);
         self.quat = q;
         r
     }
@@ -136,9 +136,10 @@ impl Ctx<'_, '_> {
         v: &[Vec3],
         u: &[Vec3],
         thrust: &[f64],
+        saturated: &[bool],
     ) -> Result<(), SimError> {
         if let Some(tr) = self.traj.as_mut() {
-            let r = tr.rows(t, &self.ids, x, q, v, u, thrust);
+            let r = tr.rows(t, &self.ids, x, q, v, u, thrust, saturated);
             let path = self.traj_path.clone();
             self.io(&path, r)?;
         }

@@ -320,9 +320,13 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         }
     };
     // Σ|f_i| per vehicle: only the rows need it, so it is summed when one is written.
-    let total_thrust = |plant: &RigidPlant, thrust: &mut [f64]| {
+    // Σ|f_i| and whether a thruster is at its limit, per vehicle: only the rows need them, so
+    // they are read when one is written.
+    let mut saturated = vec![false; n];
+    let total_thrust = |plant: &RigidPlant, thrust: &mut [f64], saturated: &mut [bool]| {
         for (i, t) in thrust.iter_mut().enumerate() {
             *t = plant.thrust(i).iter().map(|f| f.abs()).sum();
+            saturated[i] = plant.saturated(i);
         }
     };
     let fractions = |summary: &mut RigidSummary, clipped: u64, ticks: u64, saturated: u64, steps: u64| {
@@ -447,8 +451,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 commands[i] = c;
             }
             if k == 0 {
-                total_thrust(&plant, &mut thrust);
-                ctx.write_full_rows(0.0, &x, &q, &v, &commands, &thrust)?;
+                total_thrust(&plant, &mut thrust, &mut saturated);
+                ctx.write_full_rows(0.0, &x, &q, &v, &commands, &thrust, &saturated)?;
                 ctx.sample_k = 1;
             }
         }
@@ -509,8 +513,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             // law is undefined there, so the run ends (as on the ideal plant).
             ctx.stop_reason = format!("a vehicle entered a collision zone at t = {t_next} s (see violations)");
             if ctx.last_sample_t != t_next {
-                total_thrust(&plant, &mut thrust);
-                ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
+                total_thrust(&plant, &mut thrust, &mut saturated);
+                ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust, &saturated)?;
             }
             break;
         }
@@ -518,8 +522,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             while ctx.sample_time(ctx.sample_k) <= t_next + 1e-9 * dt {
                 ctx.sample_k += 1;
             }
-            total_thrust(&plant, &mut thrust);
-            ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust)?;
+            total_thrust(&plant, &mut thrust, &mut saturated);
+            ctx.write_full_rows(t_next, &x, &q, &v, &commands, &thrust, &saturated)?;
         }
         if let Some(g) =
             ctx.monitor.gathered_since.filter(|g| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9)
@@ -563,8 +567,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
     }
     let finite = x.iter().chain(&v).all(|p| p.iter().all(|c| c.is_finite()));
     if ctx.last_sample_t != ctx.t && finite {
-        total_thrust(&plant, &mut thrust);
-        ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust)?;
+        total_thrust(&plant, &mut thrust, &mut saturated);
+        ctx.write_full_rows(ctx.t, &x, &q, &v, &commands, &thrust, &saturated)?;
     }
     Ok(())
 }
