@@ -93,9 +93,19 @@ fn node(id: &str) -> Node<ipc::Service> {
         .expect("node")
 }
 
-/// The other end of the bare ping-pong (this binary, re-run with SHOAL_BENCH_PONG set).
-fn bare_pong(id: &str, n: usize) {
-    let node = node(id);
+type Bare = (
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        ipc::Service,
+        [wire::VehicleState],
+        wire::StateHeader,
+    >,
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [wire::Command], wire::CommandHeader>,
+    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+);
+
+/// The bare ping-pong's services (state out, commands back, an event each way), for both ends.
+fn bare_services(node: &Node<ipc::Service>) -> Bare {
     let open = |name: &str| ServiceName::new(name).expect("name");
     let ping = node
         .service_builder(&open(PING))
@@ -109,8 +119,16 @@ fn bare_pong(id: &str, n: usize) {
         .user_header::<wire::CommandHeader>()
         .open_or_create()
         .expect("pong");
-    let ev_in = node.service_builder(&open("bench/ev-ping")).event().open_or_create().expect("event");
-    let ev_out = node.service_builder(&open("bench/ev-pong")).event().open_or_create().expect("event");
+    let ev_ping = node.service_builder(&open("bench/ev-ping")).event().open_or_create().expect("event");
+    let ev_pong = node.service_builder(&open("bench/ev-pong")).event().open_or_create().expect("event");
+    (ping, pong, ev_ping, ev_pong)
+}
+
+/// The other end of the bare ping-pong (this binary, re-run with SHOAL_BENCH_PONG set).
+fn bare_pong(id: &str, n: usize) {
+    let node = node(id);
+    let (ping, pong, ev_ping, ev_pong) = bare_services(&node);
+    let (ev_in, ev_out) = (ev_ping, ev_pong);
     let sub = ping.subscriber_builder().create().expect("sub");
     let publ = pong.publisher_builder().initial_max_slice_len(n).create().expect("pub");
     let listen = ev_in.listener_builder().create().expect("listener");
@@ -136,21 +154,8 @@ fn bare_pong(id: &str, n: usize) {
 fn bare(c: &mut Criterion, n: usize) {
     let id = run_id("bare", n);
     let node = node(&id);
-    let open = |name: &str| ServiceName::new(name).expect("name");
-    let ping = node
-        .service_builder(&open(PING))
-        .publish_subscribe::<[wire::VehicleState]>()
-        .user_header::<wire::StateHeader>()
-        .open_or_create()
-        .expect("ping");
-    let pong = node
-        .service_builder(&open(PONG))
-        .publish_subscribe::<[wire::Command]>()
-        .user_header::<wire::CommandHeader>()
-        .open_or_create()
-        .expect("pong");
-    let ev_out = node.service_builder(&open("bench/ev-ping")).event().open_or_create().expect("event");
-    let ev_in = node.service_builder(&open("bench/ev-pong")).event().open_or_create().expect("event");
+    let (ping, pong, ev_ping, ev_pong) = bare_services(&node);
+    let (ev_out, ev_in) = (ev_ping, ev_pong);
     let publ = ping.publisher_builder().initial_max_slice_len(n).create().expect("pub");
     let sub = pong.subscriber_builder().create().expect("sub");
     let notify = ev_out.notifier_builder().create().expect("notifier");

@@ -484,29 +484,8 @@ fn cmd_check(paths: &[PathBuf], junit: Option<&Path>, quiet: bool, interrupt: Ar
             CheckRow { file: p.clone(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
         }
     };
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(paths.len()).max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut rows: Vec<Option<CheckRow>> = (0..paths.len()).map(|_| None).collect();
-    let done: Vec<Vec<(usize, CheckRow)>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(p) = paths.get(k) else { break };
-                        mine.push((k, check_one(p)));
-                    }
-                    mine
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
-    });
-    for (k, row) in done.into_iter().flatten() {
-        rows[k] = Some(row);
-    }
-    let rows: Vec<CheckRow> = rows.into_iter().flatten().collect();
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let rows: Vec<CheckRow> = shoal::sweep::parallel_map(paths.len(), workers, |k| check_one(&paths[k]));
     let mut code = EXIT_PASS;
     if !quiet {
         println!("{:<28} {:<12} {:>16}  first violation", "scenario", "verdict", "worst clearance");

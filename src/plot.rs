@@ -26,6 +26,17 @@ pub const FIGURES: [&str; 9] = [
     "thrust.svg",
 ];
 
+/// Draws one figure twice, as `path` (SVG) and beside it as PNG, with the same drawing
+/// function (generic over plotters' backend).
+macro_rules! figure {
+    ($path:expr, $size:expr, $draw:ident($($arg:expr),* $(,)?)) => {{
+        let path: &Path = $path;
+        $draw(SVGBackend::new(path, $size).into_drawing_area(), $($arg),*)?;
+        let png = path.with_extension("png");
+        $draw(BitMapBackend::new(&png, $size).into_drawing_area(), $($arg),*)?;
+    }};
+}
+
 /// DejaVu Sans (assets/fonts, Bitstream Vera licence): plotters lays out and draws the text of
 /// every figure with it, so figures look the same on every machine.
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
@@ -126,6 +137,7 @@ fn bounds(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Lines against time in one panel per series: `series(run, vehicle) -> values`.
+/// A figure of time panels, one per series, as SVG and PNG.
 fn time_panels(
     path: &Path,
     title: &str,
@@ -133,12 +145,7 @@ fn time_panels(
     panels: &[(&str, &Series<'_>)],
     log_y: bool,
 ) -> Result<(), String> {
-    let size = (1100, 300 * panels.len() as u32);
-    draw_time_panels(SVGBackend::new(path, size).into_drawing_area(), title, runs, panels, log_y)?;
-    {
-        let png = path.with_extension("png");
-        draw_time_panels(BitMapBackend::new(&png, size).into_drawing_area(), title, runs, panels, log_y)?;
-    }
+    figure!(path, (1100, 300 * panels.len() as u32), draw_time_panels(title, runs, panels, log_y));
     Ok(())
 }
 
@@ -199,22 +206,6 @@ fn draw_time_panels<DB: DrawingBackend>(
 }
 
 /// A projection on two axes with the obstacles' collision (solid) and diagnostic (thin) circles.
-fn projection(
-    path: &Path,
-    title: &str,
-    runs: &[Run],
-    s: &Scenario,
-    axes: (usize, usize),
-    names: (&str, &str),
-) -> Result<(), String> {
-    draw_projection(SVGBackend::new(path, (900, 800)).into_drawing_area(), title, runs, s, axes, names)?;
-    {
-        let png = path.with_extension("png");
-        draw_projection(BitMapBackend::new(&png, (900, 800)).into_drawing_area(), title, runs, s, axes, names)?;
-    }
-    Ok(())
-}
-
 fn draw_projection<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
@@ -259,15 +250,6 @@ fn draw_projection<DB: DrawingBackend>(
     }
     chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     root.present().map_err(e)
-}
-
-fn three_d(path: &Path, title: &str, runs: &[Run], s: &Scenario) -> Result<(), String> {
-    draw_three_d(SVGBackend::new(path, (1000, 900)).into_drawing_area(), title, runs, s)?;
-    {
-        let png = path.with_extension("png");
-        draw_three_d(BitMapBackend::new(&png, (1000, 900)).into_drawing_area(), title, runs, s)?;
-    }
-    Ok(())
 }
 
 fn draw_three_d<DB: DrawingBackend>(
@@ -345,9 +327,11 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
     let name = summary["scenario"].as_str().unwrap_or("run").to_string();
     let title = |what: &str| format!("{name}: {what}{}", if compare { " (ideal thin, rigid thick)" } else { "" });
     let p = |f: &str| out.join(f);
-    three_d(&p(FIGURES[0]), &title("trajectories"), &runs, &s)?;
-    projection(&p(FIGURES[1]), &title("X–Y projection"), &runs, &s, (0, 1), ("x (m)", "y (m)"))?;
-    projection(&p(FIGURES[2]), &title("Y–Z projection"), &runs, &s, (1, 2), ("y (m)", "z (m)"))?;
+    figure!(&p(FIGURES[0]), (1000, 900), draw_three_d(&title("trajectories"), &runs, &s));
+    let xy = ((0, 1), ("x (m)", "y (m)"));
+    figure!(&p(FIGURES[1]), (900, 800), draw_projection(&title("X–Y projection"), &runs, &s, xy.0, xy.1));
+    let yz = ((1, 2), ("y (m)", "z (m)"));
+    figure!(&p(FIGURES[2]), (900, 800), draw_projection(&title("Y–Z projection"), &runs, &s, yz.0, yz.1));
     let coord = |k: usize| move |r: &Run, i: usize| r.x[i].iter().map(|p| p[k]).collect::<Vec<f64>>();
     let (cx, cy, cz) = (coord(0), coord(1), coord(2));
     time_panels(&p(FIGURES[3]), &title("positions"), &runs, &[("x (m)", &cx), ("y (m)", &cy), ("z (m)", &cz)], false)?;
@@ -409,16 +393,25 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
     // V(t) and h(t) of the law along the recorded positions.
     let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(offsets.clone()));
     let law_obstacles = s.law_obstacles();
-    let terms = |r: &Run, k: usize| {
-        let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
-        law.cost_terms(&x, &ObstacleField::active_at(&law_obstacles, r.t[k])).ok()
+    // (V, h) at every sample, once per run (NaN where the law is undefined).
+    let vh: BTreeMap<&str, Vec<(f64, f64)>> = runs
+        .iter()
+        .map(|r| {
+            let vals = (0..r.t.len())
+                .map(|k| {
+                    let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
+                    law.cost_terms(&x, &ObstacleField::active_at(&law_obstacles, r.t[k]))
+                        .map_or((f64::NAN, f64::NAN), |c| (c.v, c.h))
+                })
+                .collect();
+            (r.label.as_str(), vals)
+        })
+        .collect();
+    let fleet_only = |r: &Run, i: usize, f: fn(&(f64, f64)) -> f64| -> Vec<f64> {
+        if i == 0 { vh[r.label.as_str()].iter().map(f).collect() } else { vec![f64::NAN; r.t.len()] }
     };
-    let v_of = |r: &Run, i: usize| -> Vec<f64> {
-        (0..r.t.len()).map(|k| if i == 0 { terms(r, k).map_or(f64::NAN, |c| c.v) } else { f64::NAN }).collect()
-    };
-    let h_of = |r: &Run, i: usize| -> Vec<f64> {
-        (0..r.t.len()).map(|k| if i == 0 { terms(r, k).map_or(f64::NAN, |c| c.h) } else { f64::NAN }).collect()
-    };
+    let v_of = |r: &Run, i: usize| fleet_only(r, i, |p| p.0);
+    let h_of = |r: &Run, i: usize| fleet_only(r, i, |p| p.1);
     time_panels(&p(FIGURES[7]), &title("V(t) and h(t) of the law"), &runs, &[("V", &v_of), ("h", &h_of)], false)?;
     let thrust = |r: &Run, i: usize| r.thrust[i].clone();
     // The share of the fleet at a thruster limit, sample by sample.

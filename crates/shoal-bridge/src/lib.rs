@@ -429,8 +429,7 @@ impl External for Server {
                 let stamp = c.user_header().tick;
                 for w in c.payload() {
                     let Some(cmd) = command_of(w) else {
-                        // An unknown kind is an invalid command: a non-finite velocity says so.
-                        answer.commands.push((w.vehicle, stamp, Command::Velocity(Vec3::repeat(f64::NAN))));
+                        answer.unreadable.push((w.vehicle, stamp, format!("unknown command kind {}", w.kind)));
                         continue;
                     };
                     // Each command is handed over once; the loop keeps the newest valid one per

@@ -77,6 +77,8 @@ pub struct Comms {
     links: Vec<Link>,
     /// `links[start[i]..start[i + 1]]` are receiver i's.
     start: Vec<usize>,
+    /// Per sender, its links (indices into `links`) with their receivers.
+    outgoing: Vec<Vec<(usize, usize)>>,
     next_send: Vec<f64>,
     counters: CommsCounters,
 }
@@ -102,8 +104,14 @@ impl Comms {
             }
             start.push(links.len());
         }
+        let mut outgoing = vec![Vec::new(); ids.len()];
+        for i in 0..ids.len() {
+            for k in start[i]..start[i + 1] {
+                outgoing[links[k].from].push((k, i));
+            }
+        }
         let next_send = ids.iter().map(|id| stream(seed, "phase", &[id]).random::<f64>() * spec.period).collect();
-        Self { spec, links, start, next_send, counters: CommsCounters::default() }
+        Self { spec, links, start, outgoing, next_send, counters: CommsCounters::default() }
     }
 
     /// The fate of one copy from `x_from` to `x_to` on `link` (draws the same numbers whatever
@@ -149,21 +157,17 @@ impl Comms {
             while *next <= t {
                 *next += period;
             }
-            for i in 0..self.start.len() - 1 {
-                for link in &mut self.links[self.start[i]..self.start[i + 1]] {
-                    if link.from != j {
-                        continue;
-                    }
-                    let (fate, fix) = Self::transmit(&self.spec, link, t, &x[j], &x[i]);
-                    self.counters.sent += 1;
-                    match fate {
-                        Fate::Lost => self.counters.lost += 1,
-                        Fate::OutOfRange => self.counters.out_of_range += 1,
-                        Fate::InFlight => {}
-                    }
-                    link.in_flight.extend(fix);
-                    fates.push((j, i, fate));
+            for &(k, i) in &self.outgoing[j] {
+                let link = &mut self.links[k];
+                let (fate, fix) = Self::transmit(&self.spec, link, t, &x[j], &x[i]);
+                self.counters.sent += 1;
+                match fate {
+                    Fate::Lost => self.counters.lost += 1,
+                    Fate::OutOfRange => self.counters.out_of_range += 1,
+                    Fate::InFlight => {}
                 }
+                link.in_flight.extend(fix);
+                fates.push((j, i, fate));
             }
         }
         for link in &mut self.links {

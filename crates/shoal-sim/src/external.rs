@@ -40,6 +40,9 @@ pub struct TickState<'a> {
 pub struct Answer {
     /// Commands as received (the loop checks them).
     pub commands: Vec<(u32, u64, Command)>,
+    /// Commands the transport could not read, with why: (vehicle index, tick, reason). The loop
+    /// records each as an invalid command.
+    pub unreadable: Vec<(u32, u64, String)>,
 }
 
 /// What went wrong on the other side.

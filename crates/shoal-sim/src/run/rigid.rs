@@ -67,6 +67,13 @@ impl Bridged {
         let policy = b.on_fault;
         self.fresh.iter_mut().for_each(|f| *f = None);
         let mut faulted = vec![false; ids.len()];
+        for (vid, _, why) in answer.unreadable {
+            let vehicle = ids.get(vid as usize).filter(|_| self.external.get(vid as usize) == Some(&true));
+            if let Some(f) = faulted.get_mut(vid as usize) {
+                *f = true;
+            }
+            self.fault(tick, t, vehicle.map(String::as_str), "invalid", why, policy);
+        }
         for (vid, stamp, cmd) in answer.commands {
             let i = vid as usize;
             if i >= ids.len() || !self.external[i] {
@@ -306,7 +313,9 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         max_speed: s.vehicles.iter().map(|v| VehicleSpeed { vehicle: v.id.to_string(), max_speed_m_s: 0.0 }).collect(),
         contacts: Vec::new(),
     };
-    let (mut ticks, mut clipped, mut saturated_steps) = (0u64, 0u64, 0u64);
+    // Clipped ticks and saturated steps are counted once, in ctx (the summary's counters); the
+    // fractions below divide those.
+    let mut ticks = 0u64;
     let mut commands = vec![Vec3::zeros(); n];
     let mut u = vec![Vec3::zeros(); n];
     let mut x = vec![Vec3::zeros(); n];
@@ -329,7 +338,8 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             saturated[i] = plant.saturated(i);
         }
     };
-    let fractions = |summary: &mut RigidSummary, clipped: u64, ticks: u64, saturated: u64, steps: u64| {
+    let fractions = |summary: &mut RigidSummary, ctx: &Ctx<'_, '_>, ticks: u64| {
+        let (clipped, saturated, steps) = (ctx.speed_limited_ticks, ctx.actuator_limit_steps, ctx.steps);
         summary.law_saturation_fraction = clipped as f64 / ticks.max(1) as f64;
         summary.thruster_saturation_fraction = saturated as f64 / (steps * n_driven).max(1) as f64;
     };
@@ -445,7 +455,6 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
                 }
                 ticks += 1;
                 if shape(&mut c, cfg.speed_limit) {
-                    clipped += 1;
                     ctx.speed_limited_ticks += 1;
                 }
                 commands[i] = c;
@@ -461,7 +470,6 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
         }
         let stats = plant.step_mixed(&commands, |i| wrench[i]);
         ctx.steps += 1;
-        saturated_steps += stats.saturated as u64;
         ctx.actuator_limit_steps += stats.saturated as u64;
         summary.thruster_energy_j = summary.thruster_energy_j.zip(stats.energy).map(|(a, b)| a + b);
         let t_next = (k + 1) as f64 * dt;
@@ -535,7 +543,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             break;
         }
         if ctx.t >= ctx.next_checkpoint {
-            fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
+            fractions(&mut summary, ctx, ticks);
             ctx.rigid = Some(summary.clone());
             ctx.comms = comms.as_ref().map(comms_summary);
             ctx.bridge = bridged.as_ref().map(|b| b.summary.clone());
@@ -544,7 +552,7 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, mut field: ObstacleField) -> Resu
             break;
         }
     }
-    fractions(&mut summary, clipped, ticks, saturated_steps, ctx.steps);
+    fractions(&mut summary, ctx, ticks);
     ctx.rigid = Some(summary);
     ctx.comms = comms.as_ref().map(comms_summary);
     if let Some(mut b) = bridged {
