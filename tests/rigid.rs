@@ -320,3 +320,60 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     assert_eq!((first.vehicle.as_str(), first.obstacle.as_str()), ("auv1", "auv5"));
     assert!(first.t < contact.t, "closer than 0.3 m ({} s) before touching ({} s)", first.t, contact.t);
 }
+
+/// A controller in this process: a zero body wrench for auv1 (its autopilot and thrusters are
+/// bypassed), and at tick 20 a wrench over the limit.
+struct WrenchController;
+
+impl shoal::sim::external::External for WrenchController {
+    fn start(&mut self, _: &Scenario, _: &[bool]) -> Result<(), shoal::sim::external::Fault> {
+        Ok(())
+    }
+    fn tick(
+        &mut self,
+        st: &shoal::sim::external::TickState<'_>,
+    ) -> Result<shoal::sim::external::Answer, shoal::sim::external::Fault> {
+        use shoal::plant::Six;
+        let f = if st.tick == 20 { 5e3 } else { 0.0 };
+        let w = Six::new(Vec3::new(f, 0.0, 0.0), Vec3::zeros());
+        Ok(shoal::sim::external::Answer {
+            commands: vec![(0, st.tick, shoal::sim::external::Command::Wrench(w))],
+            unreadable: Vec::new(),
+        })
+    }
+    fn end(&mut self, _: u64, _: f64) {}
+    fn run_id(&self) -> String {
+        "in-process".into()
+    }
+    fn mode(&self) -> String {
+        "lockstep".into()
+    }
+}
+
+#[test]
+fn a_wrench_command_bypasses_autopilot_and_thrusters_and_an_oversized_one_is_refused() {
+    let mut s = edited("fleet-5-bluerov2-hull-aware.toml", |t| t.replace("duration-s = 240.0", "duration-s = 5.0"));
+    s.bridge.external = s.vehicles.iter().map(|v| v.id.as_str() == "auv1").collect();
+    let dir = temp_dir("wrench");
+    let mut ext = WrenchController;
+    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), external: Some(&mut ext), ..Default::default() })
+        .expect("run");
+    let b = r.bridge.expect("bridge figures");
+    assert_eq!(b.faults.len(), 1, "{:?}", b.faults);
+    assert_eq!(
+        (b.faults[0].tick, b.faults[0].kind.as_str(), b.faults[0].vehicle.as_deref()),
+        (20, "invalid", Some("auv1"))
+    );
+    // auv1's thrusters idle under the wrench (thrust 0), except in the one tick the refused
+    // command left to the hold policy, flown by its autopilot; auv2's push throughout.
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let thrust = |id: &str| -> Vec<f64> {
+        text.lines()
+            .filter(|l| l.split(',').nth(1) == Some(id))
+            .map(|l| l.split(',').nth(15).unwrap_or("").parse().expect("thrust"))
+            .collect()
+    };
+    let pushing = thrust("auv1").iter().filter(|t| **t != 0.0).count();
+    assert_eq!(pushing, 1, "{:?}", thrust("auv1"));
+    assert!(thrust("auv2").iter().any(|t| *t > 1.0));
+}

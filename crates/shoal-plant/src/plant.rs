@@ -127,7 +127,11 @@ impl Driven {
         let frame = sh.hydro.frame(&q, current);
         let (mut saturated, mut energy) = (false, Some(0.0));
         let tau = match wrench {
-            Some(w) => w,
+            Some(w) => {
+                // The wrench replaces the thrusters: they idle, and report no thrust.
+                self.bank.thrust.iter_mut().for_each(|f| *f = 0.0);
+                w
+            }
             None => {
                 let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, dt);
                 saturated = sh.allocator.allocate_into(&desired, &mut self.command) < 1.0;
