@@ -19,6 +19,8 @@ pub use shoal_sim as sim;
 pub mod plot;
 pub mod sweep;
 pub mod testing;
+#[cfg(feature = "render")]
+pub mod video;
 
 pub use shoal_scenario::{Scenario, ScenarioError};
 pub use shoal_sim::{RunOptions, Summary, Verdict, run};
@@ -60,4 +62,31 @@ pub fn builtin_scenario() -> Result<Scenario, ScenarioError> {
 /// The paper's section 5.2 on the ideal plant, validated.
 pub fn paper_5_2() -> Result<Scenario, ScenarioError> {
     Scenario::from_toml_str(PAPER_5_2_TOML, "<built-in>/scenarios/paper-5-2.toml".as_ref())
+}
+
+/// The scenario a run directory was made from (its summary's `scenario_file`, or the built-in
+/// scenario), on the plant the run used, with the summary itself.
+pub fn scenario_of_run(dir: &std::path::Path) -> Result<(Scenario, serde_json::Value), String> {
+    let summary_path = dir.join("summary.json");
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&summary_path).map_err(|e| format!("{}: {e}", summary_path.display()))?,
+    )
+    .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+    let file =
+        summary["scenario_file"].as_str().ok_or_else(|| format!("{}: no scenario_file", summary_path.display()))?;
+    let mut s = if file == BUILTIN_SCENARIO_ORIGIN {
+        builtin_scenario()
+    } else {
+        Scenario::from_file(std::path::Path::new(file))
+    }
+    .map_err(|e| format!("the run's scenario {file}: {e}"))?;
+    let plant = match summary["plant"].as_str() {
+        Some("ideal") => Some(shoal_scenario::PlantKind::Ideal),
+        Some("rigid") => Some(shoal_scenario::PlantKind::Rigid),
+        _ => None,
+    };
+    if let Some(p) = plant.filter(|p| *p != s.plant) {
+        s = s.with_plant(p).map_err(|e| format!("the run's scenario {file} on its plant: {e}"))?;
+    }
+    Ok((s, summary))
 }

@@ -70,6 +70,20 @@ struct BridgeArgs {
     run_id: Option<String>,
 }
 
+/// How a video is drawn (each overrides the scenario's `[video]`).
+#[derive(clap::Args, Default, Clone)]
+struct VideoArgs {
+    /// Camera: orbit, follow (the first vehicle) or follow:ID.
+    #[arg(long, value_name = "orbit|follow[:ID]")]
+    camera: Option<String>,
+    /// Frame size, e.g. 1920x1080 (default 1280x720).
+    #[arg(long, value_name = "WIDTHxHEIGHT")]
+    size: Option<String>,
+    /// Frames per second of simulated time (default 30).
+    #[arg(long)]
+    fps: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario and write its run directory (summary.json, trajectory.csv).
@@ -90,6 +104,34 @@ enum Command {
         quiet: bool,
         #[command(flatten)]
         bridge: BridgeArgs,
+        /// Render the run as it goes into RUN_DIR/video.mp4 (H.264; needs ffmpeg and a GPU or
+        /// lavapipe).
+        #[arg(long)]
+        video: bool,
+        /// Render the run as it goes into PNG files, RUN_DIR/frames/frame_000000.png, ….
+        #[arg(long)]
+        frames: bool,
+        #[command(flatten)]
+        look: VideoArgs,
+    },
+    /// Render a recorded run directory into a video (RUN_DIR/video.mp4) and/or PNG frames.
+    Render {
+        /// The run directory (summary.json, trajectory.csv).
+        run_dir: PathBuf,
+        /// The MP4 file (default RUN_DIR/video.mp4).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// Also write PNG frames into RUN_DIR/frames.
+        #[arg(long)]
+        frames: bool,
+        /// No MP4 (with --frames: PNG frames only; needs no ffmpeg).
+        #[arg(long, requires = "frames")]
+        no_mp4: bool,
+        #[command(flatten)]
+        look: VideoArgs,
+        /// Print nothing but errors.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Run scenarios headless and report pass/fail (exit 0 pass, 1 a violation, 2 bad input).
     Check {
@@ -180,8 +222,12 @@ fn main() -> ExitCode {
         });
     }
     let code = match cli.command {
-        Command::Run { scenario, plant, out, seed, quiet, bridge } => {
-            cmd_run(scenario, plant, out, seed, quiet, bridge, interrupt)
+        Command::Run { scenario, plant, out, seed, quiet, bridge, video, frames, look } => {
+            let video = VideoAsk { mp4: video, frames, look };
+            cmd_run(scenario, plant, out, seed, quiet, bridge, video, interrupt)
+        }
+        Command::Render { run_dir, out, frames, no_mp4, look, quiet } => {
+            cmd_render(&run_dir, out, frames, no_mp4, &look, quiet, interrupt)
         }
         Command::Check { scenarios, junit, quiet } => cmd_check(&scenarios, junit.as_deref(), quiet, interrupt),
         Command::Validate { scenarios } => Ok(cmd_validate(&scenarios)),
@@ -270,6 +316,94 @@ impl Progress {
     }
 }
 
+/// What `shoal run` is asked to render.
+struct VideoAsk {
+    mp4: bool,
+    frames: bool,
+    look: VideoArgs,
+}
+
+#[cfg(feature = "render")]
+fn overrides(a: &VideoArgs) -> shoal::video::Overrides {
+    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps }
+}
+
+#[cfg(feature = "render")]
+fn print_video(stats: &shoal_render::video::VideoStats, mp4: Option<&Path>, frames: Option<&Path>) {
+    let mut wrote = Vec::new();
+    wrote.extend(mp4.map(|p| p.display().to_string()));
+    wrote.extend(frames.map(|p| format!("{}/frame_*.png", p.display())));
+    println!(
+        "video      {} frames in {:.1} s wall ({:.1} fps) on {}, {}× MSAA: {}",
+        stats.frames,
+        stats.wall_s,
+        stats.frames as f64 / stats.wall_s.max(1e-9),
+        stats.adapter,
+        stats.msaa,
+        wrote.join(", ")
+    );
+}
+
+#[cfg(not(feature = "render"))]
+fn cmd_render(
+    _: &Path,
+    _: Option<PathBuf>,
+    _: bool,
+    _: bool,
+    _: &VideoArgs,
+    _: bool,
+    _: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
+    eprintln!("render: this shoal was built without the \"render\" feature");
+    Ok(EXIT_BAD_INPUT)
+}
+
+#[cfg(feature = "render")]
+fn cmd_render(
+    dir: &Path,
+    out: Option<PathBuf>,
+    frames: bool,
+    no_mp4: bool,
+    look: &VideoArgs,
+    quiet: bool,
+    interrupt: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
+    let (s, summary) = match shoal::scenario_of_run(dir) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    let (settings, fps) = match shoal::video::settings(&s, &overrides(look)) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(EXIT_BAD_INPUT);
+        }
+    };
+    let mp4 = (!no_mp4).then(|| out.unwrap_or_else(|| dir.join("video.mp4")));
+    let frames_dir = frames.then(|| dir.join("frames"));
+    let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps };
+    let duration = summary["duration_s"].as_f64().unwrap_or(s.duration);
+    let mut progress = Progress::new(duration, !quiet);
+    let mut cb = |t: f64| progress.update(t);
+    let r = shoal::video::render_run(dir, &s, settings, output, &mut cb, &interrupt);
+    progress.finish();
+    match r {
+        Ok(stats) => {
+            if !quiet {
+                print_video(&stats, mp4.as_deref(), frames_dir.as_deref());
+            }
+            Ok(if interrupt.load(Ordering::Relaxed) { EXIT_INTERRUPTED } else { EXIT_PASS })
+        }
+        Err(e) => {
+            eprintln!("{e}");
+            Ok(EXIT_BAD_INPUT)
+        }
+    }
+}
+
 fn cmd_run(
     scenario: Option<PathBuf>,
     plant: Option<PlantArg>,
@@ -277,6 +411,7 @@ fn cmd_run(
     seed: Option<u64>,
     quiet: bool,
     bridge: BridgeArgs,
+    video: VideoAsk,
     interrupt: Arc<AtomicBool>,
 ) -> anyhow::Result<u8> {
     let loaded = load(scenario.as_deref()).and_then(|s| match plant {
@@ -305,6 +440,37 @@ fn cmd_run(
         return Ok(EXIT_BAD_INPUT);
     }
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
+    let wants_video = video.mp4 || video.frames;
+    #[cfg(not(feature = "render"))]
+    if wants_video {
+        let _ = &video.look;
+        eprintln!("--video/--frames: this shoal was built without the \"render\" feature");
+        return Ok(EXIT_BAD_INPUT);
+    }
+    #[cfg(feature = "render")]
+    let (mp4, frames_dir) = (video.mp4.then(|| out.join("video.mp4")), video.frames.then(|| out.join("frames")));
+    #[cfg(feature = "render")]
+    let mut live = if wants_video {
+        let started = shoal::video::settings(&s, &overrides(&video.look)).and_then(|(settings, fps)| {
+            let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps };
+            shoal::video::LiveVideo::start(&s, settings, output).map_err(|e| e.to_string())
+        });
+        match started {
+            Ok(v) => Some(v),
+            Err(e) => {
+                eprintln!("{e}");
+                return Ok(EXIT_BAD_INPUT);
+            }
+        }
+    } else {
+        None
+    };
+    #[cfg(feature = "render")]
+    let mut observe = |t: f64, x: &[shoal::core::Vec3], q: &[shoal::core::Quat]| {
+        if let Some(v) = live.as_mut() {
+            v.observe(t, x, q);
+        }
+    };
     let mut progress = Progress::new(s.duration, !quiet);
     let mut cb = |t: f64| progress.update(t);
     let summary = shoal::run(
@@ -318,10 +484,30 @@ fn cmd_run(
             external: server.as_mut().map(|s| s as &mut dyn shoal::sim::external::External),
             #[cfg(not(feature = "bridge"))]
             external: None,
+            #[cfg(feature = "render")]
+            observer: if wants_video { Some(&mut observe) } else { None },
+            #[cfg(not(feature = "render"))]
+            observer: None,
         },
     )
     .with_context(|| format!("running {}", s.source.display()))?;
     progress.finish();
+    #[cfg(feature = "render")]
+    let video_failed = match live.take().map(|v| v.finish()) {
+        Some(Ok(stats)) => {
+            if !quiet {
+                print_video(&stats, mp4.as_deref(), frames_dir.as_deref());
+            }
+            false
+        }
+        Some(Err(e)) => {
+            eprintln!("the run finished (its summary is in {}), but its video failed: {e}", out.display());
+            true
+        }
+        None => false,
+    };
+    #[cfg(not(feature = "render"))]
+    let video_failed = false;
     #[cfg(feature = "bridge")]
     if let Some(server) = server.take() {
         let id = shoal::sim::external::External::run_id(&server);
@@ -330,6 +516,9 @@ fn cmd_run(
     }
     if !quiet {
         print_summary(&summary, &out);
+    }
+    if video_failed && summary.verdict != Verdict::Interrupted {
+        return Ok(EXIT_BAD_INPUT);
     }
     Ok(exit_for(summary.verdict))
 }

@@ -313,16 +313,7 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
         vec![read_run(dir, "run")?]
     };
     let summary_dir = if compare { dir.join("rigid") } else { dir.to_path_buf() };
-    let summary_path = summary_dir.join("summary.json");
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&summary_path).map_err(|e| format!("{}: {e}", summary_path.display()))?,
-    )
-    .map_err(|e| format!("{}: {e}", summary_path.display()))?;
-    let file =
-        summary["scenario_file"].as_str().ok_or_else(|| format!("{}: no scenario_file", summary_path.display()))?;
-    let s = Scenario::from_file(Path::new(file))
-        .or_else(|_| crate::builtin_scenario())
-        .map_err(|e| format!("the run's scenario {file}: {e}"))?;
+    let (s, summary) = crate::scenario_of_run(&summary_dir)?;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let name = summary["scenario"].as_str().unwrap_or("run").to_string();
     let title = |what: &str| format!("{name}: {what}{}", if compare { " (ideal thin, rigid thick)" } else { "" });

@@ -362,6 +362,60 @@ pub struct Scenario {
     pub min_separation: Option<f64>,
     /// External control over the bridge (used only when a run is given a controller).
     pub bridge: BridgeSpec,
+    /// How the trial is drawn (`[video]`).
+    pub video: VideoSpec,
+}
+
+/// The camera of a video.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CameraSpec {
+    /// Circles the fleet once per `period` s, framed on everything seen so far.
+    Orbit {
+        /// Seconds per turn.
+        period: f64,
+    },
+    /// Rides behind vehicle index `vehicle`.
+    Follow {
+        /// The vehicle's index.
+        vehicle: usize,
+    },
+    /// Stands still.
+    Fixed {
+        /// Eye, m.
+        eye: Vec3,
+        /// Look-at point, m (None: the centre of the scene).
+        target: Option<Vec3>,
+    },
+}
+
+/// How a trial is drawn (`[video]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VideoSpec {
+    /// Frame size in pixels (both even).
+    pub width: u32,
+    /// Frame height in pixels.
+    pub height: u32,
+    /// Frames per second of simulated time.
+    pub fps: f64,
+    /// The camera.
+    pub camera: CameraSpec,
+    /// Vertical field of view, degrees.
+    pub fov_deg: f64,
+    /// Trail length, s of simulated time.
+    pub trail_s: f64,
+}
+
+impl Default for VideoSpec {
+    fn default() -> Self {
+        Self {
+            width: 1280,
+            height: 720,
+            fps: 30.0,
+            camera: CameraSpec::Orbit { period: 120.0 },
+            fov_deg: 50.0,
+            trail_s: 30.0,
+        }
+    }
 }
 
 /// Lockstep or free-running external control.

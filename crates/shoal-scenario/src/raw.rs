@@ -55,6 +55,9 @@ pub struct RawScenario {
     /// What the run directory receives.
     #[serde(default)]
     pub output: Option<RawOutput>,
+    /// How `shoal run --video` and `shoal render` draw the trial.
+    #[serde(default)]
+    pub video: Option<RawVideo>,
     /// Bounds the run must meet; each is evaluated into the summary beside its measured value,
     /// and a failed one makes the verdict "fail".
     #[serde(default, rename = "assert")]
@@ -454,6 +457,54 @@ pub struct RawOutput {
     /// Also write `trajectory.mcap` (Foxglove: transforms and scene per sample; default false).
     #[serde(default)]
     pub mcap: Option<bool>,
+}
+
+/// How the camera moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawCamera {
+    /// Circles the fleet, framed to keep every vehicle and obstacle seen so far in view.
+    Orbit,
+    /// Rides behind and above one vehicle (`follow`), looking along its heading.
+    Follow,
+    /// Stands at `eye` looking at `target`.
+    Fixed,
+}
+
+/// How a trial is drawn (`shoal run --video`, `shoal render`).
+#[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawVideo {
+    /// Frame width in pixels (default 1280; even, for H.264's yuv420p).
+    #[serde(default)]
+    pub width: Option<u32>,
+    /// Frame height in pixels (default 720; even).
+    #[serde(default)]
+    pub height: Option<u32>,
+    /// Frames per second of simulated time (default 30); a frame every 1/fps s of the run.
+    #[serde(default)]
+    pub fps: Option<f64>,
+    /// Camera motion (default "orbit").
+    #[serde(default)]
+    pub camera: Option<RawCamera>,
+    /// The vehicle a "follow" camera rides with (default: the first).
+    #[serde(default)]
+    pub follow: Option<String>,
+    /// Where a "fixed" camera stands, m, world frame.
+    #[serde(default)]
+    pub eye: Option<[f64; 3]>,
+    /// What a "fixed" camera looks at, m (default: the centre of the scene).
+    #[serde(default)]
+    pub target: Option<[f64; 3]>,
+    /// Vertical field of view, degrees (default 50).
+    #[serde(default)]
+    pub fov_deg: Option<f64>,
+    /// Seconds of simulated time a trail shows behind each vehicle (default 30; 0: none).
+    #[serde(default)]
+    pub trail_s: Option<f64>,
+    /// Seconds of simulated time per turn of the "orbit" camera (default 120).
+    #[serde(default)]
+    pub orbit_period_s: Option<f64>,
 }
 
 /// A vehicle model file.

@@ -11,9 +11,9 @@ use shoal_law::{Graph, GraphError, LawParams};
 
 use crate::raw::{self, RawGraph, RawHull, RawIntegrator};
 use crate::{
-    AcousticSpec, Assertions, BridgeMode, BridgeSpec, CommsSpec, ConsensusSpec, EnvironmentSpec, FaultPolicy,
-    GaussMarkov, Integrator, LossModel, PlantKind, Problem, RigidConfig, Scenario, ScenarioError, VehicleModel,
-    VehicleSpec,
+    AcousticSpec, Assertions, BridgeMode, BridgeSpec, CameraSpec, CommsSpec, ConsensusSpec, EnvironmentSpec,
+    FaultPolicy, GaussMarkov, Integrator, LossModel, PlantKind, Problem, RigidConfig, Scenario, ScenarioError,
+    VehicleModel, VehicleSpec, VideoSpec,
 };
 
 /// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
@@ -454,6 +454,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         max_wrench: c.positive("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0), None),
     };
     let rigid = RigidConfig { physics_rate_hz, control_rate_hz, speed_limit, yaw };
+    let video = video_spec(&mut c, &raw);
     let ideal = raw.ideal.unwrap_or_default();
     let step = ideal.step_s.unwrap_or(0.01);
     let integrator = match ideal.integrator.unwrap_or(RawIntegrator::Dopri5) {
@@ -800,6 +801,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             output_mcap,
             assertions,
             min_separation,
+            video,
         }),
         _ => {
             if c.problems.is_empty() {
@@ -808,4 +810,75 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
             Err(ScenarioError { problems: c.problems })
         }
     }
+}
+
+/// Largest frame side: 8K, the most an H.264 level allows.
+const MAX_FRAME_PX: u32 = 8192;
+
+fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
+    let d = VideoSpec::default();
+    let Some(rv) = raw.video.clone() else { return d };
+    let mut side = |key: &str, v: Option<u32>, default: u32| {
+        let v = v.unwrap_or(default);
+        if v < 16 || v > MAX_FRAME_PX {
+            c.fail(key, format!("must be within 16..={MAX_FRAME_PX} pixels, got {v}"));
+        } else if v % 2 == 1 {
+            c.fail(key, format!("must be even (H.264 yuv420p halves the colour planes), got {v}"));
+        }
+        v
+    };
+    let width = side("video.width", rv.width, d.width);
+    let height = side("video.height", rv.height, d.height);
+    let fps = c.positive("video.fps", rv.fps.unwrap_or(d.fps), Some(1000.0));
+    let fov_deg = c.positive("video.fov-deg", rv.fov_deg.unwrap_or(d.fov_deg), None);
+    if fov_deg >= 170.0 {
+        c.fail("video.fov-deg", format!("must be < 170 degrees, got {fov_deg}"));
+    }
+    let trail_s = rv.trail_s.unwrap_or(d.trail_s);
+    if c.finite("video.trail-s", trail_s) && trail_s < 0.0 {
+        c.fail("video.trail-s", format!("must be >= 0, got {trail_s}"));
+    }
+    let kind = rv.camera.unwrap_or(raw::RawCamera::Orbit);
+    if kind != raw::RawCamera::Follow && rv.follow.is_some() {
+        c.fail("video.follow", "only a \"follow\" camera follows a vehicle");
+    }
+    if kind != raw::RawCamera::Fixed && (rv.eye.is_some() || rv.target.is_some()) {
+        c.fail(
+            if rv.eye.is_some() { "video.eye" } else { "video.target" },
+            "only a \"fixed\" camera takes eye and target",
+        );
+    }
+    if kind != raw::RawCamera::Orbit && rv.orbit_period_s.is_some() {
+        c.fail("video.orbit-period-s", "only an \"orbit\" camera has a period");
+    }
+    let camera = match kind {
+        raw::RawCamera::Orbit => {
+            CameraSpec::Orbit { period: c.positive("video.orbit-period-s", rv.orbit_period_s.unwrap_or(120.0), None) }
+        }
+        raw::RawCamera::Follow => {
+            let vehicle = match &rv.follow {
+                None => 0,
+                Some(id) => raw.vehicles.iter().position(|v| &v.id == id).unwrap_or_else(|| {
+                    c.fail("video.follow", format!("no vehicle has the id \"{id}\""));
+                    0
+                }),
+            };
+            CameraSpec::Follow { vehicle }
+        }
+        raw::RawCamera::Fixed => match rv.eye {
+            None => {
+                c.fail("video.eye", "a \"fixed\" camera needs eye = [x, y, z]");
+                CameraSpec::Fixed { eye: Vec3::zeros(), target: None }
+            }
+            Some(e) => {
+                let eye = c.point("video.eye", e);
+                let target = rv.target.map(|t| c.point("video.target", t));
+                if target.is_some_and(|t| (t - eye).norm() < 1e-6) {
+                    c.fail("video.target", "must differ from video.eye");
+                }
+                CameraSpec::Fixed { eye, target }
+            }
+        },
+    };
+    VideoSpec { width, height, fps, camera, fov_deg, trail_s }
 }

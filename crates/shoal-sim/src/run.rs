@@ -51,6 +51,9 @@ pub struct RunOptions<'a> {
     pub progress: Option<&'a mut dyn FnMut(f64)>,
     /// An external controller for the scenario's `[bridge] external` vehicles (rigid plant).
     pub external: Option<&'a mut dyn crate::external::External>,
+    /// Called with the fleet's poses (time, positions, attitudes) after every step and at the
+    /// end: a live view of the run (e.g. a video), independent of the output rate.
+    pub observer: Option<&'a mut dyn FnMut(f64, &[Vec3], &[Quat])>,
 }
 
 /// Interior points per dopri5 step at which clearance and zone boundaries are sampled.
@@ -71,6 +74,7 @@ struct Ctx<'s, 'o> {
     interrupt: Option<Arc<AtomicBool>>,
     progress: Option<&'o mut dyn FnMut(f64)>,
     external: Option<&'o mut dyn crate::external::External>,
+    observer: Option<&'o mut dyn FnMut(f64, &[Vec3], &[Quat])>,
     bridge: Option<BridgeSummary>,
     started: Instant,
     sample_k: u64,
@@ -174,10 +178,19 @@ impl Ctx<'_, '_> {
         }
     }
 
+    /// Hands the current poses to the observer (the ideal plant's attitudes are the headings).
+    fn observe(&mut self) {
+        if let Some(o) = self.observer.as_mut() {
+            let q = if self.s.plant == PlantKind::Rigid { &self.monitor.attitudes } else { &self.quat };
+            o(self.t, &self.x, q);
+        }
+    }
+
     fn tick(&mut self) -> Result<bool, SimError> {
         if let Some(p) = self.progress.as_mut() {
             p(self.t);
         }
+        self.observe();
         if self.t >= self.next_checkpoint {
             self.next_checkpoint += self.s.duration / CHECKPOINTS;
             self.checkpoint()?;
@@ -441,6 +454,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         interrupt: opts.interrupt,
         progress: opts.progress,
         external: opts.external,
+        observer: opts.observer,
         bridge: None,
         started: Instant::now(),
         sample_k: 0,
@@ -522,6 +536,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
             rigid::run_rigid(&mut ctx, field0)?;
         }
     }
+    ctx.observe();
     let verdict = if ctx.interrupted {
         Verdict::Interrupted
     } else if ctx.monitor.violations.is_empty() {

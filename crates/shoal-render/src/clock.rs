@@ -1,0 +1,91 @@
+//! Frames on simulated time: frame k shows t = k / fps, interpolated between the samples that
+//! bracket it (positions linearly, attitudes along the shorter arc), whatever the samples' rate.
+
+use shoal_core::{Quat, Vec3};
+
+use crate::Snapshot;
+
+/// Turns a stream of samples (increasing times) into the frames of a video.
+#[derive(Debug, Clone)]
+pub struct FrameClock {
+    fps: f64,
+    next: u64,
+    prev: Option<Snapshot>,
+}
+
+fn blend(a: &Quat, b: &Quat, s: f64) -> Quat {
+    let (qa, mut qb) = (a.into_inner(), b.into_inner());
+    if qa.dot(&qb) < 0.0 {
+        qb = -qb;
+    }
+    Quat::new_normalize(qa * (1.0 - s) + qb * s)
+}
+
+impl FrameClock {
+    /// A clock at `fps` frames per second of simulated time.
+    pub fn new(fps: f64) -> Self {
+        Self { fps, next: 0, prev: None }
+    }
+
+    /// The time frame `k` shows, s.
+    pub fn frame_time(&self, k: u64) -> f64 {
+        k as f64 / self.fps
+    }
+
+    /// Frames emitted so far.
+    pub fn frames(&self) -> u64 {
+        self.next
+    }
+
+    /// Feeds the sample at `t`; calls `emit` for every frame whose time it reaches. A sample not
+    /// later than the previous one is ignored (a repeated final state, say).
+    pub fn push(&mut self, t: f64, positions: &[Vec3], attitudes: &[Quat], mut emit: impl FnMut(Snapshot)) {
+        let eps = 1e-9 / self.fps;
+        if self.prev.as_ref().is_some_and(|p| t <= p.t) || !t.is_finite() {
+            return;
+        }
+        let cur = Snapshot { t, positions: positions.to_vec(), attitudes: attitudes.to_vec() };
+        while self.frame_time(self.next) <= t + eps {
+            let tk = self.frame_time(self.next);
+            let snap = match &self.prev {
+                // Before the first sample (or at it): the first sample as it is.
+                None => Snapshot { t: tk, ..cur.clone() },
+                Some(p) => {
+                    let s = ((tk - p.t) / (t - p.t)).clamp(0.0, 1.0);
+                    Snapshot {
+                        t: tk,
+                        positions: p.positions.iter().zip(&cur.positions).map(|(a, b)| a + (b - a) * s).collect(),
+                        attitudes: p.attitudes.iter().zip(&cur.attitudes).map(|(a, b)| blend(a, b, s)).collect(),
+                    }
+                }
+            };
+            emit(snap);
+            self.next += 1;
+        }
+        self.prev = Some(cur);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_fall_on_the_video_rate_whatever_the_sample_rate() {
+        let mut clock = FrameClock::new(10.0);
+        let mut frames = Vec::new();
+        // Irregular samples of x = t (a steady 1 m/s), 0..2 s, the last repeated.
+        let times = [0.0, 0.013, 0.31, 0.32, 0.77, 1.5, 1.51, 2.0, 2.0];
+        for &t in &times {
+            clock.push(t, &[Vec3::new(t, 0.0, 0.0)], &[Quat::from_euler_angles(0.0, 0.0, t)], |s| frames.push(s));
+        }
+        assert_eq!(frames.len(), 21, "frames at 0, 0.1, …, 2.0 s");
+        for (k, f) in frames.iter().enumerate() {
+            let tk = k as f64 / 10.0;
+            assert!((f.t - tk).abs() < 1e-12);
+            assert!((f.positions[0].x - tk).abs() < 1e-12, "frame {k}: x = {}", f.positions[0].x);
+            // Yaw interpolates between samples (exact at the samples, close between).
+            assert!((f.attitudes[0].euler_angles().2 - tk).abs() < 2e-3, "frame {k}");
+        }
+    }
+}

@@ -1,0 +1,254 @@
+//! Frames to files: a render thread draws (keeping a ring of read-backs in flight) and an encoder
+//! thread writes PNG files and/or feeds raw RGBA frames to an `ffmpeg` child process that encodes
+//! H.264 (yuv420p) into an MP4. The simulation (or the recording's reader) is the third party:
+//! all three run at once.
+
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crate::{Frame, Look, RenderError, Renderer, Settings, Snapshot};
+
+/// x264's speed preset: "veryfast" keeps up with lavapipe on two cores at 720p.
+pub const X264_PRESET: &str = "veryfast";
+/// x264's constant rate factor (lower is better quality; 18–23 is the usual range).
+pub const X264_CRF: u32 = 20;
+
+/// Where the frames go.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    /// An MP4 file (H.264, yuv420p), encoded by `ffmpeg`.
+    pub mp4: Option<PathBuf>,
+    /// A directory for `frame_000000.png`, ….
+    pub frames_dir: Option<PathBuf>,
+    /// Frames per second of the video.
+    pub fps: f64,
+}
+
+/// What a finished video wrote.
+#[derive(Debug, Clone)]
+pub struct VideoStats {
+    /// Frames written.
+    pub frames: u64,
+    /// The adapter that drew them.
+    pub adapter: String,
+    /// Samples per pixel used.
+    pub msaa: u32,
+    /// Wall time from start to finish, s.
+    pub wall_s: f64,
+}
+
+/// A video being made.
+pub struct Video {
+    tx: Option<SyncSender<Snapshot>>,
+    render: Option<JoinHandle<Result<(), RenderError>>>,
+    write: Option<JoinHandle<Result<u64, RenderError>>>,
+    adapter: String,
+    msaa: u32,
+    started: Instant,
+}
+
+/// Writes one frame as an RGBA PNG (fast compression).
+pub fn write_png(path: &Path, frame: &Frame) -> Result<(), RenderError> {
+    let io = |source| RenderError::Io { path: path.to_path_buf(), source };
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut enc = png::Encoder::new(BufWriter::new(file), frame.width, frame.height);
+    enc.set_color(png::ColorType::Rgba);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc.write_header().map_err(|e| io(std::io::Error::other(e)))?;
+    w.write_image_data(&frame.rgba).map_err(|e| io(std::io::Error::other(e)))?;
+    w.finish().map_err(|e| io(std::io::Error::other(e)))
+}
+
+/// An `ffmpeg` encoding raw RGBA frames from its stdin.
+struct Ffmpeg {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    stderr: Option<JoinHandle<String>>,
+    path: PathBuf,
+}
+
+impl Ffmpeg {
+    fn spawn(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, RenderError> {
+        let mut cmd = Command::new("ffmpeg");
+        cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba"])
+            .args(["-video_size", &format!("{width}x{height}"), "-framerate", &format!("{fps}")])
+            .args(["-i", "pipe:0", "-an", "-c:v", "libx264", "-preset", X264_PRESET])
+            .args(["-crf", &X264_CRF.to_string(), "-pix_fmt", "yuv420p", "-movflags", "+faststart"])
+            .arg(path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        // Its own process group: Ctrl-C stops the run, which then closes the video properly,
+        // instead of killing the encoder mid-file.
+        #[cfg(unix)]
+        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+        let mut child = cmd.spawn().map_err(|e| {
+            RenderError::Encoder(if e.kind() == std::io::ErrorKind::NotFound {
+                "ffmpeg was not found on PATH; it encodes the MP4 (Debian/Ubuntu: apt-get install ffmpeg), or ask for PNG frames only".to_string()
+            } else {
+                format!("cannot start ffmpeg: {e}")
+            })
+        })?;
+        let stdin = child.stdin.take();
+        let stderr = child.stderr.take().map(|mut s| {
+            std::thread::spawn(move || {
+                let mut text = String::new();
+                let _ = s.read_to_string(&mut text);
+                text
+            })
+        });
+        Ok(Self { child, stdin, stderr, path: path.to_path_buf() })
+    }
+
+    fn write(&mut self, frame: &Frame) -> Result<(), RenderError> {
+        let r = match self.stdin.as_mut() {
+            Some(s) => s.write_all(&frame.rgba),
+            None => Ok(()),
+        };
+        r.map_err(|e| self.failure(&format!("ffmpeg stopped taking frames ({e})")))
+    }
+
+    /// The encoder's own words, after it has exited.
+    fn failure(&mut self, what: &str) -> RenderError {
+        self.stdin = None;
+        let status = self.child.wait().ok();
+        let said = self.stderr.take().and_then(|h| h.join().ok()).unwrap_or_default();
+        RenderError::Encoder(format!(
+            "{what} while writing {}{}: {}",
+            self.path.display(),
+            status.map(|s| format!(" ({s})")).unwrap_or_default(),
+            said.trim()
+        ))
+    }
+
+    fn finish(mut self) -> Result<(), RenderError> {
+        self.stdin = None;
+        match self.child.wait() {
+            Ok(s) if s.success() => Ok(()),
+            _ => Err(self.failure("ffmpeg failed")),
+        }
+    }
+}
+
+fn writer(rx: Receiver<Frame>, out: Output, mut ffmpeg: Option<Ffmpeg>) -> Result<u64, RenderError> {
+    let mut n = 0;
+    for frame in rx {
+        if let Some(dir) = &out.frames_dir {
+            write_png(&dir.join(format!("frame_{:06}.png", frame.index)), &frame)?;
+        }
+        if let Some(f) = ffmpeg.as_mut() {
+            f.write(&frame)?;
+        }
+        n += 1;
+    }
+    if let Some(f) = ffmpeg {
+        f.finish()?;
+    }
+    Ok(n)
+}
+
+fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: SyncSender<Frame>) -> Result<(), RenderError> {
+    for snap in rx {
+        if let Some(frame) = r.draw(&snap)? {
+            if tx.send(frame).is_err() {
+                // The writer failed; its error is the one to report.
+                return Ok(());
+            }
+        }
+    }
+    for frame in r.finish()? {
+        if tx.send(frame).is_err() {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+impl Video {
+    /// Opens the adapter and the outputs (an error here means nothing was started) and starts the
+    /// render and encoder threads.
+    pub fn start(look: Look, settings: Settings, out: Output) -> Result<Self, RenderError> {
+        if out.mp4.is_none() && out.frames_dir.is_none() {
+            return Err(RenderError::Settings("a video needs an MP4 file or a frames directory".into()));
+        }
+        if out.mp4.is_some() && (settings.width % 2 == 1 || settings.height % 2 == 1) {
+            return Err(RenderError::Settings(format!(
+                "a {}×{} frame: H.264 in yuv420p needs an even width and height",
+                settings.width, settings.height
+            )));
+        }
+        if !(out.fps > 0.0 && out.fps.is_finite()) {
+            return Err(RenderError::Settings(format!("{} frames per second: must be > 0", out.fps)));
+        }
+        let renderer = Renderer::new(look, settings)?;
+        if let Some(dir) = &out.frames_dir {
+            std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
+        }
+        let ffmpeg = match &out.mp4 {
+            Some(p) => {
+                if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(d).map_err(|source| RenderError::Io { path: d.to_path_buf(), source })?;
+                }
+                Some(Ffmpeg::spawn(p, settings.width, settings.height, out.fps)?)
+            }
+            None => None,
+        };
+        let adapter = renderer.adapter().to_string();
+        let msaa = renderer.msaa();
+        let (snap_tx, snap_rx) = sync_channel::<Snapshot>(4);
+        let (frame_tx, frame_rx) = sync_channel::<Frame>(4);
+        let write = std::thread::Builder::new()
+            .name("shoal-encode".into())
+            .spawn(move || writer(frame_rx, out, ffmpeg))
+            .map_err(|e| RenderError::Device(format!("cannot start the encoder thread: {e}")))?;
+        let render = std::thread::Builder::new()
+            .name("shoal-render".into())
+            .spawn(move || render(snap_rx, renderer, frame_tx))
+            .map_err(|e| RenderError::Device(format!("cannot start the render thread: {e}")))?;
+        Ok(Self { tx: Some(snap_tx), render: Some(render), write: Some(write), adapter, msaa, started: Instant::now() })
+    }
+
+    /// The adapter drawing the frames.
+    pub fn adapter(&self) -> &str {
+        &self.adapter
+    }
+
+    /// Hands a frame's snapshot to the renderer (waits while it is four frames behind). An error
+    /// means the video has failed: the reason comes from [`Video::finish`].
+    pub fn push(&mut self, snap: Snapshot) -> Result<(), ()> {
+        match &self.tx {
+            Some(tx) => tx.send(snap).map_err(|_| ()),
+            None => Err(()),
+        }
+    }
+
+    /// Waits for every frame to be written and the encoder to close the file.
+    pub fn finish(mut self) -> Result<VideoStats, RenderError> {
+        self.tx = None;
+        let joined = |r: Option<JoinHandle<Result<(), RenderError>>>| match r.map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RenderError::Device("the render thread panicked".into())),
+            None => Ok(()),
+        };
+        let rendered = joined(self.render.take());
+        let written = match self.write.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RenderError::Encoder("the encoder thread panicked".into())),
+            None => Ok(0),
+        };
+        // The renderer's error first: a writer that lost its frames says less.
+        rendered?;
+        let frames = written?;
+        Ok(VideoStats {
+            frames,
+            adapter: self.adapter.clone(),
+            msaa: self.msaa,
+            wall_s: self.started.elapsed().as_secs_f64(),
+        })
+    }
+}

@@ -1,0 +1,222 @@
+//! Videos of runs (feature `render`): a scenario's look and camera for shoal-render, frames live
+//! from a running simulation ([`LiveVideo`]) or from a run directory's `trajectory.csv`
+//! ([`render_run`]).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use shoal_core::{Quat, Vec3};
+use shoal_render::video::{Output, Video, VideoStats};
+use shoal_render::{Camera, FrameClock, Look, ObstacleLook, RenderError, Settings, VehicleLook};
+use shoal_scenario::{CameraSpec, PlantKind, Scenario};
+
+pub use shoal_render;
+
+/// What the renderer draws of a scenario.
+pub fn look(s: &Scenario) -> Look {
+    let plant = match s.plant {
+        PlantKind::Ideal => "ideal",
+        PlantKind::Rigid => "rigid",
+    };
+    Look {
+        title: format!("{} ({plant} plant)", s.name),
+        vehicles: s
+            .vehicles
+            .iter()
+            .map(|v| VehicleLook { name: v.id.to_string(), hull: v.model.hull.clone(), offset: v.offset })
+            .collect(),
+        obstacles: s
+            .obstacles
+            .iter()
+            .map(|o| ObstacleLook {
+                centre: o.centre,
+                collision_radius: o.collision_radius,
+                reaction_radius: o.diagnostic_radius,
+                appear_at: o.appear_at,
+            })
+            .collect(),
+        start: s.initial_positions(),
+    }
+}
+
+/// Command-line overrides of the scenario's `[video]`.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `orbit`, `follow` (the first vehicle) or `follow:ID`.
+    pub camera: Option<String>,
+    /// `WIDTHxHEIGHT`.
+    pub size: Option<String>,
+    /// Frames per second.
+    pub fps: Option<f64>,
+}
+
+/// The renderer's settings and the frame rate: the scenario's `[video]`, then the overrides.
+/// An override that makes no sense is an error naming the option.
+pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64), String> {
+    let v = &s.video;
+    let mut camera = match v.camera {
+        CameraSpec::Orbit { period } => Camera::Orbit { period_s: period },
+        CameraSpec::Follow { vehicle } => Camera::Follow { vehicle },
+        CameraSpec::Fixed { eye, target } => Camera::Fixed { eye, target },
+    };
+    if let Some(c) = &o.camera {
+        camera = match c.split_once(':') {
+            None if c == "orbit" => Camera::Orbit { period_s: 120.0 },
+            None if c == "follow" => Camera::Follow { vehicle: 0 },
+            Some(("follow", id)) => match s.vehicles.iter().position(|v| v.id.as_str() == id) {
+                Some(vehicle) => Camera::Follow { vehicle },
+                None => return Err(format!("--camera {c}: no vehicle has the id \"{id}\"")),
+            },
+            _ => {
+                return Err(format!(
+                    "--camera {c}: expected orbit, follow or follow:ID (a fixed camera is set in the scenario's [video])"
+                ));
+            }
+        };
+    }
+    let (mut width, mut height) = (v.width, v.height);
+    if let Some(sz) = &o.size {
+        let parsed =
+            sz.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
+        match parsed {
+            Some((w, h)) if (16..=8192).contains(&w) && (16..=8192).contains(&h) && w % 2 == 0 && h % 2 == 0 => {
+                (width, height) = (w, h)
+            }
+            _ => return Err(format!("--size {sz}: expected WIDTHxHEIGHT, even, 16..=8192 px each (e.g. 1280x720)")),
+        }
+    }
+    let fps = o.fps.unwrap_or(v.fps);
+    if !(fps > 0.0 && fps <= 1000.0) {
+        return Err(format!("--fps {fps}: must be within (0, 1000]"));
+    }
+    let settings = Settings { width, height, camera, fov_deg: v.fov_deg, trail_s: v.trail_s, msaa: 4 };
+    Ok((settings, fps))
+}
+
+/// A video made while the simulation runs: feed it every step's poses.
+pub struct LiveVideo {
+    clock: FrameClock,
+    video: Video,
+    /// The renderer or the encoder stopped: no more frames are sent, and `finish` says why.
+    stopped: bool,
+}
+
+impl LiveVideo {
+    /// Opens the adapter and the outputs (errors here mean nothing started).
+    pub fn start(s: &Scenario, settings: Settings, out: Output) -> Result<Self, RenderError> {
+        let clock = FrameClock::new(out.fps);
+        Ok(Self { clock, video: Video::start(look(s), settings, out)?, stopped: false })
+    }
+
+    /// The adapter drawing the frames.
+    pub fn adapter(&self) -> &str {
+        self.video.adapter()
+    }
+
+    /// The poses at simulated time `t` (samples must come in time order).
+    pub fn observe(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+        if self.stopped {
+            return;
+        }
+        let (video, stopped) = (&mut self.video, &mut self.stopped);
+        self.clock.push(t, x, q, |snap| {
+            if !*stopped && video.push(snap).is_err() {
+                *stopped = true;
+            }
+        });
+    }
+
+    /// Waits for the last frames and closes the file.
+    pub fn finish(self) -> Result<VideoStats, RenderError> {
+        self.video.finish()
+    }
+}
+
+/// Renders a run directory's `trajectory.csv` (its rows interpolated to the video's frame times)
+/// for scenario `s`; `progress` gets the simulated time reached, and a raised `interrupt` ends
+/// the video early (what was drawn is kept).
+pub fn render_run(
+    dir: &Path,
+    s: &Scenario,
+    settings: Settings,
+    out: Output,
+    progress: &mut dyn FnMut(f64),
+    interrupt: &std::sync::atomic::AtomicBool,
+) -> Result<VideoStats, String> {
+    let path = dir.join("trajectory.csv");
+    let mut reader = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let header = reader.headers().map_err(|e| format!("{}: {e}", path.display()))?.clone();
+    let want = ["t_s", "vehicle", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz"];
+    let col: Vec<usize> = want
+        .iter()
+        .map(|w| header.iter().position(|h| h == *w).ok_or_else(|| format!("{}: no column {w}", path.display())))
+        .collect::<Result<_, _>>()?;
+    let index: HashMap<&str, usize> = s.vehicles.iter().enumerate().map(|(i, v)| (v.id.as_str(), i)).collect();
+    let n = s.vehicles.len();
+    let mut clock = FrameClock::new(out.fps);
+    let mut video = Video::start(look(s), settings, out).map_err(|e| e.to_string())?;
+    let (mut x, mut q) = (vec![Vec3::zeros(); n], vec![Quat::identity(); n]);
+    let mut seen = vec![false; n];
+    let mut count = 0usize;
+    let mut t_cur = f64::NAN;
+    let mut stopped = false;
+    let mut emit = |t: f64, x: &[Vec3], q: &[Quat], stopped: &mut bool| {
+        clock.push(t, x, q, |snap| {
+            if !*stopped && video.push(snap).is_err() {
+                *stopped = true;
+            }
+        });
+    };
+    for (k, rec) in reader.records().enumerate() {
+        let row = k + 2;
+        let rec = rec.map_err(|e| format!("{}: row {row}: {e}", path.display()))?;
+        let num = |c: usize| -> Result<f64, String> {
+            rec.get(col[c])
+                .and_then(|v| v.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{}: row {row}: {} is not a finite number", path.display(), want[c]))
+        };
+        let t = num(0)?;
+        if t != t_cur {
+            if count != 0 && count != n {
+                return Err(format!("{}: t = {t_cur} s has {count} of the {n} vehicles", path.display()));
+            }
+            if t < t_cur {
+                return Err(format!("{}: row {row}: time goes back from {t_cur} s to {t} s", path.display()));
+            }
+            t_cur = t;
+            count = 0;
+            seen.iter_mut().for_each(|s| *s = false);
+        }
+        let id = rec.get(col[1]).unwrap_or("");
+        let i = *index.get(id).ok_or_else(|| {
+            format!("{}: row {row}: vehicle \"{id}\" is not in the scenario {}", path.display(), s.source.display())
+        })?;
+        if seen[i] {
+            return Err(format!("{}: row {row}: vehicle {id} twice at t = {t} s", path.display()));
+        }
+        seen[i] = true;
+        x[i] = Vec3::new(num(2)?, num(3)?, num(4)?);
+        let raw = nalgebra::Quaternion::new(num(5)?, num(6)?, num(7)?, num(8)?);
+        if raw.norm() < 1e-6 {
+            return Err(format!("{}: row {row}: the attitude quaternion is zero", path.display()));
+        }
+        q[i] = Quat::new_normalize(raw);
+        count += 1;
+        if count == n {
+            emit(t, &x, &q, &mut stopped);
+            progress(t);
+            if stopped || interrupt.load(std::sync::atomic::Ordering::Relaxed) {
+                // Ctrl-C: the frames so far still make a complete video.
+                break;
+            }
+        }
+    }
+    if count != 0 && count != n {
+        return Err(format!("{}: the last time has {count} of the {n} vehicles", path.display()));
+    }
+    if t_cur.is_nan() {
+        return Err(format!("{}: no rows", path.display()));
+    }
+    video.finish().map_err(|e| e.to_string())
+}
