@@ -120,7 +120,7 @@ impl LiveVideo {
         }
         let (video, stopped) = (&mut self.video, &mut self.stopped);
         self.clock.push(t, x, q, |snap| {
-            if !*stopped && video.push(snap).is_err() {
+            if !*stopped && !video.push(snap) {
                 *stopped = true;
             }
         });
@@ -162,7 +162,7 @@ pub fn render_run(
     let mut stopped = false;
     let mut emit = |t: f64, x: &[Vec3], q: &[Quat], stopped: &mut bool| {
         clock.push(t, x, q, |snap| {
-            if !*stopped && video.push(snap).is_err() {
+            if !*stopped && !video.push(snap) {
                 *stopped = true;
             }
         });

@@ -154,11 +154,11 @@ fn writer(rx: Receiver<Frame>, out: Output, mut ffmpeg: Option<Ffmpeg>) -> Resul
 
 fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: SyncSender<Frame>) -> Result<(), RenderError> {
     for snap in rx {
-        if let Some(frame) = r.draw(&snap)? {
-            if tx.send(frame).is_err() {
-                // The writer failed; its error is the one to report.
-                return Ok(());
-            }
+        if let Some(frame) = r.draw(&snap)?
+            && tx.send(frame).is_err()
+        {
+            // The writer failed; its error is the one to report.
+            return Ok(());
         }
     }
     for frame in r.finish()? {
@@ -218,13 +218,10 @@ impl Video {
         &self.adapter
     }
 
-    /// Hands a frame's snapshot to the renderer (waits while it is four frames behind). An error
-    /// means the video has failed: the reason comes from [`Video::finish`].
-    pub fn push(&mut self, snap: Snapshot) -> Result<(), ()> {
-        match &self.tx {
-            Some(tx) => tx.send(snap).map_err(|_| ()),
-            None => Err(()),
-        }
+    /// Hands a frame's snapshot to the renderer (waits while it is four frames behind). False
+    /// means the video has failed and took nothing: the reason comes from [`Video::finish`].
+    pub fn push(&mut self, snap: Snapshot) -> bool {
+        self.tx.as_ref().is_some_and(|tx| tx.send(snap).is_ok())
     }
 
     /// Waits for every frame to be written and the encoder to close the file.

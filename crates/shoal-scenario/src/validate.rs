@@ -820,7 +820,7 @@ fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
     let Some(rv) = raw.video.clone() else { return d };
     let mut side = |key: &str, v: Option<u32>, default: u32| {
         let v = v.unwrap_or(default);
-        if v < 16 || v > MAX_FRAME_PX {
+        if !(16..=MAX_FRAME_PX).contains(&v) {
             c.fail(key, format!("must be within 16..={MAX_FRAME_PX} pixels, got {v}"));
         } else if v % 2 == 1 {
             c.fail(key, format!("must be even (H.264 yuv420p halves the colour planes), got {v}"));

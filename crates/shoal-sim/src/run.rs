@@ -38,6 +38,9 @@ pub enum SimError {
     },
 }
 
+/// A live view of a run: simulated time, positions, attitudes.
+pub type Observer<'a> = dyn FnMut(f64, &[Vec3], &[Quat]) + 'a;
+
 /// How to run a scenario.
 #[derive(Default)]
 pub struct RunOptions<'a> {
@@ -53,7 +56,7 @@ pub struct RunOptions<'a> {
     pub external: Option<&'a mut dyn crate::external::External>,
     /// Called with the fleet's poses (time, positions, attitudes) after every step and at the
     /// end: a live view of the run (e.g. a video), independent of the output rate.
-    pub observer: Option<&'a mut dyn FnMut(f64, &[Vec3], &[Quat])>,
+    pub observer: Option<&'a mut Observer<'a>>,
 }
 
 /// Interior points per dopri5 step at which clearance and zone boundaries are sampled.
@@ -74,7 +77,7 @@ struct Ctx<'s, 'o> {
     interrupt: Option<Arc<AtomicBool>>,
     progress: Option<&'o mut dyn FnMut(f64)>,
     external: Option<&'o mut dyn crate::external::External>,
-    observer: Option<&'o mut dyn FnMut(f64, &[Vec3], &[Quat])>,
+    observer: Option<&'o mut Observer<'o>>,
     bridge: Option<BridgeSummary>,
     started: Instant,
     sample_k: u64,
