@@ -6,5 +6,7 @@ mod bridge;
 mod cli;
 mod comms;
 mod paper;
+#[cfg(feature = "render")]
+mod render;
 mod rigid;
 mod safety;
