@@ -334,12 +334,12 @@ fn print_video(stats: &shoal_render::video::VideoStats, mp4: Option<&Path>, fram
     wrote.extend(mp4.map(|p| p.display().to_string()));
     wrote.extend(frames.map(|p| format!("{}/frame_*.png", p.display())));
     println!(
-        "video      {} frames in {:.1} s wall ({:.1} fps) on {}, {}× MSAA: {}",
+        "video      {} frames in {:.1} s wall ({:.1} fps) on {}, {}: {}",
         stats.frames,
         stats.wall_s,
         stats.frames as f64 / stats.wall_s.max(1e-9),
         stats.adapter,
-        stats.msaa,
+        stats.antialias.as_str(),
         wrote.join(", ")
     );
 }

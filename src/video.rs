@@ -89,7 +89,14 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64), String> 
     if !(fps > 0.0 && fps <= 1000.0) {
         return Err(format!("--fps {fps}: must be within (0, 1000]"));
     }
-    let settings = Settings { width, height, camera, fov_deg: v.fov_deg, trail_s: v.trail_s, msaa: 4 };
+    let settings = Settings {
+        width,
+        height,
+        camera,
+        fov_deg: v.fov_deg,
+        trail_s: v.trail_s,
+        antialias: shoal_render::Antialias::Msaa4,
+    };
     Ok((settings, fps))
 }
 

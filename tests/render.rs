@@ -74,7 +74,7 @@ fn fixed_scene() -> (Look, Settings, Vec<Snapshot>) {
         camera: Camera::Fixed { eye: Vec3::new(-2.0, -14.0, 7.0), target: Some(Vec3::new(0.0, 1.0, 0.0)) },
         fov_deg: 50.0,
         trail_s: 10.0,
-        msaa: 4,
+        antialias: shoal_render::Antialias::Msaa4,
     };
     let snaps = (0..=20)
         .map(|k| {

@@ -102,8 +102,28 @@ pub struct Settings {
     pub fov_deg: f64,
     /// Trail length, s of simulated time (0: no trails).
     pub trail_s: f64,
-    /// Samples per pixel (1 or 4; 4 falls back to 1 where the adapter cannot).
-    pub msaa: u32,
+    /// How edges are smoothed.
+    pub antialias: Antialias,
+}
+
+/// How edges are smoothed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Antialias {
+    /// Four samples per pixel (none where the adapter cannot). On lavapipe it makes a frame
+    /// about 3.4× slower than `Off` (BENCHMARKS.md).
+    Msaa4,
+    /// One sample per pixel.
+    Off,
+}
+
+impl Antialias {
+    /// Its name in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Antialias::Msaa4 => "4x MSAA",
+            Antialias::Off => "no anti-aliasing",
+        }
+    }
 }
 
 impl Default for Settings {
@@ -114,7 +134,7 @@ impl Default for Settings {
             camera: Camera::Orbit { period_s: 120.0 },
             fov_deg: 50.0,
             trail_s: 30.0,
-            msaa: 4,
+            antialias: Antialias::Msaa4,
         }
     }
 }
@@ -278,7 +298,8 @@ pub struct Renderer {
     queue: wgpu::Queue,
     adapter: String,
     settings: Settings,
-    msaa: u32,
+    /// What the adapter allowed.
+    antialias: Antialias,
     bind_group: wgpu::BindGroup,
     uniforms: wgpu::Buffer,
     floor_pipeline: wgpu::RenderPipeline,
@@ -286,6 +307,7 @@ pub struct Renderer {
     shell_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     text_pipeline: wgpu::RenderPipeline,
+    /// The 4-sample target (MSAA).
     msaa_view: Option<wgpu::TextureView>,
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
@@ -395,15 +417,10 @@ impl Renderer {
         }))
         .map_err(|e| RenderError::Device(e.to_string()))?;
         let format = wgpu::TextureFormat::Rgba8UnormSrgb;
-        let msaa = if settings.msaa > 1
-            && adapter.get_texture_format_features(format).flags.sample_count_supported(4)
-            && adapter.get_texture_format_features(wgpu::TextureFormat::Depth32Float).flags.sample_count_supported(4)
-        {
-            4
-        } else {
-            1
-        };
-        Self::build(device, queue, adapter_name, look, settings, msaa)
+        let msaa_ok = adapter.get_texture_format_features(format).flags.sample_count_supported(4)
+            && adapter.get_texture_format_features(wgpu::TextureFormat::Depth32Float).flags.sample_count_supported(4);
+        let antialias = if msaa_ok { settings.antialias } else { Antialias::Off };
+        Self::build(device, queue, adapter_name, look, settings, antialias)
     }
 
     fn build(
@@ -412,8 +429,9 @@ impl Renderer {
         adapter: String,
         look: Look,
         settings: Settings,
-        msaa: u32,
+        antialias: Antialias,
     ) -> Result<Self, RenderError> {
+        let msaa = if antialias == Antialias::Msaa4 { 4 } else { 1 };
         let format = wgpu::TextureFormat::Rgba8UnormSrgb;
         let depth_format = wgpu::TextureFormat::Depth32Float;
         let size = wgpu::Extent3d { width: settings.width, height: settings.height, depth_or_array_layers: 1 };
@@ -433,7 +451,7 @@ impl Renderer {
             target("frame", 1, format, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
         let resolve_view = resolve.create_view(&Default::default());
         let msaa_view = (msaa > 1).then(|| {
-            target("frame (multisampled)", msaa, format, wgpu::TextureUsages::RENDER_ATTACHMENT)
+            target("frame (4 samples)", 4, format, wgpu::TextureUsages::RENDER_ATTACHMENT)
                 .create_view(&Default::default())
         });
         let depth_view = target("depth", msaa, depth_format, wgpu::TextureUsages::RENDER_ATTACHMENT)
@@ -629,6 +647,8 @@ impl Renderer {
             blend: bool,
             depth_write: bool,
             depth_test: bool,
+            /// Drawn in the scene pass (depth, samples) or in the overlay pass after it.
+            overlay: bool,
         }
         let make = |s: Spec<'_>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -641,7 +661,7 @@ impl Renderer {
                     buffers: s.buffers,
                 },
                 primitive: wgpu::PrimitiveState { topology: s.topology, cull_mode: s.cull, ..Default::default() },
-                depth_stencil: Some(wgpu::DepthStencilState {
+                depth_stencil: (!s.overlay).then(|| wgpu::DepthStencilState {
                     format: depth_format,
                     depth_write_enabled: Some(s.depth_write),
                     depth_compare: Some(if s.depth_test {
@@ -652,7 +672,7 @@ impl Renderer {
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
-                multisample: wgpu::MultisampleState { count: msaa, ..Default::default() },
+                multisample: wgpu::MultisampleState { count: if s.overlay { 1 } else { msaa }, ..Default::default() },
                 fragment: Some(wgpu::FragmentState {
                     module: &shader,
                     entry_point: Some(s.fs),
@@ -678,6 +698,7 @@ impl Renderer {
             blend: false,
             depth_write: true,
             depth_test: true,
+            overlay: false,
         });
         let mesh_pipeline = make(Spec {
             label: "hulls and spheres",
@@ -689,6 +710,7 @@ impl Renderer {
             blend: false,
             depth_write: true,
             depth_test: true,
+            overlay: false,
         });
         let shell_pipeline = make(Spec {
             label: "reaction shells",
@@ -700,6 +722,7 @@ impl Renderer {
             blend: true,
             depth_write: false,
             depth_test: true,
+            overlay: false,
         });
         let line_pipeline = make(Spec {
             label: "lines",
@@ -711,6 +734,7 @@ impl Renderer {
             blend: true,
             depth_write: false,
             depth_test: true,
+            overlay: false,
         });
         let text_pipeline = make(Spec {
             label: "legend",
@@ -722,6 +746,7 @@ impl Renderer {
             blend: true,
             depth_write: false,
             depth_test: false,
+            overlay: true,
         });
 
         let row_bytes =
@@ -764,7 +789,7 @@ impl Renderer {
             queue,
             adapter,
             settings,
-            msaa,
+            antialias,
             bind_group,
             uniforms,
             floor_pipeline,
@@ -817,9 +842,9 @@ impl Renderer {
         &self.adapter
     }
 
-    /// Samples per pixel actually used.
-    pub fn msaa(&self) -> u32 {
-        self.msaa
+    /// The anti-aliasing in use.
+    pub fn antialias(&self) -> Antialias {
+        self.antialias
     }
 
     /// The camera of the last frame drawn.
@@ -861,6 +886,11 @@ impl Renderer {
     pub fn draw_only(&mut self, snap: &Snapshot) -> Result<(), RenderError> {
         let s = self.encode(snap, None)?;
         self.wait(s)
+    }
+
+    /// Advances the scene to `snap` (trails, framing, camera) without drawing it: a frame left out.
+    pub fn skip(&mut self, snap: &Snapshot) -> Result<(), RenderError> {
+        self.advance(snap)
     }
 
     /// Draws `snap` and returns its frame (waits for everything in flight).
@@ -1084,6 +1114,23 @@ impl Renderer {
                     pass.draw_indexed(s.first_index..s.first_index + s.count, s.base_vertex, k..k + 1);
                 }
             }
+        }
+        {
+            // The legend, on the one-sample frame (its glyphs carry their own coverage).
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("overlay"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.resolve_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.bind_group, &[]);
             if !self.scratch_text.is_empty() {
                 pass.set_pipeline(&self.text_pipeline);
                 pass.set_vertex_buffer(0, self.text.buffer.slice(..));

@@ -35,8 +35,8 @@ pub struct VideoStats {
     pub frames: u64,
     /// The adapter that drew them.
     pub adapter: String,
-    /// Samples per pixel used.
-    pub msaa: u32,
+    /// The anti-aliasing used.
+    pub antialias: crate::Antialias,
     /// Wall time from start to finish, s.
     pub wall_s: f64,
 }
@@ -47,7 +47,7 @@ pub struct Video {
     render: Option<JoinHandle<Result<(), RenderError>>>,
     write: Option<JoinHandle<Result<u64, RenderError>>>,
     adapter: String,
-    msaa: u32,
+    antialias: crate::Antialias,
     started: Instant,
 }
 
@@ -173,6 +173,13 @@ impl Video {
     /// Opens the adapter and the outputs (an error here means nothing was started) and starts the
     /// render and encoder threads.
     pub fn start(look: Look, settings: Settings, out: Output) -> Result<Self, RenderError> {
+        Self::with_renderer(Renderer::new(look, settings)?, out)
+    }
+
+    /// As [`Video::start`], with a renderer already made (and perhaps advanced with
+    /// [`Renderer::skip`]).
+    pub fn with_renderer(renderer: Renderer, out: Output) -> Result<Self, RenderError> {
+        let settings = *renderer.settings();
         if out.mp4.is_none() && out.frames_dir.is_none() {
             return Err(RenderError::Settings("a video needs an MP4 file or a frames directory".into()));
         }
@@ -185,7 +192,6 @@ impl Video {
         if !(out.fps > 0.0 && out.fps.is_finite()) {
             return Err(RenderError::Settings(format!("{} frames per second: must be > 0", out.fps)));
         }
-        let renderer = Renderer::new(look, settings)?;
         if let Some(dir) = &out.frames_dir {
             std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
         }
@@ -199,7 +205,7 @@ impl Video {
             None => None,
         };
         let adapter = renderer.adapter().to_string();
-        let msaa = renderer.msaa();
+        let antialias = renderer.antialias();
         let (snap_tx, snap_rx) = sync_channel::<Snapshot>(4);
         let (frame_tx, frame_rx) = sync_channel::<Frame>(4);
         let write = std::thread::Builder::new()
@@ -210,7 +216,14 @@ impl Video {
             .name("shoal-render".into())
             .spawn(move || render(snap_rx, renderer, frame_tx))
             .map_err(|e| RenderError::Device(format!("cannot start the render thread: {e}")))?;
-        Ok(Self { tx: Some(snap_tx), render: Some(render), write: Some(write), adapter, msaa, started: Instant::now() })
+        Ok(Self {
+            tx: Some(snap_tx),
+            render: Some(render),
+            write: Some(write),
+            adapter,
+            antialias,
+            started: Instant::now(),
+        })
     }
 
     /// The adapter drawing the frames.
@@ -244,7 +257,7 @@ impl Video {
         Ok(VideoStats {
             frames,
             adapter: self.adapter.clone(),
-            msaa: self.msaa,
+            antialias: self.antialias,
             wall_s: self.started.elapsed().as_secs_f64(),
         })
     }
