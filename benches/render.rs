@@ -1,17 +1,17 @@
-//! Frames per second at 1280×720 (4× MSAA) on this machine's adapter (lavapipe on a machine
+//! Frames per second at 1280×720 on this machine's adapter (lavapipe on a machine
 //! without a GPU): render only, render + read-back, and render + read-back + H.264 encode (the
 //! whole `shoal render` pipeline: render thread, encoder thread, ffmpeg), for the five-vehicle
 //! flagship and a 1000-vehicle scene with 100 obstacles. Each iteration is one frame, so
 //! criterion's throughput line reads directly in frames per second.
 //!
-//! `cargo bench --bench render`
+//! `cargo bench --bench render` (high quality); `SHOAL_DRAFT=1 cargo bench --bench render` (draft).
 
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use shoal::core::{HullShape, Quat, Vec3};
-use shoal_render::video::{Output, Video};
-use shoal_render::{Antialias, Look, ObstacleLook, Renderer, Settings, Snapshot, VehicleLook};
+use shoal_render::video::{Output, Quality, Video};
+use shoal_render::{Look, ObstacleLook, Renderer, Settings, Snapshot, VehicleLook};
 
 /// The scene at frame `k` (30 fps): each vehicle drifts towards the middle on a small circle.
 fn snapshot(look: &Look, k: u64) -> Snapshot {
@@ -58,10 +58,15 @@ fn thousand() -> Look {
     Look { title: "1000 vehicles".into(), vehicles, obstacles, start }
 }
 
-/// 1280×720 with 4× MSAA (SHOAL_AA=off: one sample per pixel).
+/// High quality (4× MSAA, x264 veryfast), or draft with SHOAL_DRAFT=1 (one sample per pixel,
+/// x264 ultrafast).
+fn quality() -> Quality {
+    if std::env::var_os("SHOAL_DRAFT").is_some() { Quality::Draft } else { Quality::High }
+}
+
+/// 1280×720, 30 s trails.
 fn settings() -> Settings {
-    let antialias = if std::env::var("SHOAL_AA").as_deref() == Ok("off") { Antialias::Off } else { Antialias::Msaa4 };
-    Settings { antialias, ..Settings::default() }
+    Settings { antialias: quality().antialias(), ..Settings::default() }
 }
 
 /// A renderer with 30 s of trails behind every vehicle; returns the next frame number.
@@ -110,7 +115,7 @@ fn bench(c: &mut Criterion) {
         let mp4 = std::env::temp_dir().join(format!("shoal-bench-{}-{name}.mp4", std::process::id()));
         g.bench_function(format!("render_readback_encode/{name}"), |b| {
             b.iter_custom(|iters| {
-                let out = Output { mp4: Some(mp4.clone()), frames_dir: None, fps: 30.0 };
+                let out = Output { mp4: Some(mp4.clone()), frames_dir: None, fps: 30.0, quality: quality() };
                 let (r, k) = warmed(&look);
                 let mut v = Video::with_renderer(r, out).expect("video");
                 let snaps: Vec<Snapshot> = (0..iters).map(|i| snapshot(&look, k + i)).collect();

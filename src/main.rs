@@ -82,6 +82,9 @@ struct VideoArgs {
     /// Frames per second of simulated time (default 30).
     #[arg(long)]
     fps: Option<f64>,
+    /// Draft quality: no anti-aliasing and the fastest encoder (about 2.7× faster on lavapipe).
+    #[arg(long)]
+    draft: bool,
 }
 
 #[derive(Subcommand)]
@@ -325,7 +328,7 @@ struct VideoAsk {
 
 #[cfg(feature = "render")]
 fn overrides(a: &VideoArgs) -> shoal::video::Overrides {
-    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps }
+    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps, draft: a.draft }
 }
 
 #[cfg(feature = "render")]
@@ -375,7 +378,7 @@ fn cmd_render(
             return Ok(EXIT_BAD_INPUT);
         }
     };
-    let (settings, fps) = match shoal::video::settings(&s, &overrides(look)) {
+    let (settings, fps, quality) = match shoal::video::settings(&s, &overrides(look)) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("{e}");
@@ -384,7 +387,7 @@ fn cmd_render(
     };
     let mp4 = (!no_mp4).then(|| out.unwrap_or_else(|| dir.join("video.mp4")));
     let frames_dir = frames.then(|| dir.join("frames"));
-    let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps };
+    let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
     let duration = summary["duration_s"].as_f64().unwrap_or(s.duration);
     let mut progress = Progress::new(duration, !quiet);
     let mut cb = |t: f64| progress.update(t);
@@ -451,8 +454,8 @@ fn cmd_run(
     let (mp4, frames_dir) = (video.mp4.then(|| out.join("video.mp4")), video.frames.then(|| out.join("frames")));
     #[cfg(feature = "render")]
     let mut live = if wants_video {
-        let started = shoal::video::settings(&s, &overrides(&video.look)).and_then(|(settings, fps)| {
-            let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps };
+        let started = shoal::video::settings(&s, &overrides(&video.look)).and_then(|(settings, fps, quality)| {
+            let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
             shoal::video::LiveVideo::start(&s, settings, output).map_err(|e| e.to_string())
         });
         match started {

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use shoal_core::{Quat, Vec3};
-use shoal_render::video::{Output, Video, VideoStats};
+use shoal_render::video::{Output, Quality, Video, VideoStats};
 use shoal_render::{Camera, FrameClock, Look, ObstacleLook, RenderError, Settings, VehicleLook};
 use shoal_scenario::{CameraSpec, PlantKind, Scenario};
 
@@ -48,11 +48,13 @@ pub struct Overrides {
     pub size: Option<String>,
     /// Frames per second.
     pub fps: Option<f64>,
+    /// Draft quality.
+    pub draft: bool,
 }
 
-/// The renderer's settings and the frame rate: the scenario's `[video]`, then the overrides.
-/// An override that makes no sense is an error naming the option.
-pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64), String> {
+/// The renderer's settings, the frame rate and the quality: the scenario's `[video]`, then the
+/// overrides. An override that makes no sense is an error naming the option.
+pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality), String> {
     let v = &s.video;
     let mut camera = match v.camera {
         CameraSpec::Orbit { period } => Camera::Orbit { period_s: period },
@@ -89,15 +91,10 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64), String> 
     if !(fps > 0.0 && fps <= 1000.0) {
         return Err(format!("--fps {fps}: must be within (0, 1000]"));
     }
-    let settings = Settings {
-        width,
-        height,
-        camera,
-        fov_deg: v.fov_deg,
-        trail_s: v.trail_s,
-        antialias: shoal_render::Antialias::Msaa4,
-    };
-    Ok((settings, fps))
+    let quality = if v.draft || o.draft { Quality::Draft } else { Quality::High };
+    let settings =
+        Settings { width, height, camera, fov_deg: v.fov_deg, trail_s: v.trail_s, antialias: quality.antialias() };
+    Ok((settings, fps, quality))
 }
 
 /// A video made while the simulation runs: feed it every step's poses.

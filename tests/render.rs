@@ -244,7 +244,7 @@ fn a_short_run_makes_a_video_ffprobe_reads_back_and_render_repeats_it() {
         .arg(&run)
         .arg("--out")
         .arg(&again)
-        .args(["--size", "256x144", "--fps", "5", "--camera", "follow:auv2", "--quiet"])
+        .args(["--size", "256x144", "--fps", "5", "--camera", "follow:auv2", "--draft", "--quiet"])
         .output()
         .expect("render");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

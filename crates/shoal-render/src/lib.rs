@@ -289,8 +289,14 @@ impl Dynamic {
 
 /// Frames in flight between drawing and read-back.
 const RING: usize = 3;
-/// Points kept per trail (older points are thinned to this many over the trail's length).
-const TRAIL_POINTS: f64 = 150.0;
+/// Points kept per trail over its length: 150, fewer in a large fleet (the software
+/// rasteriser's cost is per segment), never under 16.
+fn trail_points(vehicles: usize) -> f64 {
+    (40_000.0 / vehicles.max(1) as f64).clamp(16.0, 150.0)
+}
+
+/// On-screen radius, pixels, from which a sphere gets the fine mesh.
+const FINE_SPHERE_PX: f64 = 24.0;
 
 /// The offscreen renderer of one scene.
 pub struct Renderer {
@@ -315,7 +321,8 @@ pub struct Renderer {
     mesh_vertices: wgpu::Buffer,
     mesh_indices: wgpu::Buffer,
     meshes: Vec<MeshRange>,
-    sphere: MeshRange,
+    /// The unit sphere, fine and coarse.
+    sphere: [MeshRange; 2],
     /// Vehicles drawn in groups sharing a mesh: (mesh, vehicle indices).
     groups: Vec<(usize, Vec<usize>)>,
     vehicle_instances: Dynamic,
@@ -505,7 +512,7 @@ impl Renderer {
         for h in &hulls {
             meshes.push(add(mesh::hull(h, point_radius as f32)));
         }
-        let sphere = add(mesh::unit_sphere());
+        let sphere = [add(mesh::unit_sphere(false)), add(mesh::unit_sphere(true))];
         let buffer = |label, contents: &[u8], usage| {
             use wgpu::util::DeviceExt;
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
@@ -953,7 +960,7 @@ impl Renderer {
             self.framing.add(&o.centre, o.reaction_radius);
         }
         // Point vehicles have no attitude of their own: they face where they go.
-        let step = self.settings.trail_s / TRAIL_POINTS;
+        let step = self.settings.trail_s / trail_points(n);
         for i in 0..n {
             let p = snap.positions[i];
             if self.look.vehicles[i].hull == HullShape::Point {
@@ -1022,18 +1029,26 @@ impl Renderer {
             }
         }
         self.vehicle_instances.write(&self.device, &self.queue, bytemuck::cast_slice(&self.scratch_instances));
-        // Obstacles present now: solid spheres, and shells from far to near.
+        // Obstacles present now: solid spheres (fine ones first), and shells from far to near,
+        // each with the mesh its size on screen asks for.
         let present: Vec<&ObstacleLook> = self.look.obstacles.iter().filter(|ob| snap.t >= ob.appear_at).collect();
+        let px_per_rad = 0.5 * self.settings.height as f64 / (0.5 * self.view.fov_y).tan();
+        let fine = |r: f64, d: f64| r / d.max(1e-9) * px_per_rad >= FINE_SPHERE_PX;
+        let eye = self.view.pose.eye;
+        let mut solids: Vec<(bool, &ObstacleLook)> =
+            present.iter().map(|ob| (fine(ob.collision_radius, (ob.centre - eye).norm()), *ob)).collect();
+        solids.sort_by_key(|(f, _)| !*f);
+        let n_fine = solids.iter().filter(|(f, _)| *f).count() as u32;
         let oc = linear(OBSTACLE_COLOUR);
         self.scratch_instances.clear();
-        for ob in &present {
+        for (_, ob) in &solids {
             let m = model(&ob.centre, &Quat::identity(), ob.collision_radius, &o);
             self.scratch_instances.push(Instance { model: m, colour: [oc[0], oc[1], oc[2], 1.0] });
         }
         self.sphere_instances.write(&self.device, &self.queue, bytemuck::cast_slice(&self.scratch_instances));
-        let mut order: Vec<(f64, &ObstacleLook)> =
-            present.iter().map(|ob| ((ob.centre - self.view.pose.eye).norm(), *ob)).collect();
+        let mut order: Vec<(f64, &ObstacleLook)> = present.iter().map(|ob| ((ob.centre - eye).norm(), *ob)).collect();
         order.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let shell_fine: Vec<bool> = order.iter().map(|(d, ob)| fine(ob.reaction_radius, *d)).collect();
         let sc = linear(SHELL_COLOUR);
         self.scratch_instances.clear();
         for (_, ob) in &order {
@@ -1095,10 +1110,11 @@ impl Renderer {
                 pass.draw_indexed(r.first_index..r.first_index + r.count, r.base_vertex, first..first + count);
                 first += count;
             }
-            let s = self.sphere;
+            let [hi, lo] = self.sphere;
             if n_obstacles > 0 {
                 pass.set_vertex_buffer(1, self.sphere_instances.buffer.slice(..));
-                pass.draw_indexed(s.first_index..s.first_index + s.count, s.base_vertex, 0..n_obstacles);
+                pass.draw_indexed(hi.first_index..hi.first_index + hi.count, hi.base_vertex, 0..n_fine);
+                pass.draw_indexed(lo.first_index..lo.first_index + lo.count, lo.base_vertex, n_fine..n_obstacles);
             }
             if !self.scratch_lines.is_empty() {
                 pass.set_pipeline(&self.line_pipeline);
@@ -1110,7 +1126,9 @@ impl Renderer {
                 pass.set_vertex_buffer(0, self.mesh_vertices.slice(..));
                 pass.set_vertex_buffer(1, self.shell_instances.buffer.slice(..));
                 // One instance at a time keeps the far-to-near order exact.
-                for k in 0..n_obstacles {
+                for (k, f) in shell_fine.iter().enumerate() {
+                    let s = if *f { hi } else { lo };
+                    let k = k as u32;
                     pass.draw_indexed(s.first_index..s.first_index + s.count, s.base_vertex, k..k + 1);
                 }
             }

@@ -74,24 +74,34 @@ const SEGMENTS: u32 = 32;
 /// A sphere (or a capsule when `length > 0`: a cylinder of that length along x between two
 /// hemispheres).
 fn capsule(mesh: &mut Mesh, radius: f32, length: f32, tint: f32) {
-    let half = 0.5 * length;
-    let mut profile = Vec::with_capacity(2 * RINGS as usize + 2);
-    for k in 0..=RINGS {
-        // From the back pole (angle π) to the equator (π/2).
-        let a = std::f32::consts::PI - k as f32 / RINGS as f32 * std::f32::consts::FRAC_PI_2;
-        profile.push((-half + radius * a.cos(), radius * a.sin(), [a.cos(), a.sin()]));
-    }
-    for k in 0..=RINGS {
-        let a = std::f32::consts::FRAC_PI_2 - k as f32 / RINGS as f32 * std::f32::consts::FRAC_PI_2;
-        profile.push((half + radius * a.cos(), radius * a.sin(), [a.cos(), a.sin()]));
-    }
-    mesh.revolve(&profile, SEGMENTS, tint);
+    round(mesh, radius, length, tint, RINGS, SEGMENTS);
 }
 
-/// The unit sphere of the obstacles (scaled by the instance).
-pub(crate) fn unit_sphere() -> Mesh {
+fn round(mesh: &mut Mesh, radius: f32, length: f32, tint: f32, rings: u32, segments: u32) {
+    let half = 0.5 * length;
+    let mut profile = Vec::with_capacity(2 * rings as usize + 2);
+    for k in 0..=rings {
+        // From the back pole (angle π) to the equator (π/2).
+        let a = std::f32::consts::PI - k as f32 / rings as f32 * std::f32::consts::FRAC_PI_2;
+        profile.push((-half + radius * a.cos(), radius * a.sin(), [a.cos(), a.sin()]));
+    }
+    for k in 0..=rings {
+        let a = std::f32::consts::FRAC_PI_2 - k as f32 / rings as f32 * std::f32::consts::FRAC_PI_2;
+        profile.push((half + radius * a.cos(), radius * a.sin(), [a.cos(), a.sin()]));
+    }
+    mesh.revolve(&profile, segments, tint);
+}
+
+/// The unit sphere of the obstacles (scaled by the instance): 1600 triangles, or 240 for
+/// `coarse` (for spheres a few pixels across, where the software rasteriser's cost is per
+/// triangle).
+pub(crate) fn unit_sphere(coarse: bool) -> Mesh {
     let mut m = Mesh::default();
-    capsule(&mut m, 1.0, 0.0, 1.0);
+    if coarse {
+        round(&mut m, 1.0, 0.0, 1.0, 4, 12)
+    } else {
+        capsule(&mut m, 1.0, 0.0, 1.0)
+    }
     m
 }
 
@@ -193,12 +203,15 @@ mod tests {
 
     #[test]
     fn shapes_face_outward_and_keep_their_size() {
-        let s = unit_sphere();
-        assert!(outward(&s));
-        for v in &s.vertices {
-            let r = (v.pos[0].powi(2) + v.pos[1].powi(2) + v.pos[2].powi(2)).sqrt();
-            assert!((r - 1.0).abs() < 1e-5, "vertex at radius {r}");
+        for coarse in [false, true] {
+            let s = unit_sphere(coarse);
+            assert!(outward(&s));
+            for v in &s.vertices {
+                let r = (v.pos[0].powi(2) + v.pos[1].powi(2) + v.pos[2].powi(2)).sqrt();
+                assert!((r - 1.0).abs() < 1e-5, "vertex at radius {r}");
+            }
         }
+        assert!(unit_sphere(true).indices.len() * 5 < unit_sphere(false).indices.len());
         let mut b = Mesh::default();
         cuboid(&mut b, [0.2285, 0.2875, 0.127], 1.0);
         assert!(outward(&b));

@@ -12,10 +12,34 @@ use std::time::Instant;
 
 use crate::{Frame, Look, RenderError, Renderer, Settings, Snapshot};
 
-/// x264's speed preset: "veryfast" keeps up with lavapipe on two cores at 720p.
-pub const X264_PRESET: &str = "veryfast";
-/// x264's constant rate factor (lower is better quality; 18–23 is the usual range).
-pub const X264_CRF: u32 = 20;
+/// How much effort goes into each frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Quality {
+    /// 4× MSAA, and x264 "veryfast" at CRF 20.
+    #[default]
+    High,
+    /// One sample per pixel, and x264 "ultrafast" at CRF 23: about 2.7× the frame rate on
+    /// lavapipe (BENCHMARKS.md).
+    Draft,
+}
+
+impl Quality {
+    /// The anti-aliasing it draws with.
+    pub fn antialias(self) -> crate::Antialias {
+        match self {
+            Quality::High => crate::Antialias::Msaa4,
+            Quality::Draft => crate::Antialias::Off,
+        }
+    }
+
+    /// x264's speed preset and constant rate factor (lower is better; 18–23 is the usual range).
+    pub fn x264(self) -> (&'static str, u32) {
+        match self {
+            Quality::High => ("veryfast", 20),
+            Quality::Draft => ("ultrafast", 23),
+        }
+    }
+}
 
 /// Where the frames go.
 #[derive(Debug, Clone, Default)]
@@ -26,6 +50,8 @@ pub struct Output {
     pub frames_dir: Option<PathBuf>,
     /// Frames per second of the video.
     pub fps: f64,
+    /// The encoder's effort.
+    pub quality: Quality,
 }
 
 /// What a finished video wrote.
@@ -73,12 +99,13 @@ struct Ffmpeg {
 }
 
 impl Ffmpeg {
-    fn spawn(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, RenderError> {
+    fn spawn(path: &Path, width: u32, height: u32, fps: f64, quality: Quality) -> Result<Self, RenderError> {
+        let (preset, crf) = quality.x264();
         let mut cmd = Command::new("ffmpeg");
         cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba"])
             .args(["-video_size", &format!("{width}x{height}"), "-framerate", &format!("{fps}")])
-            .args(["-i", "pipe:0", "-an", "-c:v", "libx264", "-preset", X264_PRESET])
-            .args(["-crf", &X264_CRF.to_string(), "-pix_fmt", "yuv420p", "-movflags", "+faststart"])
+            .args(["-i", "pipe:0", "-an", "-c:v", "libx264", "-preset", preset])
+            .args(["-crf", &crf.to_string(), "-pix_fmt", "yuv420p", "-movflags", "+faststart"])
             .arg(path)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
@@ -200,7 +227,7 @@ impl Video {
                 if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
                     std::fs::create_dir_all(d).map_err(|source| RenderError::Io { path: d.to_path_buf(), source })?;
                 }
-                Some(Ffmpeg::spawn(p, settings.width, settings.height, out.fps)?)
+                Some(Ffmpeg::spawn(p, settings.width, settings.height, out.fps, out.quality)?)
             }
             None => None,
         };

@@ -403,6 +403,8 @@ pub struct VideoSpec {
     pub fov_deg: f64,
     /// Trail length, s of simulated time.
     pub trail_s: f64,
+    /// Draft quality (no anti-aliasing, fastest encoder) instead of high.
+    pub draft: bool,
 }
 
 impl Default for VideoSpec {
@@ -414,6 +416,7 @@ impl Default for VideoSpec {
             camera: CameraSpec::Orbit { period: 120.0 },
             fov_deg: 50.0,
             trail_s: 30.0,
+            draft: false,
         }
     }
 }

@@ -505,6 +505,20 @@ pub struct RawVideo {
     /// Seconds of simulated time per turn of the "orbit" camera (default 120).
     #[serde(default)]
     pub orbit_period_s: Option<f64>,
+    /// "high" (default: 4× MSAA, x264 veryfast) or "draft" (no anti-aliasing, x264
+    /// ultrafast: about 2.7× faster on a software adapter).
+    #[serde(default)]
+    pub quality: Option<RawQuality>,
+}
+
+/// How much effort a video takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawQuality {
+    /// 4× MSAA, x264 "veryfast" at CRF 20.
+    High,
+    /// One sample per pixel, x264 "ultrafast" at CRF 23.
+    Draft,
 }
 
 /// A vehicle model file.

@@ -880,5 +880,6 @@ fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
             }
         },
     };
-    VideoSpec { width, height, fps, camera, fov_deg, trail_s }
+    let draft = rv.quality == Some(raw::RawQuality::Draft);
+    VideoSpec { width, height, fps, camera, fov_deg, trail_s, draft }
 }
