@@ -301,3 +301,40 @@ fn render_says_what_is_wrong_with_its_input_or_machine() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no GPU or software graphics adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
 }
+
+#[test]
+fn ctrl_c_leaves_a_playable_video_of_the_time_simulated() {
+    if !have_ffmpeg() || renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_none()
+    {
+        return;
+    }
+    let dir = temp_dir("video-interrupted");
+    let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2-hull-aware.toml")).expect("read");
+    let text = text.replace("model = \"../models/", &format!("model = \"{}/models/", root().display()));
+    let text = format!("{text}\n[video]\nwidth = 320\nheight = 180\nfps = 20.0\n");
+    let scenario = write(&dir, "flagship.toml", &text);
+    let run = dir.join("run");
+    let mut child = shoal()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&run)
+        .args(["--video", "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run");
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).expect("summary")).expect("json");
+    assert_eq!(summary["verdict"], "interrupted");
+    let t = summary["duration_s"].as_f64().expect("duration");
+    assert!(t > 0.0 && t < 240.0, "stopped at {t} s");
+    // One frame per 1/20 s of simulated time up to where the run stopped, in a file ffmpeg closed.
+    let frames = (t * 20.0 + 1e-9).floor() as u64 + 1;
+    assert_eq!(ffprobe(&run.join("video.mp4")), format!("h264,320,180,yuv420p,{frames}"));
+}
