@@ -314,7 +314,7 @@ fn ctrl_c_leaves_a_playable_video_of_the_time_simulated() {
     let text = format!("{text}\n[video]\nwidth = 320\nheight = 180\nfps = 20.0\n");
     let scenario = write(&dir, "flagship.toml", &text);
     let run = dir.join("run");
-    let mut child = shoal()
+    let child = shoal()
         .arg("run")
         .arg(&scenario)
         .arg("--out")
