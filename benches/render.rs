@@ -42,7 +42,12 @@ fn thousand() -> Look {
     let mut vehicles = Vec::new();
     let mut start = Vec::new();
     for i in 0..1000 {
-        vehicles.push(VehicleLook { name: format!("auv{i}"), hull: hull.clone(), offset: Vec3::zeros() });
+        vehicles.push(VehicleLook {
+            name: format!("auv{i}"),
+            hull: hull.clone(),
+            offset: Vec3::zeros(),
+            face_motion: false,
+        });
         start.push(Vec3::new((i % 10) as f64 * 4.0, ((i / 10) % 10) as f64 * 4.0, (i / 100) as f64 * 4.0));
     }
     let obstacles = (0..100)

@@ -270,7 +270,9 @@ fn main() -> ExitCode {
 
 fn load(path: Option<&Path>) -> Result<Scenario, shoal::ScenarioError> {
     match path {
-        Some(p) => Scenario::from_file(p),
+        // Absolute, so that the run directory's summary names a file that `shoal plot` and
+        // `shoal render` find from anywhere.
+        Some(p) => Scenario::from_file(&std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())),
         None => shoal::builtin_scenario(),
     }
 }
@@ -520,7 +522,8 @@ fn cmd_run(
     if !quiet {
         print_summary(&summary, &out);
     }
-    if video_failed && summary.verdict != Verdict::Interrupted {
+    if video_failed && summary.verdict == Verdict::Pass {
+        // The run passed but what was asked of it (the video) was not made.
         return Ok(EXIT_BAD_INPUT);
     }
     Ok(exit_for(summary.verdict))

@@ -23,7 +23,13 @@ pub fn look(s: &Scenario) -> Look {
         vehicles: s
             .vehicles
             .iter()
-            .map(|v| VehicleLook { name: v.id.to_string(), hull: v.model.hull.clone(), offset: v.offset })
+            .map(|v| VehicleLook {
+                name: v.id.to_string(),
+                hull: v.model.hull.clone(),
+                offset: v.offset,
+                // The ideal plant moves points: its attitudes are only the initial headings.
+                face_motion: s.plant == PlantKind::Ideal,
+            })
             .collect(),
         obstacles: s
             .obstacles
@@ -63,7 +69,12 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
     };
     if let Some(c) = &o.camera {
         camera = match c.split_once(':') {
-            None if c == "orbit" => Camera::Orbit { period_s: 120.0 },
+            None if c == "orbit" => Camera::Orbit {
+                period_s: match v.camera {
+                    CameraSpec::Orbit { period } => period,
+                    _ => 120.0,
+                },
+            },
             None if c == "follow" => Camera::Follow { vehicle: 0 },
             Some(("follow", id)) => match s.vehicles.iter().position(|v| v.id.as_str() == id) {
                 Some(vehicle) => Camera::Follow { vehicle },
@@ -81,10 +92,20 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
         let parsed =
             sz.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
         match parsed {
-            Some((w, h)) if (16..=8192).contains(&w) && (16..=8192).contains(&h) && w % 2 == 0 && h % 2 == 0 => {
+            Some((w, h))
+                if (16..=8192).contains(&w)
+                    && (16..=8192).contains(&h)
+                    && w % 2 == 0
+                    && h % 2 == 0
+                    && w as u64 * h as u64 <= shoal_scenario::MAX_FRAME_AREA =>
+            {
                 (width, height) = (w, h)
             }
-            _ => return Err(format!("--size {sz}: expected WIDTHxHEIGHT, even, 16..=8192 px each (e.g. 1280x720)")),
+            _ => {
+                return Err(format!(
+                    "--size {sz}: expected WIDTHxHEIGHT, even, 16..=8192 px each and at most 8192x4320 in all (e.g. 1280x720)"
+                ));
+            }
         }
     }
     let fps = o.fps.unwrap_or(v.fps);

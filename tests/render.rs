@@ -49,13 +49,19 @@ fn cuboid() -> HullShape {
 /// A fixed scene: three hull shapes, two obstacles (one not yet appeared), trails from a turn.
 fn fixed_scene() -> (Look, Settings, Vec<Snapshot>) {
     let vehicles = vec![
-        VehicleLook { name: "rov".into(), hull: cuboid(), offset: Vec3::new(1.5, 0.0, 0.0) },
+        VehicleLook { name: "rov".into(), hull: cuboid(), offset: Vec3::new(1.5, 0.0, 0.0), face_motion: false },
         VehicleLook {
             name: "torpedo".into(),
             hull: HullShape::Capsule { radius: 0.12, length: 1.2 },
             offset: Vec3::new(-1.5, 0.0, 0.0),
+            face_motion: false,
         },
-        VehicleLook { name: "ball".into(), hull: HullShape::Sphere { radius: 0.3 }, offset: Vec3::zeros() },
+        VehicleLook {
+            name: "ball".into(),
+            hull: HullShape::Sphere { radius: 0.3 },
+            offset: Vec3::zeros(),
+            face_motion: false,
+        },
     ];
     let obstacles = vec![
         ObstacleLook { centre: Vec3::new(2.0, 3.0, 0.0), collision_radius: 0.8, reaction_radius: 1.6, appear_at: 0.0 },
@@ -145,7 +151,7 @@ fn an_obstacles_centre_lands_where_the_camera_math_says() {
     let centre = Vec3::new(6.0, 3.0, 1.5);
     let look = Look {
         title: String::new(),
-        vehicles: vec![VehicleLook { name: "a".into(), hull: cuboid(), offset: Vec3::zeros() }],
+        vehicles: vec![VehicleLook { name: "a".into(), hull: cuboid(), offset: Vec3::zeros(), face_motion: false }],
         obstacles: vec![ObstacleLook { centre, collision_radius: 0.6, reaction_radius: 0.62, appear_at: 0.0 }],
         start: vec![Vec3::new(-8.0, 0.0, -2.0)],
     };
@@ -337,4 +343,34 @@ fn ctrl_c_leaves_a_playable_video_of_the_time_simulated() {
     // One frame per 1/20 s of simulated time up to where the run stopped, in a file ffmpeg closed.
     let frames = (t * 20.0 + 1e-9).floor() as u64 + 1;
     assert_eq!(ffprobe(&run.join("video.mp4")), format!("h264,320,180,yuv420p,{frames}"));
+}
+
+#[test]
+fn a_render_that_fails_keeps_the_previous_video() {
+    if !have_ffmpeg() || renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_none()
+    {
+        return;
+    }
+    let dir = temp_dir("render-fails");
+    let scenario = short_scenario(&dir);
+    let run = dir.join("run");
+    let st = shoal().arg("run").arg(&scenario).arg("--out").arg(&run).arg("--quiet").status().expect("run");
+    assert_eq!(st.code(), Some(0));
+    let st = shoal().arg("render").arg(&run).args(["--draft", "--quiet"]).status().expect("render");
+    assert_eq!(st.code(), Some(0));
+    let good = std::fs::read(run.join("video.mp4")).expect("video");
+    // A row with a NaN position halfway: the render stops there with the row's number.
+    let csv = std::fs::read_to_string(run.join("trajectory.csv")).expect("csv");
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    let k = lines.len() / 2;
+    let mut cells: Vec<String> = lines[k].split(',').map(String::from).collect();
+    cells[2] = "NaN".into();
+    lines[k] = cells.join(",");
+    std::fs::write(run.join("trajectory.csv"), lines.join("\n") + "\n").expect("write");
+    let out = shoal().arg("render").arg(&run).arg("--quiet").output().expect("render");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("row {}", k + 1)) && err.contains("x_m is not a finite number"), "{err}");
+    assert!(std::fs::read(run.join("video.mp4")).expect("video") == good, "the good video was replaced");
+    assert!(!run.join("video.mp4.part").exists(), "the unfinished file was left behind");
 }

@@ -2,7 +2,7 @@
 //! the matrix relative to the scene origin in f32.
 
 use nalgebra::{Matrix4, Point3};
-use shoal_core::{Quat, Vec3};
+use shoal_core::Vec3;
 
 /// How the camera moves.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,8 +62,9 @@ impl View {
         let eye = Point3::from(self.pose.eye - origin);
         let target = Point3::from(self.pose.target - origin);
         let mut up = Vec3::z();
-        if (self.pose.target - self.pose.eye).normalize().cross(&up).norm() < 1e-6 {
-            // Looking straight up or down: any horizontal up will do.
+        let look = self.pose.target - self.pose.eye;
+        if look.cross(&up).norm() < 1e-3 * look.norm() {
+            // Looking (almost) straight up or down: screen up is world +y.
             up = Vec3::y();
         }
         let view = Matrix4::look_at_rh(&eye, &target, &up);
@@ -128,7 +129,7 @@ pub(crate) fn place(
     framing: &Framing,
     fov_y: f64,
     aspect: f64,
-    follow: Option<(Vec3, Quat, f64)>,
+    follow: Option<(Vec3, Vec3, f64)>,
 ) -> Pose {
     match *camera {
         Camera::Orbit { period_s } => {
@@ -154,14 +155,18 @@ pub(crate) fn place(
             Pose { eye: c + d * dir, target: c }
         }
         Camera::Follow { .. } => {
-            let (p, q, size) = follow.unwrap_or((framing.centre(), Quat::identity(), 1.0));
-            let fwd = q * Vec3::x();
-            let flat = Vec3::new(fwd.x, fwd.y, 0.0);
-            let h = if flat.norm() > 1e-6 { flat.normalize() } else { Vec3::x() };
+            // `h`: the vehicle's horizontal heading (unit), kept by the caller through moments
+            // when it points up or down.
+            let (p, h, size) = follow.unwrap_or((framing.centre(), Vec3::x(), 1.0));
             let l = size.max(0.3);
             Pose { eye: p - 9.0 * l * h + 3.5 * l * Vec3::z(), target: p + 3.0 * l * h }
         }
-        Camera::Fixed { eye, target } => Pose { eye, target: target.unwrap_or_else(|| framing.centre()) },
+        Camera::Fixed { eye, target } => {
+            let target = target.unwrap_or_else(|| framing.centre());
+            // An eye at the (moving) scene centre would look nowhere: look along +y instead.
+            let target = if (target - eye).norm() < 1e-6 { eye + Vec3::y() } else { target };
+            Pose { eye, target }
+        }
     }
 }
 

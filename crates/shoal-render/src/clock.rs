@@ -32,8 +32,8 @@ impl FrameClock {
         k as f64 / self.fps
     }
 
-    /// Frames emitted so far.
-    pub fn frames(&self) -> u64 {
+    /// The number of the next frame.
+    pub fn next_frame(&self) -> u64 {
         self.next
     }
 
@@ -45,10 +45,15 @@ impl FrameClock {
             return;
         }
         let cur = Snapshot { t, positions: positions.to_vec(), attitudes: attitudes.to_vec() };
+        if self.prev.is_none() {
+            // A recording that starts late starts its video there, not with copies of its first
+            // sample.
+            self.next = ((t * self.fps - 1e-9).ceil().max(0.0)) as u64;
+        }
         while self.frame_time(self.next) <= t + eps {
             let tk = self.frame_time(self.next);
             let snap = match &self.prev {
-                // Before the first sample (or at it): the first sample as it is.
+                // At the first sample: the sample itself.
                 None => Snapshot { t: tk, ..cur.clone() },
                 Some(p) => {
                     let s = ((tk - p.t) / (t - p.t)).clamp(0.0, 1.0);
@@ -87,5 +92,17 @@ mod tests {
             // Yaw interpolates between samples (exact at the samples, close between).
             assert!((f.attitudes[0].euler_angles().2 - tk).abs() < 2e-3, "frame {k}");
         }
+    }
+
+    #[test]
+    fn a_late_first_sample_starts_the_video_there() {
+        let mut clock = FrameClock::new(10.0);
+        let mut frames = Vec::new();
+        for t in [12.34, 12.5, 12.71] {
+            clock.push(t, &[Vec3::new(t, 0.0, 0.0)], &[Quat::identity()], |s| frames.push(s.t));
+        }
+        assert_eq!(frames.len(), 4, "frames at 12.4, 12.5, 12.6 and 12.7 s: {frames:?}");
+        assert!((frames[0] - 12.4).abs() < 1e-9 && (frames[3] - 12.7).abs() < 1e-9);
+        assert_eq!(clock.next_frame(), 128);
     }
 }

@@ -61,6 +61,9 @@ pub struct VehicleLook {
     pub hull: HullShape,
     /// Its formation offset δ_i, m: its target is the fleet's consensus point plus this.
     pub offset: Vec3,
+    /// Draw it facing where it goes, not in its attitude (a plant without attitudes, such as the
+    /// ideal one; point vehicles always face their motion).
+    pub face_motion: bool,
 }
 
 /// An obstacle as drawn.
@@ -345,6 +348,9 @@ pub struct Renderer {
     framing: camera::Framing,
     trails: Vec<VecDeque<(f64, Vec3)>>,
     headings: Vec<Quat>,
+    /// The followed vehicle's last horizontal heading (kept while it points up or down).
+    follow_heading: Vec3,
+    gpu_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
     last: Option<Snapshot>,
     view: View,
     next_index: u64,
@@ -522,7 +528,22 @@ impl Renderer {
         let h = floor_z as f32 - origin.z as f32;
         let e = (4.0 * radius0) as f32;
         let floor_quad: [[f32; 3]; 6] = [[-e, -e, h], [e, -e, h], [e, e, h], [-e, -e, h], [e, e, h], [-e, e, h]];
-        let floor = buffer("seabed", bytemuck::cast_slice(&floor_quad), wgpu::BufferUsages::VERTEX);
+        let floor = buffer(
+            "seabed",
+            bytemuck::cast_slice(&floor_quad),
+            wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+        );
+        // wgpu reports validation errors to this handler (by default it panics); the next frame
+        // returns the first one as an error.
+        let gpu_error = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
+        {
+            let slot = gpu_error.clone();
+            device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+                if let Ok(mut s) = slot.lock() {
+                    s.get_or_insert_with(|| e.to_string());
+                }
+            }));
+        }
 
         // The legend's atlas.
         let font_px = (18.0 * settings.height as f32 / 720.0).max(10.0);
@@ -831,6 +852,8 @@ impl Renderer {
             framing,
             trails: vec![VecDeque::new(); n],
             headings,
+            follow_heading: Vec3::x(),
+            gpu_error,
             last: None,
             view,
             next_index: 0,
@@ -959,11 +982,11 @@ impl Renderer {
         for o in self.look.obstacles.iter().filter(|o| snap.t >= o.appear_at) {
             self.framing.add(&o.centre, o.reaction_radius);
         }
-        // Point vehicles have no attitude of their own: they face where they go.
+        // Point vehicles (and those of a plant without attitudes) face where they go.
         let step = self.settings.trail_s / trail_points(n);
         for i in 0..n {
             let p = snap.positions[i];
-            if self.look.vehicles[i].hull == HullShape::Point {
+            if self.look.vehicles[i].face_motion || self.look.vehicles[i].hull == HullShape::Point {
                 if let Some(last) = &self.last {
                     let d = p - last.positions[i];
                     if d.norm() > 1e-9 {
@@ -986,7 +1009,14 @@ impl Renderer {
         let aspect = self.settings.width as f64 / self.settings.height as f64;
         let fov_y = self.settings.fov_deg.to_radians();
         let follow = match self.settings.camera {
-            Camera::Follow { vehicle } => Some((snap.positions[vehicle], self.headings[vehicle], self.sizes[vehicle])),
+            Camera::Follow { vehicle } => {
+                let fwd = self.headings[vehicle] * Vec3::x();
+                let flat = Vec3::new(fwd.x, fwd.y, 0.0);
+                if flat.norm() > 0.1 {
+                    self.follow_heading = flat.normalize();
+                }
+                Some((snap.positions[vehicle], self.follow_heading, self.sizes[vehicle]))
+            }
             _ => None,
         };
         let pose = camera::place(&self.settings.camera, snap.t, &self.framing, fov_y, aspect, follow);
@@ -1010,7 +1040,7 @@ impl Renderer {
             view_proj: vp.cast::<f32>().into(),
             eye: [eye.x as f32, eye.y as f32, eye.z as f32, 1.0],
             light: [light.x as f32, light.y as f32, light.z as f32, 0.35],
-            water: [WATER[0], WATER[1], WATER[2], (0.08 / self.radius0) as f32],
+            water: [WATER[0], WATER[1], WATER[2], (0.08 / self.framing.radius()) as f32],
             floor: {
                 let c = linear(self.floor_colour);
                 [c[0], c[1], c[2], self.grid as f32]
@@ -1018,6 +1048,13 @@ impl Renderer {
             screen: [self.settings.width as f32, self.settings.height as f32, 0.0, 0.0],
         };
         self.queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&globals));
+        // The seabed under everything seen so far (its depth fixed at the start, its extent
+        // following the framing).
+        let (c, e) = (self.framing.centre() - o, 4.0 * self.framing.radius().max(self.radius0));
+        let h = (self.floor_z - o.z) as f32;
+        let (x0, x1, y0, y1) = ((c.x - e) as f32, (c.x + e) as f32, (c.y - e) as f32, (c.y + e) as f32);
+        let quad: [[f32; 3]; 6] = [[x0, y0, h], [x1, y0, h], [x1, y1, h], [x0, y0, h], [x1, y1, h], [x0, y1, h]];
+        self.queue.write_buffer(&self.floor, 0, bytemuck::cast_slice(&quad));
 
         // Vehicles, grouped by mesh.
         self.scratch_instances.clear();
@@ -1175,7 +1212,11 @@ impl Renderer {
             );
         }
         self.next_index += 1;
-        Ok(self.queue.submit([enc.finish()]))
+        let submitted = self.queue.submit([enc.finish()]);
+        if let Some(e) = self.gpu_error.lock().ok().and_then(|mut e| e.take()) {
+            return Err(RenderError::Device(e));
+        }
+        Ok(submitted)
     }
 
     /// Trails (fading with age), formation targets (crosses) and depth drop lines.

@@ -6,6 +6,8 @@
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -69,6 +71,9 @@ pub struct VideoStats {
 
 /// A video being made.
 pub struct Video {
+    /// Set by `finish`: the encoder may complete the file (unless the renderer failed). A video
+    /// dropped without `finish` is abandoned and its unfinished file removed.
+    keep: Arc<AtomicBool>,
     tx: Option<SyncSender<Snapshot>>,
     render: Option<JoinHandle<Result<(), RenderError>>>,
     write: Option<JoinHandle<Result<u64, RenderError>>>,
@@ -91,22 +96,51 @@ pub fn write_png(path: &Path, frame: &Frame) -> Result<(), RenderError> {
 }
 
 /// An `ffmpeg` encoding raw RGBA frames from its stdin.
+/// It writes `<path>.part` and renames it to `path` only once the file is complete, so a video
+/// that fails (or is abandoned) never replaces a good one.
 struct Ffmpeg {
     child: Child,
     stdin: Option<ChildStdin>,
     stderr: Option<JoinHandle<String>>,
     path: PathBuf,
+    part: PathBuf,
+}
+
+/// Whether this ffmpeg has the H.264 encoder (a build without libx264 would fail only at the
+/// first frame, after the simulation has started).
+fn check_encoder() -> Result<(), RenderError> {
+    let out = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).stdin(Stdio::null()).output().map_err(|e| {
+        RenderError::Encoder(if e.kind() == std::io::ErrorKind::NotFound {
+            "ffmpeg was not found on PATH; it encodes the MP4 (Debian/Ubuntu: apt-get install ffmpeg), or ask for PNG frames only".to_string()
+        } else {
+            format!("cannot start ffmpeg: {e}")
+        })
+    })?;
+    if String::from_utf8_lossy(&out.stdout).lines().any(|l| l.split_whitespace().nth(1) == Some("libx264")) {
+        Ok(())
+    } else {
+        Err(RenderError::Encoder("this ffmpeg has no libx264 encoder (Debian's ffmpeg package has it)".into()))
+    }
 }
 
 impl Ffmpeg {
     fn spawn(path: &Path, width: u32, height: u32, fps: f64, quality: Quality) -> Result<Self, RenderError> {
+        check_encoder()?;
+        let mut part = path.as_os_str().to_owned();
+        part.push(".part");
+        let part = PathBuf::from(part);
+        // Writable? (ffmpeg would say so only at the first frame.)
+        std::fs::File::create(&part).map_err(|source| RenderError::Io { path: part.clone(), source })?;
         let (preset, crf) = quality.x264();
         let mut cmd = Command::new("ffmpeg");
         cmd.args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba"])
             .args(["-video_size", &format!("{width}x{height}"), "-framerate", &format!("{fps}")])
-            .args(["-i", "pipe:0", "-an", "-c:v", "libx264", "-preset", preset])
-            .args(["-crf", &crf.to_string(), "-pix_fmt", "yuv420p", "-movflags", "+faststart"])
-            .arg(path)
+            .args(["-i", "pipe:0", "-an", "-c:v", "libx264", "-preset", preset, "-crf", &crf.to_string()])
+            // sRGB frames, tagged and converted as BT.709 (what players assume for HD).
+            .args(["-vf", "scale=out_color_matrix=bt709:out_range=tv", "-pix_fmt", "yuv420p"])
+            .args(["-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709"])
+            .args(["-movflags", "+faststart", "-f", "mp4"])
+            .arg(&part)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
@@ -129,7 +163,7 @@ impl Ffmpeg {
                 text
             })
         });
-        Ok(Self { child, stdin, stderr, path: path.to_path_buf() })
+        Ok(Self { child, stdin, stderr, path: path.to_path_buf(), part })
     }
 
     fn write(&mut self, frame: &Frame) -> Result<(), RenderError> {
@@ -156,30 +190,56 @@ impl Ffmpeg {
     fn finish(mut self) -> Result<(), RenderError> {
         self.stdin = None;
         match self.child.wait() {
-            Ok(s) if s.success() => Ok(()),
-            _ => Err(self.failure("ffmpeg failed")),
+            Ok(s) if s.success() => std::fs::rename(&self.part, &self.path)
+                .map_err(|source| RenderError::Io { path: self.path.clone(), source }),
+            _ => {
+                let e = self.failure("ffmpeg failed");
+                let _ = std::fs::remove_file(&self.part);
+                Err(e)
+            }
         }
+    }
+
+    /// Stops the encoder and removes its unfinished file.
+    fn abandon(mut self) {
+        self.stdin = None;
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.part);
     }
 }
 
-fn writer(rx: Receiver<Frame>, out: Output, mut ffmpeg: Option<Ffmpeg>) -> Result<u64, RenderError> {
+/// `keep`: set by `Video::finish`; `failed`: set by the render thread before it stops sending.
+fn writer(
+    rx: Receiver<Frame>,
+    out: Output,
+    mut ffmpeg: Option<Ffmpeg>,
+    keep: Arc<AtomicBool>,
+    failed: Arc<AtomicBool>,
+) -> Result<u64, RenderError> {
     let mut n = 0;
-    for frame in rx {
-        if let Some(dir) = &out.frames_dir {
-            write_png(&dir.join(format!("frame_{:06}.png", frame.index)), &frame)?;
+    let written = || -> Result<(), RenderError> {
+        for frame in rx {
+            if let Some(dir) = &out.frames_dir {
+                write_png(&dir.join(format!("frame_{:06}.png", frame.index)), &frame)?;
+            }
+            if let Some(f) = ffmpeg.as_mut() {
+                f.write(&frame)?;
+            }
+            n += 1;
         }
-        if let Some(f) = ffmpeg.as_mut() {
-            f.write(&frame)?;
-        }
-        n += 1;
+        Ok(())
+    };
+    let r = written();
+    match ffmpeg {
+        Some(f) if r.is_ok() && keep.load(Ordering::SeqCst) && !failed.load(Ordering::SeqCst) => f.finish()?,
+        Some(f) => f.abandon(),
+        None => {}
     }
-    if let Some(f) = ffmpeg {
-        f.finish()?;
-    }
-    Ok(n)
+    r.map(|_| n)
 }
 
-fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: SyncSender<Frame>) -> Result<(), RenderError> {
+fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: &SyncSender<Frame>) -> Result<(), RenderError> {
     for snap in rx {
         if let Some(frame) = r.draw(&snap)?
             && tx.send(frame).is_err()
@@ -220,7 +280,16 @@ impl Video {
             return Err(RenderError::Settings(format!("{} frames per second: must be > 0", out.fps)));
         }
         if let Some(dir) = &out.frames_dir {
-            std::fs::create_dir_all(dir).map_err(|source| RenderError::Io { path: dir.clone(), source })?;
+            let io = |source| RenderError::Io { path: dir.clone(), source };
+            std::fs::create_dir_all(dir).map_err(io)?;
+            // A shorter video must not leave a longer one's last frames behind.
+            for e in std::fs::read_dir(dir).map_err(io)?.flatten() {
+                let name = e.file_name();
+                let name = name.to_string_lossy();
+                if name.starts_with("frame_") && name.ends_with(".png") {
+                    std::fs::remove_file(e.path()).map_err(|source| RenderError::Io { path: e.path(), source })?;
+                }
+            }
         }
         let ffmpeg = match &out.mp4 {
             Some(p) => {
@@ -235,15 +304,27 @@ impl Video {
         let antialias = renderer.antialias();
         let (snap_tx, snap_rx) = sync_channel::<Snapshot>(4);
         let (frame_tx, frame_rx) = sync_channel::<Frame>(4);
+        let keep = Arc::new(AtomicBool::new(false));
+        let failed = Arc::new(AtomicBool::new(false));
+        let (finalise, veto) = (keep.clone(), failed.clone());
         let write = std::thread::Builder::new()
             .name("shoal-encode".into())
-            .spawn(move || writer(frame_rx, out, ffmpeg))
+            .spawn(move || writer(frame_rx, out, ffmpeg, finalise, failed))
             .map_err(|e| RenderError::Device(format!("cannot start the encoder thread: {e}")))?;
         let render = std::thread::Builder::new()
             .name("shoal-render".into())
-            .spawn(move || render(snap_rx, renderer, frame_tx))
+            .spawn(move || {
+                let r = render(snap_rx, renderer, &frame_tx);
+                if r.is_err() {
+                    // Before the writer sees the end of the frames: no file from a failed render.
+                    veto.store(true, Ordering::SeqCst);
+                }
+                drop(frame_tx);
+                r
+            })
             .map_err(|e| RenderError::Device(format!("cannot start the render thread: {e}")))?;
         Ok(Self {
+            keep,
             tx: Some(snap_tx),
             render: Some(render),
             write: Some(write),
@@ -266,6 +347,7 @@ impl Video {
 
     /// Waits for every frame to be written and the encoder to close the file.
     pub fn finish(mut self) -> Result<VideoStats, RenderError> {
+        self.keep.store(true, Ordering::SeqCst);
         self.tx = None;
         let joined = |r: Option<JoinHandle<Result<(), RenderError>>>| match r.map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -287,5 +369,19 @@ impl Video {
             antialias: self.antialias,
             wall_s: self.started.elapsed().as_secs_f64(),
         })
+    }
+}
+
+impl Drop for Video {
+    /// A video not finished (an error elsewhere, say) is abandoned: the threads are stopped and
+    /// the unfinished MP4 removed; a previous good file at the same path stays.
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(h) = self.render.take() {
+            let _ = h.join();
+        }
+        if let Some(h) = self.write.take() {
+            let _ = h.join();
+        }
     }
 }

@@ -388,6 +388,9 @@ pub enum CameraSpec {
     },
 }
 
+/// Most pixels in a video frame: 8192×4320, H.264 level 6.2's largest frame.
+pub const MAX_FRAME_AREA: u64 = 8192 * 4320;
+
 /// How a trial is drawn (`[video]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VideoSpec {

@@ -812,7 +812,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
     }
 }
 
-/// Largest frame side: 8K, the most an H.264 level allows.
+/// Largest frame side, pixels (H.264 level 6.2 allows 8192 wide, 8192×4320 in all).
 const MAX_FRAME_PX: u32 = 8192;
 
 fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
@@ -829,6 +829,9 @@ fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
     };
     let width = side("video.width", rv.width, d.width);
     let height = side("video.height", rv.height, d.height);
+    if width as u64 * height as u64 > crate::MAX_FRAME_AREA {
+        c.fail("video.height", format!("a {width}×{height} frame is more than H.264 allows (8192×4320 pixels in all)"));
+    }
     let fps = c.positive("video.fps", rv.fps.unwrap_or(d.fps), Some(1000.0));
     let fov_deg = c.positive("video.fov-deg", rv.fov_deg.unwrap_or(d.fov_deg), None);
     if fov_deg >= 170.0 {

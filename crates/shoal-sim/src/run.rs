@@ -507,6 +507,8 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     ctx.next_checkpoint = s.duration / CHECKPOINTS;
 
     let field0 = ObstacleField::active_at(&ctx.law_obstacles, 0.0);
+    // The observer sees the start, then every step, then the end.
+    ctx.observe();
     match s.plant {
         PlantKind::Ideal => {
             // t = 0: V(X0), first observation and first rows.
