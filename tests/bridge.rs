@@ -156,14 +156,16 @@ fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
     assert!(cleaned <= 1, "at most the one dead controller: {cleaned}");
     no_leftovers(&id);
 
-    // kill -9 at about tick 100, with the fallback policy: the built-in law takes over and the
-    // fleet still gathers.
+    // kill -9 at tick 100, with the fallback policy: the built-in law takes over and the fleet
+    // still gathers. The controller hangs at tick 100 before it is killed, so the tick of the
+    // kill is known however late the killing thread is scheduled (on a loaded machine the
+    // controller would otherwise answer more ticks before the kill lands).
     let s = with_bridge("timeout-ms = 2000.0\non-fault = \"fallback\"");
     let id = run_id("kill");
     let killed_at = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let k2 = killed_at.clone();
     let (r, ch) = run_bridged(&s, &id, None, || {
-        let mut c = controller(&id, &["--verbose"]);
+        let mut c = controller(&id, &["--verbose", "--fault", "hang@100"]);
         let out = c.stdout.take().expect("stdout");
         let mut c = c;
         std::thread::spawn(move || {
