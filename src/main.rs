@@ -458,7 +458,7 @@ fn cmd_run(
     let mut live = if wants_video {
         let started = shoal::video::settings(&s, &overrides(&video.look)).and_then(|(settings, fps, quality)| {
             let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
-            shoal::video::LiveVideo::start(&s, settings, output).map_err(|e| e.to_string())
+            shoal::video::VideoFeed::start(&s, settings, output).map_err(|e| e.to_string())
         });
         match started {
             Ok(v) => Some(v),

@@ -1,6 +1,6 @@
 //! Videos of runs (feature `render`): a scenario's look and camera for shoal-render, frames live
-//! from a running simulation ([`LiveVideo`]) or from a run directory's `trajectory.csv`
-//! ([`render_run`]).
+//! from a running simulation or from a run directory's `trajectory.csv` ([`render_run`]), both
+//! through a [`VideoFeed`].
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -91,22 +91,17 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
     if let Some(sz) = &o.size {
         let parsed =
             sz.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
-        match parsed {
-            Some((w, h))
-                if (16..=8192).contains(&w)
-                    && (16..=8192).contains(&h)
-                    && w % 2 == 0
-                    && h % 2 == 0
-                    && w as u64 * h as u64 <= shoal_scenario::MAX_FRAME_AREA =>
-            {
-                (width, height) = (w, h)
-            }
-            _ => {
-                return Err(format!(
-                    "--size {sz}: expected WIDTHxHEIGHT, even, 16..=8192 px each and at most 8192x4320 in all (e.g. 1280x720)"
-                ));
-            }
+        let Some((w, h)) = parsed else {
+            return Err(format!("--size {sz}: expected WIDTHxHEIGHT in pixels (e.g. 1280x720)"));
+        };
+        let problem = shoal_scenario::frame_side_problem(w)
+            .map(|p| format!("the width {p}"))
+            .or_else(|| shoal_scenario::frame_side_problem(h).map(|p| format!("the height {p}")))
+            .or_else(|| shoal_scenario::frame_area_problem(w, h));
+        if let Some(p) = problem {
+            return Err(format!("--size {sz}: {p}"));
         }
+        (width, height) = (w, h);
     }
     let fps = o.fps.unwrap_or(v.fps);
     if !(fps > 0.0 && fps <= 1000.0) {
@@ -118,15 +113,16 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
     Ok((settings, fps, quality))
 }
 
-/// A video made while the simulation runs: feed it every step's poses.
-pub struct LiveVideo {
+/// A video fed with poses in time order: every step of a running simulation, or the rows of a
+/// recording.
+pub struct VideoFeed {
     clock: FrameClock,
     video: Video,
     /// The renderer or the encoder stopped: no more frames are sent, and `finish` says why.
     stopped: bool,
 }
 
-impl LiveVideo {
+impl VideoFeed {
     /// Opens the adapter and the outputs (errors here mean nothing started).
     pub fn start(s: &Scenario, settings: Settings, out: Output) -> Result<Self, RenderError> {
         let clock = FrameClock::new(out.fps);
@@ -149,6 +145,11 @@ impl LiveVideo {
                 *stopped = true;
             }
         });
+    }
+
+    /// Whether the renderer or the encoder has stopped (`finish` says why).
+    pub fn stopped(&self) -> bool {
+        self.stopped
     }
 
     /// Waits for the last frames and closes the file.
@@ -178,20 +179,11 @@ pub fn render_run(
         .collect::<Result<_, _>>()?;
     let index: HashMap<&str, usize> = s.vehicles.iter().enumerate().map(|(i, v)| (v.id.as_str(), i)).collect();
     let n = s.vehicles.len();
-    let mut clock = FrameClock::new(out.fps);
-    let mut video = Video::start(look(s), settings, out).map_err(|e| e.to_string())?;
+    let mut video = VideoFeed::start(s, settings, out).map_err(|e| e.to_string())?;
     let (mut x, mut q) = (vec![Vec3::zeros(); n], vec![Quat::identity(); n]);
     let mut seen = vec![false; n];
     let mut count = 0usize;
     let mut t_cur = f64::NAN;
-    let mut stopped = false;
-    let mut emit = |t: f64, x: &[Vec3], q: &[Quat], stopped: &mut bool| {
-        clock.push(t, x, q, |snap| {
-            if !*stopped && !video.push(snap) {
-                *stopped = true;
-            }
-        });
-    };
     for (k, rec) in reader.records().enumerate() {
         let row = k + 2;
         let rec = rec.map_err(|e| format!("{}: row {row}: {e}", path.display()))?;
@@ -229,9 +221,9 @@ pub fn render_run(
         q[i] = Quat::new_normalize(raw);
         count += 1;
         if count == n {
-            emit(t, &x, &q, &mut stopped);
+            video.observe(t, &x, &q);
             progress(t);
-            if stopped || interrupt.load(std::sync::atomic::Ordering::Relaxed) {
+            if video.stopped() || interrupt.load(std::sync::atomic::Ordering::Relaxed) {
                 // Ctrl-C: the frames so far still make a complete video.
                 break;
             }

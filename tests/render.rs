@@ -42,6 +42,11 @@ fn have_ffmpeg() -> bool {
     false
 }
 
+/// An adapter and ffmpeg are both here (otherwise the reason is printed).
+fn can_make_videos() -> bool {
+    have_ffmpeg() && renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_some()
+}
+
 fn cuboid() -> HullShape {
     HullShape::Cuboid { half_extents: [0.2285, 0.2875, 0.127] }
 }
@@ -224,8 +229,7 @@ fn ffprobe(path: &Path) -> String {
 
 #[test]
 fn a_short_run_makes_a_video_ffprobe_reads_back_and_render_repeats_it() {
-    if !have_ffmpeg() || renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_none()
-    {
+    if !can_make_videos() {
         return;
     }
     let dir = temp_dir("video");
@@ -310,8 +314,7 @@ fn render_says_what_is_wrong_with_its_input_or_machine() {
 
 #[test]
 fn ctrl_c_leaves_a_playable_video_of_the_time_simulated() {
-    if !have_ffmpeg() || renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_none()
-    {
+    if !can_make_videos() {
         return;
     }
     let dir = temp_dir("video-interrupted");
@@ -347,8 +350,7 @@ fn ctrl_c_leaves_a_playable_video_of_the_time_simulated() {
 
 #[test]
 fn a_render_that_fails_keeps_the_previous_video() {
-    if !have_ffmpeg() || renderer(fixed_scene().0, Settings { width: 64, height: 64, ..Settings::default() }).is_none()
-    {
+    if !can_make_videos() {
         return;
     }
     let dir = temp_dir("render-fails");

@@ -351,7 +351,8 @@ pub struct Renderer {
     /// The followed vehicle's last horizontal heading (kept while it points up or down).
     follow_heading: Vec3,
     gpu_error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-    last: Option<Snapshot>,
+    /// The previous frame's positions (empty before the first).
+    last_positions: Vec<Vec3>,
     view: View,
     next_index: u64,
     // Read-back.
@@ -440,10 +441,14 @@ impl Renderer {
         device: wgpu::Device,
         queue: wgpu::Queue,
         adapter: String,
-        look: Look,
+        mut look: Look,
         settings: Settings,
         antialias: Antialias,
     ) -> Result<Self, RenderError> {
+        // A point has no attitude to show: it faces where it goes.
+        for v in look.vehicles.iter_mut().filter(|v| v.hull == HullShape::Point) {
+            v.face_motion = true;
+        }
         let msaa = if antialias == Antialias::Msaa4 { 4 } else { 1 };
         let format = wgpu::TextureFormat::Rgba8UnormSrgb;
         let depth_format = wgpu::TextureFormat::Depth32Float;
@@ -854,7 +859,7 @@ impl Renderer {
             headings,
             follow_heading: Vec3::x(),
             gpu_error,
-            last: None,
+            last_positions: Vec::new(),
             view,
             next_index: 0,
             row_bytes,
@@ -982,13 +987,13 @@ impl Renderer {
         for o in self.look.obstacles.iter().filter(|o| snap.t >= o.appear_at) {
             self.framing.add(&o.centre, o.reaction_radius);
         }
-        // Point vehicles (and those of a plant without attitudes) face where they go.
+        // Vehicles that face their motion (points, a plant without attitudes).
         let step = self.settings.trail_s / trail_points(n);
         for i in 0..n {
             let p = snap.positions[i];
-            if self.look.vehicles[i].face_motion || self.look.vehicles[i].hull == HullShape::Point {
-                if let Some(last) = &self.last {
-                    let d = p - last.positions[i];
+            if self.look.vehicles[i].face_motion {
+                if let Some(last) = self.last_positions.get(i) {
+                    let d = p - last;
                     if d.norm() > 1e-9 {
                         let yaw = d.y.atan2(d.x);
                         let pitch = -(d.z / d.norm()).clamp(-1.0, 1.0).asin();
@@ -1025,7 +1030,8 @@ impl Renderer {
         let far = reach.max(2.0 * d);
         let near = (0.01 * d).max(far * 2e-6).max(1e-4);
         self.view = View { pose, fov_y, width: self.settings.width, height: self.settings.height, near, far };
-        self.last = Some(snap.clone());
+        self.last_positions.clear();
+        self.last_positions.extend_from_slice(&snap.positions);
         Ok(())
     }
 

@@ -348,18 +348,7 @@ impl Video {
     /// Waits for every frame to be written and the encoder to close the file.
     pub fn finish(mut self) -> Result<VideoStats, RenderError> {
         self.keep.store(true, Ordering::SeqCst);
-        self.tx = None;
-        let joined = |r: Option<JoinHandle<Result<(), RenderError>>>| match r.map(|h| h.join()) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => Err(RenderError::Device("the render thread panicked".into())),
-            None => Ok(()),
-        };
-        let rendered = joined(self.render.take());
-        let written = match self.write.take().map(|h| h.join()) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => Err(RenderError::Encoder("the encoder thread panicked".into())),
-            None => Ok(0),
-        };
+        let (rendered, written) = self.join();
         // The renderer's error first: a writer that lost its frames says less.
         rendered?;
         let frames = written?;
@@ -370,18 +359,28 @@ impl Video {
             wall_s: self.started.elapsed().as_secs_f64(),
         })
     }
+
+    /// Ends the frames and waits for both threads (once; later calls find nothing to join).
+    fn join(&mut self) -> (Result<(), RenderError>, Result<u64, RenderError>) {
+        self.tx = None;
+        let rendered = match self.render.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RenderError::Device("the render thread panicked".into())),
+            None => Ok(()),
+        };
+        let written = match self.write.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(RenderError::Encoder("the encoder thread panicked".into())),
+            None => Ok(0),
+        };
+        (rendered, written)
+    }
 }
 
 impl Drop for Video {
     /// A video not finished (an error elsewhere, say) is abandoned: the threads are stopped and
     /// the unfinished MP4 removed; a previous good file at the same path stays.
     fn drop(&mut self) {
-        self.tx = None;
-        if let Some(h) = self.render.take() {
-            let _ = h.join();
-        }
-        if let Some(h) = self.write.take() {
-            let _ = h.join();
-        }
+        let _ = self.join();
     }
 }

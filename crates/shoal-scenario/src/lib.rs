@@ -388,8 +388,27 @@ pub enum CameraSpec {
     },
 }
 
+/// Largest video frame side, pixels (H.264 level 6.2: 8192 wide).
+pub const MAX_FRAME_SIDE: u32 = 8192;
 /// Most pixels in a video frame: 8192×4320, H.264 level 6.2's largest frame.
 pub const MAX_FRAME_AREA: u64 = 8192 * 4320;
+
+/// Why a video frame side of `v` pixels cannot be encoded, if it cannot.
+pub fn frame_side_problem(v: u32) -> Option<String> {
+    if !(16..=MAX_FRAME_SIDE).contains(&v) {
+        Some(format!("must be within 16..={MAX_FRAME_SIDE} pixels, got {v}"))
+    } else if v % 2 == 1 {
+        Some(format!("must be even (H.264 yuv420p halves the colour planes), got {v}"))
+    } else {
+        None
+    }
+}
+
+/// Why a `width`×`height` video frame is too large for H.264, if it is.
+pub fn frame_area_problem(width: u32, height: u32) -> Option<String> {
+    (width as u64 * height as u64 > MAX_FRAME_AREA)
+        .then(|| format!("a {width}×{height} frame is more than H.264 allows (8192×4320 pixels in all)"))
+}
 
 /// How a trial is drawn (`[video]`).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -812,25 +812,20 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
     }
 }
 
-/// Largest frame side, pixels (H.264 level 6.2 allows 8192 wide, 8192×4320 in all).
-const MAX_FRAME_PX: u32 = 8192;
-
 fn video_spec(c: &mut Checker<'_>, raw: &raw::RawScenario) -> VideoSpec {
     let d = VideoSpec::default();
     let Some(rv) = raw.video.clone() else { return d };
     let mut side = |key: &str, v: Option<u32>, default: u32| {
         let v = v.unwrap_or(default);
-        if !(16..=MAX_FRAME_PX).contains(&v) {
-            c.fail(key, format!("must be within 16..={MAX_FRAME_PX} pixels, got {v}"));
-        } else if v % 2 == 1 {
-            c.fail(key, format!("must be even (H.264 yuv420p halves the colour planes), got {v}"));
+        if let Some(why) = crate::frame_side_problem(v) {
+            c.fail(key, why);
         }
         v
     };
     let width = side("video.width", rv.width, d.width);
     let height = side("video.height", rv.height, d.height);
-    if width as u64 * height as u64 > crate::MAX_FRAME_AREA {
-        c.fail("video.height", format!("a {width}×{height} frame is more than H.264 allows (8192×4320 pixels in all)"));
+    if let Some(why) = crate::frame_area_problem(width, height) {
+        c.fail("video.height", why);
     }
     let fps = c.positive("video.fps", rv.fps.unwrap_or(d.fps), Some(1000.0));
     let fov_deg = c.positive("video.fov-deg", rv.fov_deg.unwrap_or(d.fov_deg), None);
