@@ -41,8 +41,8 @@ macro_rules! figure {
 /// every figure with it, so figures look the same on every machine.
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
-/// Registers the figures' font with plotters, once.
-fn fonts() -> Result<(), String> {
+/// Registers the figures' font with plotters, once (every figure with text needs it first).
+pub(crate) fn fonts() -> Result<(), String> {
     static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     READY
         .get_or_init(|| {

@@ -389,6 +389,7 @@ fn bands(rows: &[Row]) -> Result<Vec<Band>, String> {
 /// decade.
 pub fn plot_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(), String> {
     use plotters::prelude::*;
+    crate::plot::fonts()?;
     let b = bands(rows)?;
     let xs: Vec<f64> = b.iter().map(|p| p.0).collect();
     let (x0, x1) =

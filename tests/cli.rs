@@ -357,3 +357,22 @@ fn the_mcap_log_reads_back_with_one_transform_per_vehicle_per_recorded_tick() {
         assert!((got - x).abs() <= 1e-12 * x.abs().max(1.0), "{got} vs {x}");
     }
 }
+
+#[test]
+fn sweep_plot_draws_an_svg_that_parses() {
+    let dir = temp_dir("cli-sweep-plot");
+    let (csv, svg) = (dir.join("w.csv"), dir.join("w.svg"));
+    let out = shoal()
+        .arg("sweep")
+        .arg(root().join("scenarios/paper-5-2.toml"))
+        .args(["--param", "law.w-p=0.8,1.0", "--quiet", "--out"])
+        .arg(&csv)
+        .arg("--plot")
+        .arg(&svg)
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    assert!(doc.descendants().any(|n| n.has_tag_name("text")), "the figure has its labels");
+}
