@@ -365,12 +365,11 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
         if i != 0 {
             return vec![f64::NAN; r.t.len()];
         }
+        let d: Vec<Vec3> = (0..r.ids.len()).map(|j| offsets.get(j).copied().unwrap_or_default()).collect();
         (0..r.t.len())
             .map(|k| {
-                let y: Vec<Vec3> =
-                    (0..r.ids.len()).map(|j| r.x[j][k] - offsets.get(j).copied().unwrap_or_default()).collect();
-                let mean = y.iter().sum::<Vec3>() / y.len() as f64;
-                y.iter().map(|v| (v - mean).norm()).fold(0.0, f64::max)
+                let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
+                shoal_sim::spread(&x, &d).0
             })
             .collect()
     };

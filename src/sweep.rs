@@ -334,19 +334,15 @@ pub type PointSummary = (Vec<toml::Value>, usize, usize, Option<f64>, Option<f64
 
 /// Groups `rows` by grid point (they come in grid order, seeds innermost).
 pub fn by_point(rows: &[Row]) -> Vec<PointSummary> {
-    let mut out: Vec<PointSummary> = Vec::new();
-    let mut k = 0;
-    while k < rows.len() {
-        let end = rows[k..].iter().position(|r| r.values != rows[k].values).map_or(rows.len(), |e| k + e);
-        let group = &rows[k..end];
-        let ok: Vec<&Summary> = group.iter().filter_map(|r| r.outcome.as_ref().ok()).collect();
-        let passes = ok.iter().filter(|s| s.verdict == crate::Verdict::Pass).count();
-        let ttc = median(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect());
-        let hull = median(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect());
-        out.push((rows[k].values.clone(), group.len(), passes, ttc, hull));
-        k = end;
-    }
-    out
+    rows.chunk_by(|a, b| a.values == b.values)
+        .map(|group| {
+            let ok: Vec<&Summary> = group.iter().filter_map(|r| r.outcome.as_ref().ok()).collect();
+            let passes = ok.iter().filter(|s| s.verdict == crate::Verdict::Pass).count();
+            let ttc = median(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect());
+            let hull = median(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect());
+            (group[0].values.clone(), group.len(), passes, ttc, hull)
+        })
+        .collect()
 }
 
 /// Per grid point of a one-axis sweep: x, and (median, min, max) over seeds of the time to
@@ -355,15 +351,13 @@ type Band = (f64, Option<(f64, f64, f64)>, Option<(f64, f64, f64)>, Option<(f64,
 
 fn bands(rows: &[Row]) -> Result<Vec<Band>, String> {
     let mut out = Vec::new();
-    let mut k = 0;
-    while k < rows.len() {
-        let end = rows[k..].iter().position(|r| r.values != rows[k].values).map_or(rows.len(), |e| k + e);
-        let x = match rows[k].values.first() {
+    for group in rows.chunk_by(|a, b| a.values == b.values) {
+        let x = match group[0].values.first() {
             Some(toml::Value::Float(f)) => *f,
             Some(toml::Value::Integer(i)) => *i as f64,
             v => return Err(format!("a plot needs a numeric axis, got {v:?}")),
         };
-        let ok: Vec<&Summary> = rows[k..end].iter().filter_map(|r| r.outcome.as_ref().ok()).collect();
+        let ok: Vec<&Summary> = group.iter().filter_map(|r| r.outcome.as_ref().ok()).collect();
         let band = |vals: Vec<Option<f64>>| {
             let m = median(vals.clone())?;
             let finite: Vec<f64> = vals.into_iter().flatten().collect();
@@ -377,7 +371,6 @@ fn bands(rows: &[Row]) -> Result<Vec<Band>, String> {
             band(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect()),
             band(ok.iter().filter_map(|s| s.separation.as_ref().map(|p| p.closest_m)).collect()),
         ));
-        k = end;
     }
     Ok(out)
 }

@@ -81,6 +81,8 @@ pub struct Comms {
     outgoing: Vec<Vec<(usize, usize)>>,
     next_send: Vec<f64>,
     counters: CommsCounters,
+    /// The fates of the last `advance`'s copies (reused: no allocation per broadcast).
+    fates: Vec<(usize, usize, Fate)>,
 }
 
 impl Comms {
@@ -111,7 +113,7 @@ impl Comms {
             }
         }
         let next_send = ids.iter().map(|id| stream(seed, "phase", &[id]).random::<f64>() * spec.period).collect();
-        Self { spec, links, start, outgoing, next_send, counters: CommsCounters::default() }
+        Self { spec, links, start, outgoing, next_send, counters: CommsCounters::default(), fates: Vec::new() }
     }
 
     /// The fate of one copy from `x_from` to `x_to` on `link` (draws the same numbers whatever
@@ -146,8 +148,8 @@ impl Comms {
     /// Advances to time `t` with the fleet at `x`: every broadcast due by `t` is sent now (to the
     /// step), then every fix that has arrived by `t` is delivered. Returns the fates of the copies
     /// sent, as (sender, receiver, fate).
-    pub fn advance(&mut self, t: f64, x: &[Vec3]) -> Vec<(usize, usize, Fate)> {
-        let mut fates = Vec::new();
+    pub fn advance(&mut self, t: f64, x: &[Vec3]) -> &[(usize, usize, Fate)] {
+        self.fates.clear();
         let period = self.spec.period;
         for (j, next) in self.next_send.iter_mut().enumerate() {
             if *next > t {
@@ -167,7 +169,7 @@ impl Comms {
                     Fate::InFlight => {}
                 }
                 link.in_flight.extend(fix);
-                fates.push((j, i, fate));
+                self.fates.push((j, i, fate));
             }
         }
         for link in &mut self.links {
@@ -187,7 +189,7 @@ impl Comms {
                 }
             }
         }
-        fates
+        &self.fates
     }
 
     /// Receiver `i`'s neighbours as the law sees them at `t`: (weight, sender, held fix); the
@@ -266,7 +268,7 @@ mod tests {
         let g = Graph::line(2).unwrap();
         let fates = |seed: u64, p: f64| -> Vec<Fate> {
             let mut c = Comms::new(spec(LossModel::Bernoulli(p)), &g, &["a", "b"], seed, &x);
-            (1..=20_000).flat_map(|k| c.advance(k as f64 * 0.5, &x)).map(|f| f.2).collect()
+            (1..=20_000).flat_map(|k| c.advance(k as f64 * 0.5, &x).to_vec()).map(|f| f.2).collect()
         };
         for p in [0.0, 0.1, 0.5] {
             let f = fates(3, p);
@@ -289,7 +291,7 @@ mod tests {
             let mut out = Vec::new();
             for k in 1..=2000 {
                 let t = k as f64 * 0.1;
-                for (j, i, fate) in c.advance(t, x) {
+                for &(j, i, fate) in c.advance(t, x) {
                     if (j, i) == (0, 1) {
                         out.push(fate);
                     }
@@ -328,7 +330,7 @@ mod tests {
         }
         let x = [Vec3::zeros(), Vec3::new(600.0, 0.0, 0.0)];
         let mut c = Comms::new(s, &g, &["a", "b"], 2, &x);
-        let fates: Vec<Fate> = (1..=100).flat_map(|k| c.advance(k as f64, &x)).map(|f| f.2).collect();
+        let fates: Vec<Fate> = (1..=100).flat_map(|k| c.advance(k as f64, &x).to_vec()).map(|f| f.2).collect();
         assert!(!fates.is_empty() && fates.iter().all(|f| *f == Fate::OutOfRange), "{fates:?}");
         assert_eq!(c.view(1, 100.0).next().expect("held").2.sent, 0.0, "still the initial fix");
     }
@@ -340,7 +342,7 @@ mod tests {
         let mut c = Comms::new(spec(ge), &Graph::line(2).unwrap(), &["a", "b"], 5, &x);
         // One link's messages, in order (the reverse link has its own stream and state).
         let f: Vec<bool> = (1..=40_000)
-            .flat_map(|k| c.advance(k as f64 * 0.5, &x))
+            .flat_map(|k| c.advance(k as f64 * 0.5, &x).to_vec())
             .filter(|f| (f.0, f.1) == (0, 1))
             .map(|f| f.2 == Fate::Lost)
             .collect();

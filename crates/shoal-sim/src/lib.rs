@@ -27,6 +27,7 @@ mod streams;
 pub mod summary;
 
 pub use compare::{CompareError, Comparison, PlantFigures, compare};
+pub use monitor::spread;
 pub use record::TRAJECTORY_COLUMNS;
 pub use run::{RunOptions, SimError, run};
 pub use summary::{Summary, Verdict};

@@ -58,9 +58,7 @@ impl Monitor {
 
     /// Spread of x − δ about its mean, and the mean.
     pub fn spread(&self, x: &[Vec3]) -> (f64, Vec3) {
-        let mean = x.iter().zip(&self.offsets).map(|(x, d)| x - d).sum::<Vec3>() / self.n as f64;
-        let spread = x.iter().zip(&self.offsets).map(|(x, d)| (x - d - mean).norm()).fold(0.0, f64::max);
-        (spread, mean)
+        spread(x, &self.offsets)
     }
 
     /// Updates clearance minima and hull entries at an intermediate sample `t` (dopri5's dense
@@ -218,6 +216,13 @@ impl Monitor {
             })
             .collect()
     }
+}
+
+/// The fleet's spread: max_i |(x_i − δ_i) − mean|, and the mean of x − δ (the consensus point).
+pub fn spread(x: &[Vec3], offsets: &[Vec3]) -> (f64, Vec3) {
+    let mean = x.iter().zip(offsets).map(|(x, d)| x - d).sum::<Vec3>() / x.len() as f64;
+    let spread = x.iter().zip(offsets).map(|(x, d)| (x - d - mean).norm()).fold(0.0, f64::max);
+    (spread, mean)
 }
 
 #[cfg(test)]

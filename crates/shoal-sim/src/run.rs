@@ -145,15 +145,14 @@ impl Ctx<'_, '_> {
         thrust: &[f64],
         saturated: &[bool],
     ) -> Result<(), SimError> {
+        // The paths are built only for an error: this runs at every output sample.
         if let Some(tr) = self.traj.as_mut() {
-            let r = tr.rows(t, &self.ids, x, q, v, u, thrust, saturated);
-            let path = self.traj_path.clone();
-            self.io(&path, r)?;
+            tr.rows(t, &self.ids, x, q, v, u, thrust, saturated)
+                .map_err(|source| SimError::Output { path: self.traj_path.clone(), source })?;
         }
         if let Some(m) = self.mcap.as_mut() {
-            let r = m.rows(t, &self.ids, x, q);
-            let path = self.traj_path.with_extension("mcap");
-            self.io(&path, r)?;
+            m.rows(t, &self.ids, x, q)
+                .map_err(|source| SimError::Output { path: self.traj_path.with_extension("mcap"), source })?;
         }
         self.last_sample_t = t;
         Ok(())
