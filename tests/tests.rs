@@ -5,8 +5,10 @@ mod bad_scenarios;
 mod bridge;
 mod cli;
 mod comms;
+mod determinism;
 mod paper;
 #[cfg(feature = "render")]
 mod render;
 mod rigid;
 mod safety;
+mod util;
