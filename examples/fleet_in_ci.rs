@@ -2,6 +2,7 @@
 //! what matters. `cargo run --example fleet_in_ci` runs the same checks as a program; put the
 //! body of `main` in a `#[test]` to have `cargo test` run it.
 
+use shoal::core::ViolationKind;
 use shoal::testing::Trial;
 
 fn main() {
@@ -18,6 +19,6 @@ fn main() {
     // a regression guard for the known hazard.
     let t = Trial::from_file("scenarios/fleet-5-bluerov2.toml");
     t.assert_fail();
-    assert!(t.summary.violations.iter().any(|v| v.kind == "hull"), "the hazard is hull contact");
+    assert!(t.summary.violations.iter().any(|v| v.kind == ViolationKind::Hull), "the hazard is hull contact");
     println!("fleet checks passed");
 }

@@ -15,9 +15,10 @@ pub use shoal_plant as plant;
 pub use shoal_safety as safety;
 pub use shoal_scenario as scenario;
 pub use shoal_sim as sim;
+pub use shoal_sweep as sweep;
 
+pub mod junit;
 pub mod plot;
-pub mod sweep;
 pub mod testing;
 #[cfg(feature = "render")]
 pub mod video;
@@ -64,29 +65,67 @@ pub fn paper_5_2() -> Result<Scenario, ScenarioError> {
     Scenario::from_toml_str(PAPER_5_2_TOML, "<built-in>/scenarios/paper-5-2.toml".as_ref())
 }
 
+/// Why a run directory's scenario cannot be found again.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// summary.json cannot be read.
+    #[error("{}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// summary.json is not JSON.
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// summary.json names no scenario file.
+    #[error("{}: no scenario_file", .0.display())]
+    NoScenario(std::path::PathBuf),
+    /// The scenario it names does not validate (any more).
+    #[error("the run's scenario {file}: {source}")]
+    Scenario {
+        /// The scenario file.
+        file: String,
+        /// Why.
+        source: ScenarioError,
+    },
+    /// The scenario does not validate on the plant the run used.
+    #[error("the run's scenario {file} on its plant: {source}")]
+    Plant {
+        /// The scenario file.
+        file: String,
+        /// Why.
+        source: ScenarioError,
+    },
+}
+
 /// The scenario a run directory was made from (its summary's `scenario_file`, or the built-in
 /// scenario), on the plant the run used, with the summary itself.
-pub fn scenario_of_run(dir: &std::path::Path) -> Result<(Scenario, serde_json::Value), String> {
-    let summary_path = dir.join("summary.json");
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&summary_path).map_err(|e| format!("{}: {e}", summary_path.display()))?,
-    )
-    .map_err(|e| format!("{}: {e}", summary_path.display()))?;
-    let file =
-        summary["scenario_file"].as_str().ok_or_else(|| format!("{}: no scenario_file", summary_path.display()))?;
+pub fn scenario_of_run(dir: &std::path::Path) -> Result<(Scenario, serde_json::Value), RunDirError> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|source| RunDirError::Read { path: path.clone(), source })?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| RunDirError::Json { path: path.clone(), source })?;
+    let file = summary["scenario_file"].as_str().ok_or_else(|| RunDirError::NoScenario(path.clone()))?;
     let mut s = if file == BUILTIN_SCENARIO_ORIGIN {
         builtin_scenario()
     } else {
         Scenario::from_file(std::path::Path::new(file))
     }
-    .map_err(|e| format!("the run's scenario {file}: {e}"))?;
+    .map_err(|source| RunDirError::Scenario { file: file.to_string(), source })?;
     let plant = match summary["plant"].as_str() {
         Some("ideal") => Some(shoal_scenario::PlantKind::Ideal),
         Some("rigid") => Some(shoal_scenario::PlantKind::Rigid),
         _ => None,
     };
     if let Some(p) = plant.filter(|p| *p != s.plant) {
-        s = s.with_plant(p).map_err(|e| format!("the run's scenario {file} on its plant: {e}"))?;
+        s = s.with_plant(p).map_err(|source| RunDirError::Plant { file: file.to_string(), source })?;
     }
     Ok((s, summary))
 }

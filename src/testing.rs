@@ -62,7 +62,7 @@ impl Trial {
         lines.extend(s.violations.iter().map(|v| {
             format!(
                 "  violation at t = {:.4} s: {} in {} ({}), depth {:.4} m",
-                v.t, v.vehicle, v.obstacle, v.kind, v.depth_m
+                v.t, v.vehicle, v.other, v.kind, v.depth_m
             )
         }));
         lines.extend(s.assertions.iter().filter(|a| !a.pass).map(|a| {

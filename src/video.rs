@@ -3,12 +3,13 @@
 //! through a [`VideoFeed`].
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use shoal_core::{Quat, Vec3};
 use shoal_render::video::{Output, Quality, Video, VideoStats};
 use shoal_render::{Camera, FrameClock, Look, ObstacleLook, RenderError, Settings, VehicleLook};
 use shoal_scenario::{CameraSpec, PlantKind, Scenario};
+use shoal_sim::{TrajectoryError, TrajectoryReader, TrajectoryRow};
 
 pub use shoal_render;
 
@@ -45,6 +46,111 @@ pub fn look(s: &Scenario) -> Look {
     }
 }
 
+/// Why a video cannot be made: a bad option, the renderer, or a recording that cannot be replayed.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    /// `--camera follow:ID` names no vehicle.
+    #[error("--camera {arg}: no vehicle has the id \"{id}\"")]
+    UnknownCameraVehicle {
+        /// The option's value.
+        arg: String,
+        /// The id.
+        id: String,
+    },
+    /// `--camera` is none of the cameras.
+    #[error("--camera {0}: expected orbit, follow or follow:ID (a fixed camera is set in the scenario's [video])")]
+    Camera(String),
+    /// `--size` is not `WIDTHxHEIGHT`.
+    #[error("--size {0}: expected WIDTHxHEIGHT in pixels (e.g. 1280x720)")]
+    SizeShape(String),
+    /// `--size` is out of the renderer's bounds.
+    #[error("--size {arg}: {problem}")]
+    Size {
+        /// The option's value.
+        arg: String,
+        /// Which bound.
+        problem: String,
+    },
+    /// `--fps` out of (0, 1000].
+    #[error("--fps {0}: must be within (0, 1000]")]
+    Fps(f64),
+    /// The renderer or the encoder failed.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    /// trajectory.csv cannot be read.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+    /// A recorded time is missing vehicles.
+    #[error("{}: t = {t} s has {count} of the {n} vehicles", path.display())]
+    Incomplete {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// The time.
+        t: f64,
+        /// Vehicles present.
+        count: usize,
+        /// Vehicles of the scenario.
+        n: usize,
+    },
+    /// The last recorded time is missing vehicles.
+    #[error("{}: the last time has {count} of the {n} vehicles", path.display())]
+    LastIncomplete {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// Vehicles present.
+        count: usize,
+        /// Vehicles of the scenario.
+        n: usize,
+    },
+    /// Rows out of time order.
+    #[error("{}: row {row}: time goes back from {from} s to {to} s", path.display())]
+    TimeGoesBack {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// The row's line.
+        row: usize,
+        /// The time before.
+        from: f64,
+        /// The row's time.
+        to: f64,
+    },
+    /// A row's vehicle is not in the scenario.
+    #[error("{}: row {row}: vehicle \"{id}\" is not in the scenario {}", path.display(), scenario.display())]
+    UnknownVehicle {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// The row's line.
+        row: usize,
+        /// The id.
+        id: String,
+        /// The scenario file.
+        scenario: PathBuf,
+    },
+    /// A vehicle twice at one time.
+    #[error("{}: row {row}: vehicle {id} twice at t = {t} s", path.display())]
+    Twice {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// The row's line.
+        row: usize,
+        /// The id.
+        id: String,
+        /// The time.
+        t: f64,
+    },
+    /// An attitude of zero length.
+    #[error("{}: row {row}: the attitude quaternion is zero", path.display())]
+    ZeroQuaternion {
+        /// trajectory.csv.
+        path: PathBuf,
+        /// The row's line.
+        row: usize,
+    },
+    /// No rows at all.
+    #[error("{}: no rows", .0.display())]
+    NoRows(PathBuf),
+}
+
 /// Command-line overrides of the scenario's `[video]`.
 #[derive(Debug, Clone, Default)]
 pub struct Overrides {
@@ -60,7 +166,7 @@ pub struct Overrides {
 
 /// The renderer's settings, the frame rate and the quality: the scenario's `[video]`, then the
 /// overrides. An override that makes no sense is an error naming the option.
-pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality), String> {
+pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality), VideoError> {
     let v = &s.video;
     let mut camera = match v.camera {
         CameraSpec::Orbit { period } => Camera::Orbit { period_s: period },
@@ -78,13 +184,9 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
             None if c == "follow" => Camera::Follow { vehicle: 0 },
             Some(("follow", id)) => match s.vehicles.iter().position(|v| v.id.as_str() == id) {
                 Some(vehicle) => Camera::Follow { vehicle },
-                None => return Err(format!("--camera {c}: no vehicle has the id \"{id}\"")),
+                None => return Err(VideoError::UnknownCameraVehicle { arg: c.clone(), id: id.to_string() }),
             },
-            _ => {
-                return Err(format!(
-                    "--camera {c}: expected orbit, follow or follow:ID (a fixed camera is set in the scenario's [video])"
-                ));
-            }
+            _ => return Err(VideoError::Camera(c.clone())),
         };
     }
     let (mut width, mut height) = (v.width, v.height);
@@ -92,20 +194,20 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
         let parsed =
             sz.split_once(['x', 'X']).and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)));
         let Some((w, h)) = parsed else {
-            return Err(format!("--size {sz}: expected WIDTHxHEIGHT in pixels (e.g. 1280x720)"));
+            return Err(VideoError::SizeShape(sz.clone()));
         };
         let problem = shoal_scenario::frame_side_problem(w)
             .map(|p| format!("the width {p}"))
             .or_else(|| shoal_scenario::frame_side_problem(h).map(|p| format!("the height {p}")))
             .or_else(|| shoal_scenario::frame_area_problem(w, h));
         if let Some(p) = problem {
-            return Err(format!("--size {sz}: {p}"));
+            return Err(VideoError::Size { arg: sz.clone(), problem: p });
         }
         (width, height) = (w, h);
     }
     let fps = o.fps.unwrap_or(v.fps);
     if !(fps > 0.0 && fps <= 1000.0) {
-        return Err(format!("--fps {fps}: must be within (0, 1000]"));
+        return Err(VideoError::Fps(fps));
     }
     let quality = if v.draft || o.draft { Quality::Draft } else { Quality::High };
     let settings =
@@ -158,6 +260,88 @@ impl VideoFeed {
     }
 }
 
+/// Gathers a recording's rows into the fleet's poses at each recorded time, checking that every
+/// time has every vehicle once, in time order.
+struct Replay<'s> {
+    path: PathBuf,
+    s: &'s Scenario,
+    index: HashMap<&'s str, usize>,
+    x: Vec<Vec3>,
+    q: Vec<Quat>,
+    seen: Vec<bool>,
+    count: usize,
+    t: f64,
+}
+
+impl<'s> Replay<'s> {
+    fn new(path: &Path, s: &'s Scenario) -> Self {
+        let n = s.vehicles.len();
+        Self {
+            path: path.to_path_buf(),
+            s,
+            index: s.vehicles.iter().enumerate().map(|(i, v)| (v.id.as_str(), i)).collect(),
+            x: vec![Vec3::zeros(); n],
+            q: vec![Quat::identity(); n],
+            seen: vec![false; n],
+            count: 0,
+            t: f64::NAN,
+        }
+    }
+
+    /// The row's pose in place; true when its time is complete.
+    fn take(&mut self, r: TrajectoryRow) -> Result<bool, VideoError> {
+        let (path, row, n) = (&self.path, r.line, self.x.len());
+        let finite = |column: &'static str, v: f64| {
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(TrajectoryError::NotANumber { path: path.clone(), row, column, finite: true })
+            }
+        };
+        let t = finite("t_s", r.t)?;
+        if t != self.t {
+            if self.count != 0 && self.count != n {
+                return Err(VideoError::Incomplete { path: path.clone(), t: self.t, count: self.count, n });
+            }
+            if t < self.t {
+                return Err(VideoError::TimeGoesBack { path: path.clone(), row, from: self.t, to: t });
+            }
+            (self.t, self.count) = (t, 0);
+            self.seen.iter_mut().for_each(|s| *s = false);
+        }
+        let Some(&i) = self.index.get(r.vehicle.as_str()) else {
+            let scenario = self.s.source.clone();
+            return Err(VideoError::UnknownVehicle { path: path.clone(), row, id: r.vehicle, scenario });
+        };
+        if self.seen[i] {
+            return Err(VideoError::Twice { path: path.clone(), row, id: r.vehicle, t });
+        }
+        self.seen[i] = true;
+        let p = r.position;
+        self.x[i] = Vec3::new(finite("x_m", p.x)?, finite("y_m", p.y)?, finite("z_m", p.z)?);
+        let [w, qx, qy, qz] = r.attitude;
+        let raw = nalgebra::Quaternion::new(finite("qw", w)?, finite("qx", qx)?, finite("qy", qy)?, finite("qz", qz)?);
+        if raw.norm() < 1e-6 {
+            return Err(VideoError::ZeroQuaternion { path: path.clone(), row });
+        }
+        self.q[i] = Quat::new_normalize(raw);
+        self.count += 1;
+        Ok(self.count == n)
+    }
+
+    /// The end of the recording: its last time must be complete, and there must be one.
+    fn end(&self) -> Result<(), VideoError> {
+        let n = self.x.len();
+        if self.count != 0 && self.count != n {
+            return Err(VideoError::LastIncomplete { path: self.path.clone(), count: self.count, n });
+        }
+        if self.t.is_nan() {
+            return Err(VideoError::NoRows(self.path.clone()));
+        }
+        Ok(())
+    }
+}
+
 /// Renders a run directory's `trajectory.csv` (its rows interpolated to the video's frame times)
 /// for scenario `s`; `progress` gets the simulated time reached, and a raised `interrupt` ends
 /// the video early (what was drawn is kept).
@@ -168,72 +352,21 @@ pub fn render_run(
     out: Output,
     progress: &mut dyn FnMut(f64),
     interrupt: &std::sync::atomic::AtomicBool,
-) -> Result<VideoStats, String> {
+) -> Result<VideoStats, VideoError> {
     let path = dir.join("trajectory.csv");
-    let mut reader = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let header = reader.headers().map_err(|e| format!("{}: {e}", path.display()))?.clone();
-    let want = ["t_s", "vehicle", "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz"];
-    let col: Vec<usize> = want
-        .iter()
-        .map(|w| header.iter().position(|h| h == *w).ok_or_else(|| format!("{}: no column {w}", path.display())))
-        .collect::<Result<_, _>>()?;
-    let index: HashMap<&str, usize> = s.vehicles.iter().enumerate().map(|(i, v)| (v.id.as_str(), i)).collect();
-    let n = s.vehicles.len();
-    let mut video = VideoFeed::start(s, settings, out).map_err(|e| e.to_string())?;
-    let (mut x, mut q) = (vec![Vec3::zeros(); n], vec![Quat::identity(); n]);
-    let mut seen = vec![false; n];
-    let mut count = 0usize;
-    let mut t_cur = f64::NAN;
-    for (k, rec) in reader.records().enumerate() {
-        let row = k + 2;
-        let rec = rec.map_err(|e| format!("{}: row {row}: {e}", path.display()))?;
-        let num = |c: usize| -> Result<f64, String> {
-            rec.get(col[c])
-                .and_then(|v| v.parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| format!("{}: row {row}: {} is not a finite number", path.display(), want[c]))
-        };
-        let t = num(0)?;
-        if t != t_cur {
-            if count != 0 && count != n {
-                return Err(format!("{}: t = {t_cur} s has {count} of the {n} vehicles", path.display()));
-            }
-            if t < t_cur {
-                return Err(format!("{}: row {row}: time goes back from {t_cur} s to {t} s", path.display()));
-            }
-            t_cur = t;
-            count = 0;
-            seen.iter_mut().for_each(|s| *s = false);
-        }
-        let id = rec.get(col[1]).unwrap_or("");
-        let i = *index.get(id).ok_or_else(|| {
-            format!("{}: row {row}: vehicle \"{id}\" is not in the scenario {}", path.display(), s.source.display())
-        })?;
-        if seen[i] {
-            return Err(format!("{}: row {row}: vehicle {id} twice at t = {t} s", path.display()));
-        }
-        seen[i] = true;
-        x[i] = Vec3::new(num(2)?, num(3)?, num(4)?);
-        let raw = nalgebra::Quaternion::new(num(5)?, num(6)?, num(7)?, num(8)?);
-        if raw.norm() < 1e-6 {
-            return Err(format!("{}: row {row}: the attitude quaternion is zero", path.display()));
-        }
-        q[i] = Quat::new_normalize(raw);
-        count += 1;
-        if count == n {
-            video.observe(t, &x, &q);
-            progress(t);
+    let rows = TrajectoryReader::open(&path)?;
+    let mut video = VideoFeed::start(s, settings, out)?;
+    let mut replay = Replay::new(&path, s);
+    for row in rows {
+        if replay.take(row?)? {
+            video.observe(replay.t, &replay.x, &replay.q);
+            progress(replay.t);
             if video.stopped() || interrupt.load(std::sync::atomic::Ordering::Relaxed) {
                 // Ctrl-C: the frames so far still make a complete video.
                 break;
             }
         }
     }
-    if count != 0 && count != n {
-        return Err(format!("{}: the last time has {count} of the {n} vehicles", path.display()));
-    }
-    if t_cur.is_nan() {
-        return Err(format!("{}: no rows", path.display()));
-    }
-    video.finish().map_err(|e| e.to_string())
+    replay.end()?;
+    Ok(video.finish()?)
 }

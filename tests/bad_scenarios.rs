@@ -15,29 +15,12 @@
 //! Vehicle models under `tests/bad/models/` carry the same header and are checked with
 //! `load_model` directly.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
+
+use crate::util::{root, shoal, toml_files};
 
 /// Fewest files the corpus may hold: a guard against the folder going missing or being emptied.
 const MIN_CORPUS: usize = 15;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The `*.toml` files directly in `dir`, sorted; empty when `dir` does not exist.
-fn toml_files(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut files: Vec<PathBuf> = entries
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    files
-}
 
 fn file_name(path: &Path) -> String {
     path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned())
@@ -113,12 +96,7 @@ fn line_matches(line: &str, file: &str, want: &Expect) -> bool {
 }
 
 fn shoal_validate(path: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .arg("validate")
-        .arg(path)
-        .current_dir(root())
-        .output()
-        .expect("run shoal validate")
+    shoal().arg("validate").arg(path).current_dir(root()).output().expect("run shoal validate")
 }
 
 /// Checks one corpus file; the error says what went wrong and what shoal printed.

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
 use shoal::sim::external::External;
+use shoal::sim::summary::FaultKind;
 use shoal::{RunOptions, Scenario, Summary, Verdict};
 use shoal_bridge::Server;
 
-use crate::paper::{root, scenario, temp_dir};
+use crate::util::{root, scenario, temp_dir};
 
 /// A run id no other test (or test run) shares.
 fn run_id(name: &str) -> String {
@@ -119,7 +120,11 @@ fn faults_are_recorded_at_their_tick_and_the_policy_is_applied() {
     let (r, ch) = run_bridged(&short("hold"), &id, None, || vec![controller(&id, &["--fault", "stale@40"])]);
     finish(ch);
     let b = r.bridge.as_ref().expect("bridge");
-    assert!(!b.faults.is_empty() && b.faults.iter().all(|f| f.tick == 40 && f.kind == "stale"), "{:?}", b.faults);
+    assert!(
+        !b.faults.is_empty() && b.faults.iter().all(|f| f.tick == 40 && f.kind == FaultKind::Stale),
+        "{:?}",
+        b.faults
+    );
     assert_eq!(b.faults.len(), 5, "one per vehicle");
     assert!(b.faults[0].detail.contains("tick 39"), "{:?}", b.faults[0]);
     no_leftovers(&id);
@@ -185,7 +190,7 @@ fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
     let b = r.bridge.as_ref().expect("bridge");
     let t_kill = killed_at.load(std::sync::atomic::Ordering::SeqCst);
     assert!(t_kill >= 100);
-    let dead = b.faults.iter().find(|f| f.kind == "dead").expect("the death is recorded");
+    let dead = b.faults.iter().find(|f| f.kind == FaultKind::Dead).expect("the death is recorded");
     assert!(dead.tick >= t_kill && dead.tick <= t_kill + 2, "killed after tick {t_kill}, found dead at {}", dead.tick);
     assert!(dead.detail.contains("died"), "{dead:?}");
     assert_eq!(dead.policy, "fallback");

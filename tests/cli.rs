@@ -1,12 +1,6 @@
 //! The `shoal` binary as a user drives it: exit codes, run directory, schema, JUnit.
 
-use std::process::Command;
-
-use crate::paper::{root, temp_dir, write};
-
-fn shoal() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_shoal"))
-}
+use crate::util::{root, shoal, temp_dir, write};
 
 #[test]
 fn committed_schema_matches_what_shoal_schema_prints() {

@@ -2,7 +2,7 @@
 
 use shoal::{RunOptions, Scenario, Verdict};
 
-use crate::paper::{root, scenario, temp_dir};
+use crate::util::{root, scenario, temp_dir};
 
 fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
     let path = root().join("scenarios").join(name);

@@ -5,10 +5,13 @@
 //! the loop was restructured (issue 12) and are the contract for every change that claims "no
 //! change in results". summary.json is compared with its two machine-dependent values masked:
 //! `wall_s` (wall-clock time) and `scenario_file` (an absolute path, made relative to the
-//! repository).
+//! repository). trajectory.mcap is compared by content — its summary section, printed in id
+//! order, and every message — because the mcap crate (0.24) writes the summary's schema and
+//! channel records in a `HashMap`'s order, which changes from run to run (foxglove/mcap#1837).
 //!
 //! A deliberate change of results: run with `SHOAL_UPDATE_DIGESTS=1`, then explain the new
-//! digests in the commit.
+//! digests in the commit. `SHOAL_GUARD_BIN=path/to/shoal` runs another build (e.g. the last
+//! commit's, to record its digests).
 
 use std::path::{Path, PathBuf};
 
@@ -71,10 +74,31 @@ fn sha256(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// What an MCAP file says, independent of the order of its summary records: the summary
+/// (its `Debug` prints schemas and channels sorted by id), then every message.
+fn mcap_content(bytes: &[u8]) -> Vec<u8> {
+    let summary = mcap::Summary::read(bytes).expect("an MCAP summary");
+    let mut out = format!("{summary:?}\n");
+    for m in mcap::MessageStream::new(bytes).expect("an MCAP file") {
+        let m = m.expect("a message");
+        let (id, topic) = (m.channel.id, &m.channel.topic);
+        out += &format!("{id} {topic} {} {} {} {}\n", m.sequence, m.log_time, m.publish_time, sha256(&m.data));
+    }
+    out.into_bytes()
+}
+
+/// The binary under test (or `SHOAL_GUARD_BIN`).
+fn guarded_shoal() -> std::process::Command {
+    match std::env::var_os("SHOAL_GUARD_BIN") {
+        Some(bin) => std::process::Command::new(bin),
+        None => shoal(),
+    }
+}
+
 /// Runs one case and returns its digest lines (`name file sha256`, then `name exit N`).
 fn digest_case(case: &Case, dir: &Path) -> Vec<String> {
     let out = dir.join(&case.name);
-    let run = shoal()
+    let run = guarded_shoal()
         .arg("run")
         .arg(&case.scenario)
         .args(&case.args)
@@ -83,7 +107,9 @@ fn digest_case(case: &Case, dir: &Path) -> Vec<String> {
         .output()
         .expect("run shoal");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&out)
-        .unwrap_or_else(|e| panic!("{}: no run directory ({e}); stderr: {}", case.name, String::from_utf8_lossy(&run.stderr)))
+        .unwrap_or_else(|e| {
+            panic!("{}: no run directory ({e}); stderr: {}", case.name, String::from_utf8_lossy(&run.stderr))
+        })
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.is_file())
@@ -93,8 +119,11 @@ fn digest_case(case: &Case, dir: &Path) -> Vec<String> {
     for f in files {
         let name = f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let bytes = std::fs::read(&f).expect("read output");
-        let bytes =
-            if name == "summary.json" { masked_summary(&String::from_utf8_lossy(&bytes)).into_bytes() } else { bytes };
+        let bytes = match name.as_str() {
+            "summary.json" => masked_summary(&String::from_utf8_lossy(&bytes)).into_bytes(),
+            "trajectory.mcap" => mcap_content(&bytes),
+            _ => bytes,
+        };
         lines.push(format!("{} {name} {}", case.name, sha256(&bytes)));
     }
     lines.push(format!("{} exit {}", case.name, run.status.code().map_or("signal".into(), |c| c.to_string())));

@@ -1,28 +1,14 @@
 //! The paper's simulations reproduced, and the ideal plant's invariants along real runs.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use shoal::core::Vec3;
+use shoal::core::{Vec3, ViolationKind};
 use shoal::law::{ConsensusLaw, ObstacleField};
 use shoal::{RunOptions, Scenario, Verdict};
 
-pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-pub fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(&root().join("scenarios").join(name)).expect("shipped scenario validates")
-}
-
-/// A fresh, empty directory for one test's run directory.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("shoal-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
+use crate::util::{root, scenario, temp_dir};
 
 fn with_text(s: &Scenario, edit: impl Fn(String) -> String) -> Scenario {
     let text = std::fs::read_to_string(&s.source).expect("read");
@@ -157,7 +143,7 @@ fn a_coarse_euler_step_that_lands_in_a_zone_is_a_violation_not_a_crash() {
     let v = &r.violations[0];
     assert!(v.depth_m > 0.0 && v.depth_m.is_finite());
     assert!(v.t > 0.0 && v.t < 2.0, "{v:?}");
-    assert_eq!(v.kind, "point");
+    assert_eq!(v.kind, ViolationKind::Point);
     assert!(r.warnings.iter().any(|w| w.contains("jump over a collision zone")), "{:?}", r.warnings);
     let c = r.certificate.as_ref().expect("certificate");
     assert_eq!(c.v_end, None, "V is undefined inside a collision zone");
@@ -228,12 +214,6 @@ fn an_obstacle_that_appears_later_is_ignored_until_then() {
     assert!((r.consensus.point[0] - early.consensus.point[0]).abs() > 1e-3, "the appear time changes the outcome");
 }
 
-pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).expect("write");
-    p
-}
-
 #[test]
 fn formation_scenario_gathers_into_its_offsets_and_stops_at_consensus() {
     let s = scenario("formation-k-nearest.toml");
@@ -302,7 +282,7 @@ fn an_obstacle_appearing_over_a_vehicle_is_a_violation() {
     let r = shoal::run(&over, RunOptions::default()).expect("run");
     assert_eq!(r.verdict, Verdict::Fail);
     let v = &r.violations[0];
-    assert_eq!((v.vehicle.as_str(), v.obstacle.as_str(), v.t), ("auv1", "obstacle-1", 0.3));
+    assert_eq!((v.vehicle.as_str(), v.other.as_str(), v.t), ("auv1", "obstacle-1", 0.3));
     assert!((v.depth_m - 0.3).abs() < 1e-6, "depth {}", v.depth_m);
 }
 
@@ -409,11 +389,11 @@ fn on_the_ideal_plant_a_hull_entering_a_zone_is_a_violation_and_inflation_preven
     let spheres =
         with_text(&s, |t| t.replace("position-m = [", "model = \"../models/sphere-0.3m.toml\"\nposition-m = ["));
     let r = shoal::run(&spheres, RunOptions::default()).expect("run");
-    let hull: Vec<_> = r.violations.iter().filter(|v| v.kind == "hull").collect();
+    let hull: Vec<_> = r.violations.iter().filter(|v| v.kind == ViolationKind::Hull).collect();
     assert_eq!(hull.len(), 1, "{:?}", r.violations);
-    assert_eq!((hull[0].vehicle.as_str(), hull[0].obstacle.as_str()), ("auv2", "obstacle-1"));
+    assert_eq!((hull[0].vehicle.as_str(), hull[0].other.as_str()), ("auv2", "obstacle-1"));
     assert!(hull[0].depth_m > 0.0 && hull[0].depth_m < 0.06, "{}", hull[0].depth_m);
-    assert!(r.violations.iter().all(|v| v.kind != "point"));
+    assert!(r.violations.iter().all(|v| v.kind != ViolationKind::Point));
     assert_eq!(r.verdict, Verdict::Fail);
     // The same fleet with the hull-aware barrier keeps every hull out.
     let aware = with_text(&s, |t| {
@@ -422,11 +402,11 @@ fn on_the_ideal_plant_a_hull_entering_a_zone_is_a_violation_and_inflation_preven
     });
     assert_eq!(aware.law_inflation, 0.3);
     let r = shoal::run(&aware, RunOptions::default()).expect("run");
-    assert!(r.violations.iter().all(|v| v.kind == "contact"), "{:?}", r.violations);
+    assert!(r.violations.iter().all(|v| v.kind == ViolationKind::Contact), "{:?}", r.violations);
     assert!(r.obstacles.iter().all(|o| o.min_hull_clearance_m.expect("present") > 0.0));
     // The paper's fleet has no formation offsets: all five gather at one point, which 0.3 m
     // spheres cannot do without touching, and the judge says so, pair by pair.
-    let mut pairs: Vec<_> = r.violations.iter().map(|v| (v.vehicle.clone(), v.obstacle.clone())).collect();
+    let mut pairs: Vec<_> = r.violations.iter().map(|v| (v.vehicle.clone(), v.other.clone())).collect();
     pairs.sort();
     pairs.dedup();
     assert_eq!(pairs.len(), 10, "{pairs:?}");

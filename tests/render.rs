@@ -10,11 +10,7 @@ use std::process::Command;
 use shoal::core::{HullShape, Quat, Vec3};
 use shoal_render::{Camera, Frame, Look, ObstacleLook, RenderError, Renderer, Settings, Snapshot, VehicleLook};
 
-use crate::paper::{root, temp_dir, write};
-
-fn shoal() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_shoal"))
-}
+use crate::util::{root, shoal, temp_dir, write};
 
 fn required() -> bool {
     std::env::var_os("SHOAL_REQUIRE_RENDER").is_some()

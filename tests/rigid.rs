@@ -1,11 +1,13 @@
 //! The rigid plant through the simulation loop: the flagship, command shaping, the multi-rate
 //! loop, an anchored station, and the shipped model's autopilot promise.
 
+use shoal::core::ViolationKind;
 use shoal::core::{Quat, Vec3, YawMode};
 use shoal::plant::{Environment, RigidPlant, VehicleSetup};
+use shoal::sim::summary::ContactKind;
 use shoal::{RunOptions, Scenario};
 
-use crate::paper::{root, scenario, temp_dir};
+use crate::util::{root, scenario, temp_dir};
 
 fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
     let path = root().join("scenarios").join(name);
@@ -21,8 +23,8 @@ fn flagship_gathers_without_vehicle_contacts_deterministically() {
     assert!(r.consensus.spread_m <= s.consensus.tolerance, "spread {}", r.consensus.spread_m);
     assert!(r.stop_reason.starts_with("consensus"), "{}", r.stop_reason);
     let rigid = r.rigid.as_ref().expect("rigid figures");
-    assert!(rigid.contacts.iter().all(|c| c.kind != "vehicle-vehicle"), "{:?}", rigid.contacts);
-    assert!(r.violations.iter().all(|v| v.kind != "contact"));
+    assert!(rigid.contacts.iter().all(|c| c.kind != ContactKind::VehicleVehicle), "{:?}", rigid.contacts);
+    assert!(r.violations.iter().all(|v| v.kind != ViolationKind::Contact));
     // Reference points never enter a collision zone (the law's guarantee survives the plant)…
     assert!(r.obstacles.iter().all(|o| o.penetrations == 0));
     // …and the speed limit is what bounds the speed.
@@ -188,9 +190,9 @@ fn a_rigid_vehicle_inside_a_zone_is_one_violation_and_ends_the_run() {
         )
     });
     let r = shoal::run(&s, RunOptions::default()).expect("run");
-    let points: Vec<_> = r.violations.iter().filter(|v| v.kind == "point").collect();
+    let points: Vec<_> = r.violations.iter().filter(|v| v.kind == ViolationKind::Point).collect();
     assert_eq!(points.len(), 1, "{:?}", r.violations);
-    assert_eq!((points[0].vehicle.as_str(), points[0].obstacle.as_str()), ("auv5", "obstacle-2"));
+    assert_eq!((points[0].vehicle.as_str(), points[0].other.as_str()), ("auv5", "obstacle-2"));
     assert!((points[0].t - 0.5).abs() <= 0.005 + 1e-12, "{}", points[0].t);
     assert!(r.duration_s < 1.0, "the run ends there: {}", r.duration_s);
 }
@@ -201,10 +203,10 @@ fn the_point_protecting_law_lets_hulls_touch_and_the_hull_aware_twin_does_not() 
     let hull = shoal::run(&scenario("fleet-5-bluerov2-hull-aware.toml"), RunOptions::default()).expect("run");
     // Point-protecting: every reference point stays clear, yet a hull touches an obstacle.
     assert!(point.obstacles.iter().all(|o| o.min_point_clearance_m.expect("present") > 0.0));
-    let touched: Vec<_> = point.violations.iter().filter(|v| v.kind == "hull").collect();
+    let touched: Vec<_> = point.violations.iter().filter(|v| v.kind == ViolationKind::Hull).collect();
     assert!(!touched.is_empty(), "{:?}", point.violations);
     // Where and when (± one 5 ms physics step): as EXPERIMENTS.md §6 reports them.
-    let when = |a: &str, o: &str| touched.iter().find(|v| v.vehicle == a && v.obstacle == o).map(|v| v.t);
+    let when = |a: &str, o: &str| touched.iter().find(|v| v.vehicle == a && v.other == o).map(|v| v.t);
     assert!(
         (when("auv1", "obstacle-3").expect("auv1 touches obstacle 3") - 12.78).abs() <= 0.005 + 1e-9,
         "{touched:?}"
@@ -241,17 +243,17 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     // A coarse Euler step jumps into obstacle 3's zone at its 6th step; dopri5 never does.
     let coarse = check("must-fail-coarse-euler.toml");
     let v = &coarse.violations[0];
-    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.obstacle.as_str()), ("point", "auv1", "obstacle-3"));
+    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.other.as_str()), ("point", "auv1", "obstacle-3"));
     assert!((v.t - 0.6).abs() <= 0.1 + 1e-9, "{}", v.t);
     assert_eq!(check("paper-5-2.toml").verdict, shoal::Verdict::Pass);
     // Without a speed limit the thrusters saturate and two hulls touch; the ideal plant flies
     // the same law cleanly, and the speed-limited twin passes.
     let sat = check("must-fail-saturated-thrusters.toml");
-    let c = sat.violations.iter().find(|v| v.kind == "contact").expect("a hull–hull contact");
-    assert_eq!((c.vehicle.as_str(), c.obstacle.as_str()), ("auv1", "auv5"));
+    let c = sat.violations.iter().find(|v| v.kind == ViolationKind::Contact).expect("a hull–hull contact");
+    assert_eq!((c.vehicle.as_str(), c.other.as_str()), ("auv1", "auv5"));
     assert!((c.t - 26.74).abs() <= 0.005 + 1e-9, "{}", c.t);
     // Resting against each other, the two hulls are one contact, not one per bounce.
-    assert_eq!(sat.violations.iter().filter(|v| v.kind == "contact").count(), 1, "{:?}", sat.violations);
+    assert_eq!(sat.violations.iter().filter(|v| v.kind == ViolationKind::Contact).count(), 1, "{:?}", sat.violations);
     // The plant's own account agrees: rapier reports the pair a few steps earlier (its contacts
     // start when rapier begins to apply impulses, the judge's at a 2 mm gap).
     let rapier = sat.rigid.as_ref().expect("rigid").contacts.first().expect("rapier saw it");
@@ -269,9 +271,9 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     // the ideal plant flies the law clear of it, and a gentler current is held on the rigid plant.
     let set = check("must-fail-current-onto-rock.toml");
     let v = set.violations.first().expect("a violation");
-    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.obstacle.as_str()), ("hull", "auv1", "rock"));
+    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.other.as_str()), ("hull", "auv1", "rock"));
     assert!((v.t - 4.485).abs() <= 0.005 + 1e-9, "{}", v.t);
-    assert!(set.violations.iter().all(|v| v.kind == "hull"), "{:?}", set.violations);
+    assert!(set.violations.iter().all(|v| v.kind == ViolationKind::Hull), "{:?}", set.violations);
     assert!(set.obstacles[0].min_point_clearance_m.expect("present") > 0.0, "the point stays out: a hull contact");
     assert!(set.saturation_fraction > 0.95, "{}", set.saturation_fraction);
     assert!(set.counters.actuator_limit_steps > 20_000, "{:?}", set.counters);
@@ -308,16 +310,16 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     });
     let strict = shoal::run(&strict, RunOptions::default()).expect("run");
     assert_eq!(strict.verdict, shoal::Verdict::Fail);
-    assert!(strict.violations.iter().all(|v| v.kind == "separation"), "{:?}", strict.violations);
+    assert!(strict.violations.iter().all(|v| v.kind == ViolationKind::Separation), "{:?}", strict.violations);
     assert!(strict.separation.as_ref().expect("figures").too_close_samples > 0);
     let a = &strict.assertions[0];
     assert_eq!((a.name.as_str(), a.pass), ("no-separation-violations", false));
     assert_eq!(a.measured, Some(strict.violations.len() as f64));
     // With saturated thrusters the separation is breached before the hulls touch.
     let bad = shoal::run(&with_sep("must-fail-saturated-thrusters.toml", 0.3), RunOptions::default()).expect("run");
-    let first = bad.violations.iter().find(|v| v.kind == "separation").expect("a separation violation");
-    let contact = bad.violations.iter().find(|v| v.kind == "contact").expect("then the contact");
-    assert_eq!((first.vehicle.as_str(), first.obstacle.as_str()), ("auv1", "auv5"));
+    let first = bad.violations.iter().find(|v| v.kind == ViolationKind::Separation).expect("a separation violation");
+    let contact = bad.violations.iter().find(|v| v.kind == ViolationKind::Contact).expect("then the contact");
+    assert_eq!((first.vehicle.as_str(), first.other.as_str()), ("auv1", "auv5"));
     assert!(first.t < contact.t, "closer than 0.3 m ({} s) before touching ({} s)", first.t, contact.t);
 }
 

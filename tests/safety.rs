@@ -3,7 +3,7 @@
 
 use shoal::{RunOptions, Scenario, Verdict};
 
-use crate::paper::root;
+use crate::util::root;
 
 /// Two point vehicles on a line graph, 20 m apart along x, and one obstacle 3 m off their
 /// path: the law is pure consensus (the obstacle's reaction zone is never reached), so
@@ -129,7 +129,7 @@ fn a_fast_crossing_of_thin_zones_between_samples_is_caught_with_its_contact_time
     let speed = 16.0;
     // Point vehicles: the needle is entered when a is √(0.1² − 0.05²) before its centre.
     let r = shoal::run(&fast_crossing(false), RunOptions::default()).expect("run");
-    let needle: Vec<_> = r.violations.iter().filter(|v| v.obstacle == "needle").collect();
+    let needle: Vec<_> = r.violations.iter().filter(|v| v.other == "needle").collect();
     assert_eq!(needle.len(), 1, "{:?}", r.violations);
     let v = needle[0];
     assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.between_samples), ("point", "a", true));
@@ -139,7 +139,7 @@ fn a_fast_crossing_of_thin_zones_between_samples_is_caught_with_its_contact_time
     assert!((v.t - analytic).abs() <= 1e-9, "{} vs {analytic}", v.t);
     assert!((v.depth_m - 0.05).abs() <= 1e-9, "5 cm deep at its closest: {}", v.depth_m);
     // The pin is 0.3 m off the path: a point passes it clear.
-    assert!(r.violations.iter().all(|v| v.obstacle != "pin"), "{:?}", r.violations);
+    assert!(r.violations.iter().all(|v| v.other != "pin"), "{:?}", r.violations);
     assert_eq!(r.verdict, Verdict::Fail);
     assert_eq!(r.counters.between_samples_entries, 1);
     assert_eq!(r.obstacles[0].penetrations, 1);
@@ -148,7 +148,7 @@ fn a_fast_crossing_of_thin_zones_between_samples_is_caught_with_its_contact_time
 
     // 0.3 m spheres: the pin's zone is touched by the hull, 0.4 m from its centre.
     let r = shoal::run(&fast_crossing(true), RunOptions::default()).expect("run");
-    let pin: Vec<_> = r.violations.iter().filter(|v| v.obstacle == "pin").collect();
+    let pin: Vec<_> = r.violations.iter().filter(|v| v.other == "pin").collect();
     assert_eq!(pin.len(), 1, "{:?}", r.violations);
     let v = pin[0];
     assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.between_samples), ("hull", "a", true));

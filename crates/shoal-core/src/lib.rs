@@ -15,7 +15,9 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 
 mod model;
+mod violation;
 pub use model::{AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode};
+pub use violation::ViolationKind;
 
 /// A 3-vector of `f64` (positions in metres, velocities in m/s).
 pub type Vec3 = nalgebra::Vector3<f64>;

@@ -41,40 +41,6 @@ impl std::ops::Add for Six {
     }
 }
 
-/// A current that varies with depth (depth = −z, z up), piecewise linear between its points and
-/// constant beyond the first and the last.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct CurrentProfile {
-    points: Vec<(f64, Vec3)>,
-}
-
-impl CurrentProfile {
-    /// A profile through `points` (depth m, velocity m/s), sorted by depth here; `None` if empty
-    /// or a depth is repeated or not finite.
-    pub fn new(mut points: Vec<(f64, Vec3)>) -> Option<Self> {
-        points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let ok = !points.is_empty()
-            && points.iter().all(|p| p.0.is_finite() && p.1.iter().all(|c| c.is_finite()))
-            && points.windows(2).all(|w| w[0].0 < w[1].0);
-        ok.then_some(Self { points })
-    }
-
-    /// The current at world position `p`, m/s.
-    pub fn at(&self, p: &Vec3) -> Vec3 {
-        let depth = -p.z;
-        let pts = &self.points;
-        let k = pts.partition_point(|q| q.0 <= depth);
-        match k {
-            0 => pts[0].1,
-            k if k == pts.len() => pts[k - 1].1,
-            k => {
-                let ((d0, v0), (d1, v1)) = (pts[k - 1], pts[k]);
-                v0 + (v1 - v0) * ((depth - d0) / (d1 - d0))
-            }
-        }
-    }
-}
-
 /// Water and gravity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Environment {

@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 mod autopilot;
+mod current;
 mod hydro;
 mod plant;
 mod thrusters;
@@ -13,6 +14,7 @@ mod thrusters;
 mod physics_tests;
 
 pub use autopilot::Autopilot;
-pub use hydro::{CurrentProfile, Environment, Frame, Hydro, Six};
+pub use current::{CurrentProfile, GaussMarkov};
+pub use hydro::{Environment, Frame, Hydro, Six};
 pub use plant::{Contact, PlantError, RigidPlant, StepStats, VehicleSetup};
 pub use thrusters::{Allocation, Allocator, ThrusterBank};

@@ -7,7 +7,8 @@ use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 use shoal_core::{HullShape, Obstacle, Quat, RigidModel, Vec3, VehicleState, YawMode};
 
-use crate::{Allocator, Autopilot, CurrentProfile, Environment, Hydro, Six, ThrusterBank};
+use crate::current::Current;
+use crate::{Allocator, Autopilot, CurrentProfile, Environment, GaussMarkov, Hydro, Six, ThrusterBank};
 
 fn dv(v: &Vec3) -> DVec3 {
     DVec3::new(v.x, v.y, v.z)
@@ -167,7 +168,7 @@ enum Owner {
 /// The rigid-body plant.
 pub struct RigidPlant {
     env: Environment,
-    profile: Option<CurrentProfile>,
+    current: Current,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
     islands: IslandManager,
@@ -218,7 +219,7 @@ impl RigidPlant {
         let (ttx, trx) = mpsc::channel();
         let mut plant = Self {
             env,
-            profile: None,
+            current: Current::uniform(env.current),
             params,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
@@ -339,15 +340,20 @@ impl RigidPlant {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.bank.thrust)
     }
 
-    /// Sets the uniform part of the current for the next steps, m/s (a current that varies in
-    /// time is advanced by the loop).
+    /// Sets the uniform part of the current for the next steps, m/s.
     pub fn set_current(&mut self, current: Vec3) {
-        self.env.current = current;
+        self.current.set_uniform(current);
     }
 
     /// Adds a depth profile to the uniform current (or removes it).
     pub fn set_current_profile(&mut self, profile: Option<CurrentProfile>) {
-        self.profile = profile;
+        self.current.set_profile(profile);
+    }
+
+    /// Adds a Gauss–Markov wander to the uniform current (or removes it), advanced at the start
+    /// of every physics step.
+    pub fn set_current_wander(&mut self, wander: Option<GaussMarkov>) {
+        self.current.set_wander(wander);
     }
 
     /// One physics step with the autopilots tracking `commands` (world frame, m/s).
@@ -367,6 +373,7 @@ impl RigidPlant {
     pub fn step_mixed(&mut self, commands: &[Vec3], wrench: impl Fn(usize) -> Option<Six>) -> StepStats {
         let dt = self.params.dt;
         let env = self.env;
+        self.current.advance();
         let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
         // Serial on purpose: spreading the force models over both cores with rayon measured no
         // faster at 10^3–10^4 vehicles (BENCHMARKS.md) — the step is bound by memory and rapier.
@@ -375,10 +382,7 @@ impl RigidPlant {
             v.command = commands.get(i).copied().unwrap_or_else(Vec3::zeros);
             let Some(d) = v.driven.as_mut() else { continue };
             let b = &self.bodies[v.body];
-            let current = match &self.profile {
-                Some(p) => env.current + p.at(&nv(b.translation())),
-                None => env.current,
-            };
+            let current = self.current.at(&nv(b.translation()));
             let out = d.forces(b, &v.command, wrench(i), &env, &current, dt);
             stats.saturated += usize::from(out.saturated);
             v.saturated = out.saturated;

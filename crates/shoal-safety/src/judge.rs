@@ -10,7 +10,7 @@
 
 use std::collections::HashMap;
 
-use shoal_core::{HullShape, Obstacle, Quat, Vec3, Zone};
+use shoal_core::{HullShape, Obstacle, Quat, Vec3, ViolationKind, Zone};
 
 use crate::{Hull, close_pairs, hull_clearance, hull_separation, hull_sweep, point_sweep};
 
@@ -52,31 +52,6 @@ pub enum Other {
     Vehicle(usize),
 }
 
-/// The kind of a violation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// The reference point entered a collision zone (the paper's notion).
-    Point,
-    /// The hull touched a collision sphere while the reference point was outside it.
-    Hull,
-    /// Two hulls came closer than the minimum separation.
-    Separation,
-    /// Two hulls touched.
-    Contact,
-}
-
-impl Kind {
-    /// The name used in summaries.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Kind::Point => "point",
-            Kind::Hull => "hull",
-            Kind::Separation => "separation",
-            Kind::Contact => "contact",
-        }
-    }
-}
-
 /// One violation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Finding {
@@ -87,7 +62,7 @@ pub struct Finding {
     /// The obstacle or the other vehicle.
     pub other: Other,
     /// What happened.
-    pub kind: Kind,
+    pub kind: ViolationKind,
     /// How deep, m: penetration depth at the sample (point: r − ‖x − O‖; hull: minus the signed
     /// distance, later deepened by [`Judge::take_deeper`]), or at the closest approach of the
     /// motion for an entry between samples; separation: the minimum minus the distance.
@@ -314,7 +289,7 @@ fn lower(m: &mut Option<Closest>, candidate: Closest) {
 fn push(findings: &mut Vec<Finding>, counters: &mut Counters, emitted: &mut u64, mut f: Finding) {
     f.serial = *emitted;
     *emitted += 1;
-    if matches!(f.kind, Kind::Point | Kind::Hull) {
+    if matches!(f.kind, ViolationKind::Point | ViolationKind::Hull) {
         counters.collision_entries += 1;
         counters.between_samples_entries += u64::from(f.between_samples);
     }
@@ -591,7 +566,7 @@ impl Judge {
                 t: when.unwrap_or(t),
                 vehicle: i,
                 other: Other::Obstacle(j),
-                kind: Kind::Hull,
+                kind: ViolationKind::Hull,
                 depth: (-hc).max(0.0),
                 between_samples: false,
                 serial: 0,
@@ -668,7 +643,7 @@ impl Judge {
                     t: t_in,
                     vehicle: i,
                     other: Other::Obstacle(j),
-                    kind: Kind::Point,
+                    kind: ViolationKind::Point,
                     depth: r - closest,
                     between_samples: true,
                     serial: 0,
@@ -695,7 +670,7 @@ impl Judge {
                 t: pv.t + s * dt,
                 vehicle: i,
                 other: Other::Obstacle(j),
-                kind: Kind::Hull,
+                kind: ViolationKind::Hull,
                 depth: (-hc_mid).max(0.0),
                 between_samples: true,
                 serial: 0,
@@ -734,7 +709,7 @@ impl Judge {
                         t: t_in,
                         vehicle: i,
                         other: Other::Obstacle(j),
-                        kind: Kind::Point,
+                        kind: ViolationKind::Point,
                         depth: -c,
                         between_samples: false,
                         serial: 0,
@@ -781,7 +756,7 @@ impl Judge {
                 t,
                 vehicle: a,
                 other: Other::Vehicle(b),
-                kind: Kind::Separation,
+                kind: ViolationKind::Separation,
                 depth: min - d,
                 between_samples: false,
                 serial: 0,
@@ -797,7 +772,7 @@ impl Judge {
                 t,
                 vehicle: a,
                 other: Other::Vehicle(b),
-                kind: Kind::Contact,
+                kind: ViolationKind::Contact,
                 depth: (-d).max(0.0),
                 between_samples: false,
                 serial: 0,
@@ -928,7 +903,7 @@ mod tests {
             let (f, c, fig, n) = judged(1.0, seed);
             assert!(f_all.len() > 5 && c_all.len() > 20, "seed {seed}: the world exercises the judge");
             assert!(f_all.iter().any(|f| f.between_samples), "seed {seed}: some entries only the sweep sees");
-            assert!(f_all.iter().any(|f| f.kind == Kind::Separation), "seed {seed}");
+            assert!(f_all.iter().any(|f| f.kind == ViolationKind::Separation), "seed {seed}");
             assert_eq!(f, f_all, "seed {seed}: findings");
             assert_eq!(c, c_all, "seed {seed}: crossings");
             assert_eq!(fig, fig_all, "seed {seed}: figures");

@@ -22,9 +22,11 @@ use shoal_core::{HullShape, Obstacle, Quat, Vec3};
 
 mod judge;
 pub use judge::{
-    Closest, Counters, Crossing, Finding, Judge, JudgeConfig, Kind, ObstacleFigures, Other, RELEASE_M,
-    TOUCH_TOLERANCE_M, ZoneCrossing,
+    Closest, Counters, Crossing, Finding, Judge, JudgeConfig, ObstacleFigures, Other, RELEASE_M, TOUCH_TOLERANCE_M,
+    ZoneCrossing,
 };
+/// The kind of a finding (the judge finds point, hull, separation and contact violations).
+pub use shoal_core::ViolationKind;
 
 fn dv(v: &Vec3) -> Vector {
     Vector::new(v.x, v.y, v.z)

@@ -22,6 +22,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod overrides;
 pub mod raw;
 mod validate;
 
@@ -31,6 +32,7 @@ use std::path::{Path, PathBuf};
 use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId, YawMode};
 use shoal_law::{Graph, LawParams};
 
+pub use overrides::{BridgeOverrides, OverrideError};
 pub use validate::load_model;
 
 /// One thing wrong with an input file.

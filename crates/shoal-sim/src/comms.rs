@@ -15,6 +15,7 @@ use shoal_law::Graph;
 use shoal_scenario::{AcousticSpec, LossModel};
 
 use crate::streams::stream;
+use crate::summary::CommsSummary;
 
 /// A fix on its way or held: the sender's position (with the fix error) as sent at `sent`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,6 +219,23 @@ impl Comms {
     /// The link spec.
     pub fn spec(&self) -> &AcousticSpec {
         &self.spec
+    }
+
+    /// What the links did so far, as summary.json reports it.
+    pub fn summary(&self) -> CommsSummary {
+        let k = self.counters;
+        CommsSummary {
+            period_s: self.spec.period,
+            links: self.links(),
+            sent: k.sent,
+            delivered: k.delivered,
+            lost: k.lost,
+            out_of_range: k.out_of_range,
+            loss_fraction: k.lost as f64 / k.sent.max(1) as f64,
+            max_delay_s: k.max_delay,
+            max_age_s: k.max_age,
+            mean_age_s: (k.age_count > 0).then(|| k.age_sum / k.age_count as f64),
+        }
     }
 }
 

@@ -2,12 +2,13 @@
 //! the results are.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
 use shoal_core::Vec3;
 use shoal_scenario::{PlantKind, Scenario, ScenarioError};
 
+use crate::record::{TrajectoryError, TrajectoryReader};
 use crate::{RunOptions, SimError, Summary, run};
 
 /// Why a comparison could not be made.
@@ -20,13 +21,8 @@ pub enum CompareError {
     #[error(transparent)]
     Sim(#[from] SimError),
     /// A trajectory could not be read back.
-    #[error("cannot read {}: {reason}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        reason: String,
-    },
+    #[error("cannot read the trajectory back: {0}")]
+    Read(#[from] TrajectoryError),
 }
 
 /// One plant's side of the comparison.
@@ -92,19 +88,13 @@ fn figures(s: &Summary) -> PlantFigures {
 
 /// Rows keyed by (sample time in output periods, vehicle).
 fn read_positions(path: &Path, rate_hz: f64) -> Result<HashMap<(u64, String), Vec3>, CompareError> {
-    let err = |reason: String| CompareError::Read { path: path.to_path_buf(), reason };
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
     let mut out = HashMap::new();
-    for rec in rdr.records() {
-        let r = rec.map_err(|e| err(e.to_string()))?;
-        let num = |k: usize| {
-            r.get(k).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| err(format!("bad number in column {k}")))
-        };
-        let t = num(0)?;
-        let k = (t * rate_hz).round();
+    for row in TrajectoryReader::open(path)? {
+        let row = row?;
+        let k = (row.t * rate_hz).round();
         // Only rows on the sampling grid (the rigid plant writes at the step that reaches it).
-        if (t * rate_hz - k).abs() < 0.05 {
-            out.insert((k as u64, r.get(1).unwrap_or_default().to_string()), Vec3::new(num(2)?, num(3)?, num(4)?));
+        if (row.t * rate_hz - k).abs() < 0.05 {
+            out.insert((k as u64, row.vehicle), row.position);
         }
     }
     Ok(out)

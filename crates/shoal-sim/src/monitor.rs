@@ -83,8 +83,8 @@ impl Monitor {
             self.violations.push(Violation {
                 t: f.t,
                 vehicle: self.ids[f.vehicle].clone(),
-                obstacle: other,
-                kind: f.kind.as_str().into(),
+                other,
+                kind: f.kind,
                 depth_m: f.depth,
                 between_samples: f.between_samples,
             });

@@ -2,7 +2,7 @@
 
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use shoal_core::{Quat, Vec3};
 
@@ -74,5 +74,205 @@ impl Trajectory {
 
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.w.flush()
+    }
+}
+
+/// Why trajectory.csv could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum TrajectoryError {
+    /// The file could not be opened or its header read.
+    #[error("{}: {source}", path.display())]
+    Open {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: csv::Error,
+    },
+    /// A column the reader needs is not in the header.
+    #[error("{}: no column {column}", path.display())]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column, as [`TRAJECTORY_COLUMNS`] names it.
+        column: &'static str,
+    },
+    /// A row could not be read.
+    #[error("{}: row {row}: {source}", path.display())]
+    Row {
+        /// The file.
+        path: PathBuf,
+        /// Its line (the header is line 1).
+        row: usize,
+        /// Why.
+        source: csv::Error,
+    },
+    /// A cell that must be a number is not (or, where a reader needs it, is not finite).
+    #[error("{}: row {row}: {column} is not a {}number", path.display(), if *finite { "finite " } else { "" })]
+    NotANumber {
+        /// The file.
+        path: PathBuf,
+        /// Its line.
+        row: usize,
+        /// The column.
+        column: &'static str,
+        /// A finite number was required.
+        finite: bool,
+    },
+}
+
+/// One row of trajectory.csv: one vehicle at one sample time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryRow {
+    /// Its line in the file (the header is line 1).
+    pub line: usize,
+    /// Simulated time, s.
+    pub t: f64,
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Position, m.
+    pub position: Vec3,
+    /// Attitude quaternion (w, x, y, z) as written (unit up to rounding).
+    pub attitude: [f64; 4],
+    /// Velocity over ground, m/s.
+    pub velocity: Vec3,
+    /// The command the vehicle tracked, m/s.
+    pub command: Vec3,
+    /// Σ|f| over its thrusters, N.
+    pub thrust: f64,
+    /// A thruster was at its limit in the step before the sample.
+    pub saturated: bool,
+}
+
+/// Column indices of the named columns in one file's header.
+struct Columns([usize; TRAJECTORY_COLUMNS.len()]);
+
+/// Reads trajectory.csv by the writer's column names ([`TRAJECTORY_COLUMNS`]), so a reader
+/// never depends on the order of the columns. Files written before the `saturated` column
+/// existed read as never saturated.
+pub struct TrajectoryReader {
+    path: PathBuf,
+    records: csv::StringRecordsIntoIter<File>,
+    columns: Columns,
+    has_saturated: bool,
+    line: usize,
+}
+
+impl TrajectoryReader {
+    /// Opens `path` and checks its header.
+    pub fn open(path: &Path) -> Result<Self, TrajectoryError> {
+        let open = |source| TrajectoryError::Open { path: path.to_path_buf(), source };
+        let mut reader = csv::Reader::from_path(path).map_err(open)?;
+        let header = reader.headers().map_err(open)?.clone();
+        let mut idx = [usize::MAX; TRAJECTORY_COLUMNS.len()];
+        for (k, name) in TRAJECTORY_COLUMNS.iter().enumerate() {
+            match header.iter().position(|h| h == *name) {
+                Some(c) => idx[k] = c,
+                None if *name == "saturated" => {}
+                None => return Err(TrajectoryError::MissingColumn { path: path.to_path_buf(), column: name }),
+            }
+        }
+        let has_saturated = idx[TRAJECTORY_COLUMNS.len() - 1] != usize::MAX;
+        Ok(Self {
+            path: path.to_path_buf(),
+            records: reader.into_records(),
+            columns: Columns(idx),
+            has_saturated,
+            line: 1,
+        })
+    }
+
+    /// The file being read.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Every row, in file order.
+    pub fn read_all(self) -> Result<Vec<TrajectoryRow>, TrajectoryError> {
+        self.collect()
+    }
+
+    fn parse(&self, rec: &csv::StringRecord) -> Result<TrajectoryRow, TrajectoryError> {
+        let num = |k: usize| -> Result<f64, TrajectoryError> {
+            rec.get(self.columns.0[k]).and_then(|v| v.parse::<f64>().ok()).ok_or_else(|| TrajectoryError::NotANumber {
+                path: self.path.clone(),
+                row: self.line,
+                column: TRAJECTORY_COLUMNS[k],
+                finite: false,
+            })
+        };
+        let v3 = |k: usize| -> Result<Vec3, TrajectoryError> { Ok(Vec3::new(num(k)?, num(k + 1)?, num(k + 2)?)) };
+        Ok(TrajectoryRow {
+            line: self.line,
+            t: num(0)?,
+            vehicle: rec.get(self.columns.0[1]).unwrap_or("").to_string(),
+            position: v3(2)?,
+            attitude: [num(5)?, num(6)?, num(7)?, num(8)?],
+            velocity: v3(9)?,
+            command: v3(12)?,
+            thrust: num(15)?,
+            saturated: self.has_saturated && num(16).is_ok_and(|s| s != 0.0),
+        })
+    }
+}
+
+impl Iterator for TrajectoryReader {
+    type Item = Result<TrajectoryRow, TrajectoryError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let rec = self.records.next()?;
+        self.line += 1;
+        Some(
+            rec.map_err(|source| TrajectoryError::Row { path: self.path.clone(), row: self.line, source })
+                .and_then(|rec| self.parse(&rec)),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str, text: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!("shoal-record-{}-{name}.csv", std::process::id()));
+        std::fs::write(&p, text).expect("write");
+        p
+    }
+
+    #[test]
+    fn what_the_writer_writes_the_reader_reads_back_exactly() {
+        let p = std::env::temp_dir().join(format!("shoal-record-{}-roundtrip.csv", std::process::id()));
+        let mut w = Trajectory::create(&p).expect("create");
+        let ids = vec!["a".to_string(), "b".to_string()];
+        let x = [Vec3::new(1.0, -2.5, 1e-300), Vec3::new(0.1 + 0.2, 3.0, -4.0)];
+        let q = [Quat::from_euler_angles(0.1, -0.2, 0.3), Quat::identity()];
+        let v = [Vec3::new(0.5, 0.0, 0.0), Vec3::zeros()];
+        let u = [Vec3::new(0.0, 1.0 / 3.0, 0.0), Vec3::new(7.0, 8.0, 9.0)];
+        w.rows(0.25, &ids, &x, &q, &v, &u, &[12.5, 0.0], &[true, false]).expect("rows");
+        w.flush().expect("flush");
+        let rows = TrajectoryReader::open(&p).expect("open").read_all().expect("rows");
+        assert_eq!(rows.len(), 2);
+        for (i, r) in rows.iter().enumerate() {
+            let qi = q[i].quaternion();
+            assert_eq!((r.line, r.t, r.vehicle.as_str()), (i + 2, 0.25, ids[i].as_str()));
+            assert_eq!((r.position, r.velocity, r.command), (x[i], v[i], u[i]));
+            assert_eq!(r.attitude, [qi.w, qi.i, qi.j, qi.k]);
+            assert_eq!((r.thrust, r.saturated), ([12.5, 0.0][i], i == 0));
+        }
+    }
+
+    #[test]
+    fn columns_are_found_by_name_and_bad_cells_named() {
+        // Columns in another order, no `saturated` column (an older file).
+        let header = "vehicle,t_s,x_m,y_m,z_m,qw,qx,qy,qz,vx_m_s,vy_m_s,vz_m_s,ux_m_s,uy_m_s,uz_m_s,thrust_n";
+        let p = temp("reordered", &format!("{header}\nauv1,2.5,1,2,3,1,0,0,0,0,0,0,0,0,0,4\n"));
+        let rows = TrajectoryReader::open(&p).expect("open").read_all().expect("rows");
+        assert_eq!((rows[0].t, rows[0].vehicle.as_str(), rows[0].position.z), (2.5, "auv1", 3.0));
+        assert!(!rows[0].saturated);
+        let p = temp("bad-cell", &format!("{header}\nauv1,2.5,one,2,3,1,0,0,0,0,0,0,0,0,0,4\n"));
+        let err = TrajectoryReader::open(&p).expect("open").read_all().expect_err("a bad cell");
+        assert!(err.to_string().ends_with("row 2: x_m is not a number"), "{err}");
+        let p = temp("no-x", "t_s,vehicle\n0,a\n");
+        let err = TrajectoryReader::open(&p).err().expect("no x_m");
+        assert!(err.to_string().ends_with("no column x_m"), "{err}");
     }
 }

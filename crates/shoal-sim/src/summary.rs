@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+pub use shoal_core::ViolationKind;
 
 /// The outcome of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -88,21 +89,17 @@ pub struct ObstacleSummary {
 pub struct Violation {
     /// Simulated time, s.
     pub t: f64,
-    /// Vehicle id.
+    /// Vehicle id (empty for a controller fault, which concerns the run).
     pub vehicle: String,
-    /// Obstacle id.
-    pub obstacle: String,
-    /// "point": the reference point entered the collision zone; "stage": an intermediate RK4
-    /// stage did (a point the vehicle never occupied, but the scheme cannot go on without the
-    /// law there, so the run ends); "hull": the hull touched the obstacle's collision sphere
-    /// while the point was outside it (judged by shoal-safety with parry, on either plant);
-    /// "margin": with `law.inflate = "hull"`, the point came inside the law's inflated radius
-    /// r + bounding radius, where the law is undefined, so the run ends (the hull may still be
-    /// clear: see the obstacle's hull clearance);
-    /// "contact": two hulls touched (then `obstacle` names the other vehicle);
-    /// "separation": two hulls came closer than `[safety] min-separation-m` (likewise);
-    /// "diverged": the rigid plant's state became non-finite (the run ends; `obstacle` is empty).
-    pub kind: String,
+    /// The obstacle's id; for `contact` and `separation` the other vehicle's id; empty for
+    /// `diverged` and `controller`. Written as `obstacle` in summary.json.
+    #[serde(rename = "obstacle")]
+    pub other: String,
+    /// What happened (see [`ViolationKind`]): the judge finds `point`, `hull`, `contact` and
+    /// `separation` (on either plant); the loops add `stage` (an RK4 stage inside a zone),
+    /// `margin` (inside the hull-aware barrier), `diverged` (a non-finite rigid state) and
+    /// `controller` (an external controller's fault under the `abort` policy).
+    pub kind: ViolationKind,
     /// How deep, m: r − ‖x − O‖ for a point (at the sample it was found), the deepest penetration
     /// of a hull while the entry lasted (or at the motion's closest approach when
     /// `between_samples`), the shortfall for a separation.
@@ -113,18 +110,24 @@ pub struct Violation {
 }
 
 impl Violation {
+    /// A violation of the run at `t` that concerns no obstacle (`diverged` names the vehicle,
+    /// `controller` none).
+    pub fn of_run(t: f64, vehicle: &str, kind: ViolationKind) -> Self {
+        Self { t, vehicle: vehicle.to_string(), other: String::new(), kind, depth_m: 0.0, between_samples: false }
+    }
+
     /// One sentence saying what happened, for reports (JUnit, `shoal check`).
     pub fn description(&self) -> String {
-        let (a, b) = (&self.vehicle, &self.obstacle);
-        let what = match self.kind.as_str() {
-            "point" => format!("the reference point of {a} entered the collision zone of {b}"),
-            "stage" => format!("an RK4 stage of {a} fell inside the collision zone of {b}"),
-            "hull" => format!("the hull of {a} touched the collision sphere of {b}"),
-            "margin" => format!("{a} came inside the hull-aware barrier of {b}"),
-            "contact" => format!("the hulls of {a} and {b} touched"),
-            "separation" => format!("{a} and {b} came closer than the minimum separation"),
-            "diverged" => format!("the plant's state of {a} became non-finite"),
-            other => format!("{a} / {b}: {other}"),
+        let (a, b) = (&self.vehicle, &self.other);
+        let what = match self.kind {
+            ViolationKind::Point => format!("the reference point of {a} entered the collision zone of {b}"),
+            ViolationKind::Stage => format!("an RK4 stage of {a} fell inside the collision zone of {b}"),
+            ViolationKind::Hull => format!("the hull of {a} touched the collision sphere of {b}"),
+            ViolationKind::Margin => format!("{a} came inside the hull-aware barrier of {b}"),
+            ViolationKind::Contact => format!("the hulls of {a} and {b} touched"),
+            ViolationKind::Separation => format!("{a} and {b} came closer than the minimum separation"),
+            ViolationKind::Diverged => format!("the plant's state of {a} became non-finite"),
+            ViolationKind::Controller => format!("{a} / {b}: controller"),
         };
         let when = if self.between_samples { " between two samples" } else { "" };
         format!("t = {} s: {what}{when}, depth {} m", self.t, self.depth_m)
@@ -307,12 +310,47 @@ pub struct FaultRecord {
     pub t: f64,
     /// The vehicle it concerns (null: all external vehicles, e.g. a timeout).
     pub vehicle: Option<String>,
-    /// "timeout", "dead", "invalid", "stale", "unknown-vehicle", "missing" or "transport".
-    pub kind: String,
+    /// What went wrong.
+    pub kind: FaultKind,
     /// In words.
     pub detail: String,
     /// The policy applied.
     pub policy: String,
+}
+
+/// The kind of a bridge fault, as summary.json names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultKind {
+    /// No command within the lockstep timeout (or no controller appeared at the start).
+    Timeout,
+    /// The controller is gone (its process died, or it stopped answering).
+    Dead,
+    /// A command that could not be read, or a non-finite or oversized one.
+    Invalid,
+    /// A command stamped with another tick.
+    Stale,
+    /// A command for a vehicle the controller does not fly.
+    UnknownVehicle,
+    /// No command for a vehicle at this tick (lockstep).
+    Missing,
+    /// Anything else the transport could not do.
+    Transport,
+}
+
+impl FaultKind {
+    /// The name written in summary.json.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::Timeout => "timeout",
+            FaultKind::Dead => "dead",
+            FaultKind::Invalid => "invalid",
+            FaultKind::Stale => "stale",
+            FaultKind::UnknownVehicle => "unknown-vehicle",
+            FaultKind::Missing => "missing",
+            FaultKind::Transport => "transport",
+        }
+    }
 }
 
 /// What the acoustic links did.
@@ -400,8 +438,19 @@ pub struct ContactRecord {
     pub a: String,
     /// The other vehicle, or the obstacle.
     pub b: String,
-    /// "vehicle-vehicle" or "vehicle-obstacle".
-    pub kind: String,
+    /// Between two hulls or a hull and an obstacle.
+    pub kind: ContactKind,
+}
+
+/// What a rapier contact was between.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum ContactKind {
+    /// Two vehicles' hulls.
+    #[serde(rename = "vehicle-vehicle")]
+    VehicleVehicle,
+    /// A hull and an obstacle's collision sphere.
+    #[serde(rename = "vehicle-obstacle")]
+    VehicleObstacle,
 }
 
 /// Figures only the rigid plant has.

@@ -10,8 +10,46 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use shoal_core::Vec3;
 use shoal_law::{ConsensusLaw, ObstacleField};
+use shoal_sim::{TrajectoryError, TrajectoryReader};
 
-use crate::Scenario;
+use crate::{RunDirError, Scenario};
+
+mod sweep;
+pub use sweep::sweep_svg;
+
+/// Why the figures could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The embedded font did not load.
+    #[error("the built-in font is unreadable")]
+    Font,
+    /// trajectory.csv cannot be read.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+    /// trajectory.csv has no rows.
+    #[error("{}: no rows", .0.display())]
+    NoRows(PathBuf),
+    /// The run's scenario cannot be found again.
+    #[error(transparent)]
+    RunDir(#[from] RunDirError),
+    /// The output folder cannot be made.
+    #[error("{}: {source}", path.display())]
+    Create {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A sweep figure needs one numeric axis.
+    #[error(transparent)]
+    NotNumeric(#[from] shoal_sweep::NotNumeric),
+    /// Nothing to draw.
+    #[error("nothing to plot")]
+    Empty,
+    /// plotters could not draw or write a figure.
+    #[error("{0}")]
+    Draw(#[source] Box<dyn std::error::Error + Send + Sync>),
+}
 
 /// The figures written, by file name (each also as `.png`).
 pub const FIGURES: [&str; 9] = [
@@ -39,17 +77,13 @@ macro_rules! figure {
 
 /// DejaVu Sans (assets/fonts, Bitstream Vera licence): plotters lays out and draws the text of
 /// every figure with it, so figures look the same on every machine.
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the figures' font with plotters, once (every figure with text needs it first).
-pub(crate) fn fonts() -> Result<(), String> {
-    static READY: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    READY
-        .get_or_init(|| {
-            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-                .map_err(|_| "the built-in font is unreadable".to_string())
-        })
-        .clone()
+fn fonts() -> Result<(), PlotError> {
+    static READY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = READY.get_or_init(|| plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok());
+    if *ok { Ok(()) } else { Err(PlotError::Font) }
 }
 
 /// One recorded run: per vehicle, its samples (t, x, u, thrust).
@@ -63,9 +97,8 @@ struct Run {
     saturated: Vec<Vec<f64>>,
 }
 
-fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
+fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
     let path = dir.join("trajectory.csv");
-    let mut r = csv::Reader::from_path(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut by: BTreeMap<String, usize> = BTreeMap::new();
     let mut run = Run {
         label: label.into(),
@@ -76,19 +109,13 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
         thrust: Vec::new(),
         saturated: Vec::new(),
     };
-    for (k, rec) in r.records().enumerate() {
-        let rec = rec.map_err(|e| format!("{}: row {}: {e}", path.display(), k + 2))?;
-        let num = |c: usize| -> Result<f64, String> {
-            rec.get(c)
-                .and_then(|v| v.parse::<f64>().ok())
-                .ok_or_else(|| format!("{}: row {}: column {} is not a number", path.display(), k + 2, c + 1))
-        };
-        let id = rec.get(1).unwrap_or("").to_string();
-        let i = match by.get(&id) {
+    for row in TrajectoryReader::open(&path)? {
+        let row = row?;
+        let i = match by.get(&row.vehicle) {
             Some(&i) => i,
             None => {
-                by.insert(id.clone(), run.ids.len());
-                run.ids.push(id);
+                by.insert(row.vehicle.clone(), run.ids.len());
+                run.ids.push(row.vehicle);
                 run.x.push(Vec::new());
                 run.u.push(Vec::new());
                 run.thrust.push(Vec::new());
@@ -97,15 +124,15 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, String> {
             }
         };
         if i == 0 {
-            run.t.push(num(0)?);
+            run.t.push(row.t);
         }
-        run.x[i].push(Vec3::new(num(2)?, num(3)?, num(4)?));
-        run.u[i].push(Vec3::new(num(12)?, num(13)?, num(14)?));
-        run.thrust[i].push(num(15)?);
-        run.saturated[i].push(num(16).unwrap_or(0.0));
+        run.x[i].push(row.position);
+        run.u[i].push(row.command);
+        run.thrust[i].push(row.thrust);
+        run.saturated[i].push(if row.saturated { 1.0 } else { 0.0 });
     }
     if run.t.is_empty() {
-        return Err(format!("{}: no rows", path.display()));
+        return Err(PlotError::NoRows(path));
     }
     let n = run.t.len();
     for x in &mut run.x {
@@ -122,8 +149,9 @@ fn colour(i: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-fn e<E: std::fmt::Display>(x: E) -> String {
-    x.to_string()
+/// plotters' error, kept as the cause.
+fn e<E: std::error::Error + Send + Sync + 'static>(x: E) -> PlotError {
+    PlotError::Draw(Box::new(x))
 }
 
 fn bounds(vals: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -144,18 +172,18 @@ fn time_panels(
     runs: &[Run],
     panels: &[(&str, &Series<'_>)],
     log_y: bool,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     figure!(path, (1100, 300 * panels.len() as u32), draw_time_panels(title, runs, panels, log_y));
     Ok(())
 }
 
-fn draw_time_panels<DB: DrawingBackend>(
+fn draw_time_panels<DB: DrawingBackend<ErrorType: 'static>>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     runs: &[Run],
     panels: &[(&str, &Series<'_>)],
     log_y: bool,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
     let areas = root.split_evenly((panels.len(), 1));
@@ -206,14 +234,14 @@ fn draw_time_panels<DB: DrawingBackend>(
 }
 
 /// A projection on two axes with the obstacles' collision (solid) and diagnostic (thin) circles.
-fn draw_projection<DB: DrawingBackend>(
+fn draw_projection<DB: DrawingBackend<ErrorType: 'static>>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     runs: &[Run],
     s: &Scenario,
     axes: (usize, usize),
     names: (&str, &str),
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(e)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten());
     let (a0, a1) = bounds(pts.clone().map(|p| p[axes.0]).chain(s.obstacles.iter().map(|o| o.centre[axes.0])));
@@ -252,12 +280,12 @@ fn draw_projection<DB: DrawingBackend>(
     root.present().map_err(e)
 }
 
-fn draw_three_d<DB: DrawingBackend>(
+fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     runs: &[Run],
     s: &Scenario,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(e)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten()).copied().chain(s.obstacles.iter().map(|o| o.centre));
     let pts: Vec<Vec3> = pts.collect();
@@ -304,7 +332,7 @@ fn draw_three_d<DB: DrawingBackend>(
 }
 
 /// Writes every figure of the run (or compare) directory `dir` into `out`; returns their paths.
-pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
     fonts()?;
     let compare = dir.join("compare.json").exists();
     let runs: Vec<Run> = if compare {
@@ -314,7 +342,7 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, String> {
     };
     let summary_dir = if compare { dir.join("rigid") } else { dir.to_path_buf() };
     let (s, summary) = crate::scenario_of_run(&summary_dir)?;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|source| PlotError::Create { path: out.to_path_buf(), source })?;
     let name = summary["scenario"].as_str().unwrap_or("run").to_string();
     let title = |what: &str| format!("{name}: {what}{}", if compare { " (ideal thin, rigid thick)" } else { "" });
     let p = |f: &str| out.join(f);

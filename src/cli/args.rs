@@ -1,0 +1,221 @@
+//! The command line's flags (clap): one struct per command, and the flag groups they share.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use shoal::scenario::PlantKind;
+
+#[derive(Parser)]
+#[command(
+    name = "shoal",
+    version,
+    about = "Co-simulator for AUV fleets running a consensus law with obstacle avoidance"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run one scenario and write its run directory (summary.json, trajectory.csv).
+    Run(RunArgs),
+    /// Render a recorded run directory into a video (RUN_DIR/video.mp4) and/or PNG frames.
+    Render(RenderArgs),
+    /// Run scenarios headless and report pass/fail (exit 0 pass, 1 a violation, 2 bad input).
+    Check(CheckArgs),
+    /// Run a scenario over a grid of parameter values × seeds, in parallel; one CSV row per run.
+    Sweep(SweepArgs),
+    /// Draw the figures of a run directory (or a `shoal compare` directory, overlaid) as SVG.
+    Plot(PlotArgs),
+    /// Run a scenario on both plants from the same initial state and compare (compare.json).
+    Compare(CompareArgs),
+    /// Check scenario files without running them (exit 0 valid, 2 invalid).
+    Validate(ValidateArgs),
+    /// Print the JSON Schema of the scenario format (or of the vehicle-model format).
+    Schema(SchemaArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum PlantArg {
+    /// Exact single-integrator kinematics (the paper's model).
+    Ideal,
+    /// Rigid bodies with hydrodynamics and thrusters under a PD autopilot.
+    Rigid,
+}
+
+impl PlantArg {
+    pub fn kind(self) -> PlantKind {
+        match self {
+            PlantArg::Ideal => PlantKind::Ideal,
+            PlantArg::Rigid => PlantKind::Rigid,
+        }
+    }
+}
+
+/// External control over the shared-memory bridge.
+#[derive(clap::Args, Default)]
+pub struct BridgeArgs {
+    /// Fly vehicles with an external controller: `external` (the scenario's `[bridge]
+    /// external`, default every driven vehicle) or `external:auv1,auv2`.
+    #[arg(long, value_name = "external[:IDS]")]
+    pub controller: Option<String>,
+    /// Each control tick waits for the command stamped with it (the default).
+    #[arg(long, conflicts_with = "free")]
+    pub lockstep: bool,
+    /// Each control tick takes the newest command and records its age.
+    #[arg(long)]
+    pub free: bool,
+    /// How long a lockstep tick waits for its command, ms (overrides the scenario).
+    #[arg(long)]
+    pub timeout_ms: Option<f64>,
+    /// The run id (the iceoryx2 prefix of its services; default: a fresh one, printed).
+    #[arg(long)]
+    pub run_id: Option<String>,
+}
+
+/// How a video is drawn (each overrides the scenario's `[video]`).
+#[derive(clap::Args, Default, Clone)]
+pub struct VideoArgs {
+    /// Camera: orbit, follow (the first vehicle) or follow:ID.
+    #[arg(long, value_name = "orbit|follow[:ID]")]
+    pub camera: Option<String>,
+    /// Frame size, e.g. 1920x1080 (default 1280x720).
+    #[arg(long, value_name = "WIDTHxHEIGHT")]
+    pub size: Option<String>,
+    /// Frames per second of simulated time (default 30).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Draft quality: no anti-aliasing and the fastest encoder (about 2.7× faster on lavapipe).
+    #[arg(long)]
+    pub draft: bool,
+}
+
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (default: the built-in flagship, five BlueROV2 Heavy in the paper's 5.2).
+    pub scenario: Option<PathBuf>,
+    /// Plant that moves the vehicles (overrides the scenario).
+    #[arg(long, value_enum)]
+    pub plant: Option<PlantArg>,
+    /// Run directory (default: runs/<scenario name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the random streams (overrides the scenario).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub bridge: BridgeArgs,
+    /// Render the run as it goes into RUN_DIR/video.mp4 (H.264; needs ffmpeg and a GPU or
+    /// lavapipe).
+    #[arg(long)]
+    pub video: bool,
+    /// Render the run as it goes into PNG files, RUN_DIR/frames/frame_000000.png, ….
+    #[arg(long)]
+    pub frames: bool,
+    #[command(flatten)]
+    pub look: VideoArgs,
+}
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// The run directory (summary.json, trajectory.csv).
+    pub run_dir: PathBuf,
+    /// The MP4 file (default RUN_DIR/video.mp4).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Also write PNG frames into RUN_DIR/frames.
+    #[arg(long)]
+    pub frames: bool,
+    /// No MP4 (with --frames: PNG frames only; needs no ffmpeg).
+    #[arg(long, requires = "frames")]
+    pub no_mp4: bool,
+    #[command(flatten)]
+    pub look: VideoArgs,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// Scenario files.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+    /// Also write a JUnit XML report here.
+    #[arg(long)]
+    pub junit: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Scenario file.
+    pub scenario: PathBuf,
+    /// A grid axis: a key of the scenario file and its values (repeat for more axes; the
+    /// last varies fastest), e.g. `--param comms.period-s=0.5,2,8`.
+    #[arg(long = "param", value_name = "KEY=V1,V2,…", required = true)]
+    pub params: Vec<String>,
+    /// A fixed override for every run, e.g. `--set comms.model='"acoustic"'`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Seeds per grid point (seed0, seed0 + 1, …).
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
+    /// The first seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed0: u64,
+    /// CSV file (default: runs/<scenario name>-sweep.csv).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Parallel runs (default: the cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Also draw the time to consensus and the smallest hull clearance against the (single,
+    /// numeric) axis into this SVG file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// No progress bar and no table.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct PlotArgs {
+    /// The run directory (summary.json, trajectory.csv) or compare directory.
+    pub run_dir: PathBuf,
+    /// Where the figures go (default: RUN_DIR/figures).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// Scenario file (default: the built-in flagship).
+    pub scenario: Option<PathBuf>,
+    /// Run directory (default: runs/<scenario name>-compare): ideal/, rigid/, compare.json.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the random streams (overrides the scenario).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+#[derive(clap::Args)]
+pub struct ValidateArgs {
+    /// Scenario files.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct SchemaArgs {
+    /// The model-file schema instead.
+    #[arg(long)]
+    pub model: bool,
+}

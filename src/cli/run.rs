@@ -1,0 +1,140 @@
+//! `shoal run`: one scenario into its run directory, with progress, an optional live video and
+//! an optional external controller; the summary printed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use anyhow::Context;
+use shoal::{RunOptions, Summary, Verdict};
+
+use super::args::RunArgs;
+use super::bridge::Controller;
+use super::progress::Progress;
+use super::video::Live;
+use super::{EXIT_BAD_INPUT, bad_input, exit_for, load};
+
+pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
+    let loaded = load(a.scenario.as_deref()).and_then(|s| match a.plant {
+        Some(p) => s.with_plant(p.kind()),
+        None => Ok(s),
+    });
+    let s = match loaded {
+        Ok(s) => s,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let (s, mut controller) = match Controller::from_flags(s, &a.bridge, interrupt.clone()) {
+        Ok(x) => x,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
+    let mut live = match Live::start(&s, &out, a.video, a.frames, &a.look) {
+        Ok(v) => v,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let wants_video = live.wanted();
+    let mut observe = |t: f64, x: &[shoal::core::Vec3], q: &[shoal::core::Quat]| live.observe(t, x, q);
+    let mut progress = Progress::new(s.duration, !a.quiet);
+    let mut cb = |t: f64| progress.update(t);
+    let opts = RunOptions {
+        out_dir: Some(out.clone()),
+        seed: a.seed,
+        interrupt: Some(interrupt),
+        progress: Some(&mut cb),
+        external: controller.external(),
+        observer: if wants_video { Some(&mut observe) } else { None },
+    };
+    let summary = shoal::run(&s, opts).with_context(|| format!("running {}", s.source.display()))?;
+    progress.finish();
+    let video_failed = match live.finish(a.quiet) {
+        Ok(()) => false,
+        Err(e) => {
+            eprintln!("the run finished (its summary is in {}), but its video failed: {e}", out.display());
+            true
+        }
+    };
+    controller.close();
+    if !a.quiet {
+        print_summary(&summary, &out);
+    }
+    if video_failed && summary.verdict == Verdict::Pass {
+        // The run passed but what was asked of it (the video) was not made.
+        return Ok(EXIT_BAD_INPUT);
+    }
+    Ok(exit_for(summary.verdict))
+}
+
+fn fmt_opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.6} {unit}"))
+}
+
+/// The run's figures, one topic a line.
+fn print_summary(s: &Summary, out: &Path) {
+    println!("scenario   {} ({} plant, {})", s.scenario, s.plant, s.integrator);
+    println!("verdict    {}  — {}", s.verdict.as_str(), s.stop_reason);
+    println!("simulated  {:.3} s in {} steps, {:.3} s wall", s.duration_s, s.steps, s.wall_s);
+    let p = s.consensus.point;
+    println!(
+        "consensus  ({:.4}, {:.4}, {:.4}) m, spread {:.3e} m, time to consensus {}",
+        p[0],
+        p[1],
+        p[2],
+        s.consensus.spread_m,
+        fmt_opt(s.consensus.time_to_consensus_s, "s")
+    );
+    for o in &s.obstacles {
+        println!(
+            "obstacle   {:<12} min point clearance {} (t = {}, {}), penetrations {}",
+            o.id,
+            fmt_opt(o.min_point_clearance_m, "m"),
+            fmt_opt(o.min_point_clearance_t_s, "s"),
+            o.min_point_clearance_vehicle.as_deref().unwrap_or("-"),
+            o.penetrations
+        );
+    }
+    for v in &s.violations {
+        println!("VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m", v.t, v.vehicle, v.other, v.kind, v.depth_m);
+    }
+    if let Some(c) = &s.certificate {
+        println!(
+            "certificate J = {:.6} (J1 {:.6}, J2 {:.6}, J3 {:.6}), V0 = {:.6}, V_end = {}, gap {}; h_min = {:.6e} at t = {:.4} s ({}), h >= 0 {}",
+            c.j,
+            c.j1,
+            c.j2,
+            c.j3,
+            c.v0,
+            c.v_end.map_or("undefined".into(), |v| format!("{v:.3e}")),
+            c.gap_rel.map_or("undefined".into(), |v| format!("{v:.2e}")),
+            c.h_min,
+            c.h_min_t,
+            c.h_min_vehicle,
+            if c.h_nonnegative { "held" } else { "VIOLATED" }
+        );
+    }
+    if let Some(r) = &s.rigid {
+        println!(
+            "rigid      {} Hz physics / {} Hz control; speed limit {}; law-level clipping {:.1} % of ticks, thruster saturation {:.2} % of steps; thruster energy {}",
+            r.physics_rate_hz,
+            r.control_rate_hz,
+            r.speed_limit_m_s.map_or("none".into(), |v| format!("{v} m/s")),
+            100.0 * r.law_saturation_fraction,
+            100.0 * r.thruster_saturation_fraction,
+            r.thruster_energy_j.map_or("unknown".into(), |e| format!("{e:.0} J (ideal actuator disc)"))
+        );
+        let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
+        println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
+    }
+    for a in &s.assertions {
+        println!(
+            "assert     {:<26} {} (measured {}, bound {})",
+            a.name,
+            if a.pass { "ok" } else { "FAILED" },
+            a.measured.map_or("-".to_string(), |m| format!("{m:.6}")),
+            a.bound
+        );
+    }
+    for w in &s.warnings {
+        println!("WARNING    {w}");
+    }
+    println!("run dir    {}", out.display());
+}

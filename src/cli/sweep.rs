@@ -1,0 +1,96 @@
+//! `shoal sweep`: the grid × seeds of a scenario on the cores, its CSV (written atomically), an
+//! optional figure, and a table per grid point.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context;
+use shoal::sweep::{Axis, Row, Sweep, SweepError};
+
+use super::args::SweepArgs;
+use super::progress::runs_bar;
+use super::{EXIT_FAIL, EXIT_INTERRUPTED, EXIT_PASS, bad_input};
+
+/// The sweep the flags describe, every variant validated.
+fn setup(a: &SweepArgs) -> Result<Sweep, SweepError> {
+    let mut sw = Sweep::new(&a.scenario)?;
+    sw.axes = a.params.iter().map(|p| p.parse::<Axis>()).collect::<Result<_, _>>()?;
+    for s in &a.sets {
+        let axis: Axis = s.parse()?;
+        if axis.values.len() != 1 {
+            return Err(SweepError::Argument { arg: s.clone(), reason: "--set takes one value".into() });
+        }
+        sw.fixed.push((axis.key, axis.values[0].clone()));
+    }
+    (sw.seeds, sw.seed0) = (a.seeds.max(1), a.seed0);
+    if a.plot.is_some() && sw.axes.len() != 1 {
+        return Err(SweepError::Argument {
+            arg: "--plot".into(),
+            reason: format!("a plot needs exactly one --param axis, got {}", sw.axes.len()),
+        });
+    }
+    sw.check()?;
+    Ok(sw)
+}
+
+/// Writes the CSV to a temporary file beside `out`, then renames it.
+fn write_rows(out: &Path, sw: &Sweep, rows: &[Row]) -> anyhow::Result<()> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = out.with_extension("csv.tmp");
+    let file = std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    shoal::sweep::write_csv(file, &sw.axes, rows).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
+}
+
+/// One line per grid point: passes, median time to consensus, median smallest hull clearance.
+fn print_table(sw: &Sweep, rows: &[Row], out: &Path) {
+    let keys: Vec<&str> = sw.axes.iter().map(|a| a.key.as_str()).collect();
+    println!("{:<40} {:>6} {:>20} {:>22}", keys.join(", "), "pass", "median consensus (s)", "median min hull (m)");
+    for (values, runs, passes, ttc, hull) in shoal::sweep::by_point(rows) {
+        let v: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+        let f = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.3}"));
+        println!("{:<40} {:>6} {:>20} {:>22}", v.join(", "), format!("{passes}/{runs}"), f(ttc), f(hull));
+    }
+    println!("written {} ({} runs)", out.display(), rows.len());
+}
+
+pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
+    let sw = match setup(&a) {
+        Ok(sw) => sw,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let name = sw.points().first().and_then(|p| sw.scenario(p).ok()).map(|s| s.name).unwrap_or_default();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}-sweep.csv")));
+    let bar = runs_bar(sw.len(), a.quiet);
+    let workers = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let rows = sw.run(workers, Some(interrupt.clone()), &|| bar.inc(1));
+    bar.finish_and_clear();
+    write_rows(&out, &sw, &rows)?;
+    if let Some(p) = &a.plot {
+        let fixed: Vec<String> = sw.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        let title = format!(
+            "{name}: {} seeds per point{}{}",
+            sw.seeds,
+            if fixed.is_empty() { "" } else { "; " },
+            fixed.join(", ")
+        );
+        shoal::plot::sweep_svg(p, &sw.axes[0], &rows, &title).with_context(|| format!("plotting {}", p.display()))?;
+    }
+    if !a.quiet {
+        print_table(&sw, &rows, &out);
+    }
+    let errors = rows.iter().filter(|r| r.outcome.is_err()).count();
+    if errors > 0 {
+        eprintln!("{errors} of {} runs could not run (see the error column)", rows.len());
+    }
+    Ok(if interrupt.load(Ordering::SeqCst) {
+        EXIT_INTERRUPTED
+    } else if errors > 0 {
+        EXIT_FAIL
+    } else {
+        EXIT_PASS
+    })
+}
