@@ -10,6 +10,11 @@ const ATLAS_W: u32 = 512;
 const FIRST: u8 = b' ';
 const LAST: u8 = b'~';
 
+/// The legend's font could not be read.
+#[derive(Debug, thiserror::Error)]
+#[error("the legend's font: {0}")]
+pub struct FontError(#[source] ab_glyph::InvalidFont);
+
 /// One overlay vertex: pixel position, atlas coordinate, colour.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
@@ -47,8 +52,8 @@ pub(crate) struct Atlas {
 
 impl Atlas {
     /// Rasterises the printable ASCII range at `px` pixels.
-    pub fn new(px: f32) -> Result<Self, String> {
-        let font = FontRef::try_from_slice(FONT).map_err(|e| format!("the legend's font: {e}"))?;
+    pub fn new(px: f32) -> Result<Self, FontError> {
+        let font = FontRef::try_from_slice(FONT).map_err(FontError)?;
         let scaled = font.as_scaled(PxScale::from(px));
         let mut glyphs = Vec::new();
         let mut outlines = Vec::new();
