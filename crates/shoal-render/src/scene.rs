@@ -174,9 +174,8 @@ impl Scene {
 
     /// The model matrix (GPU coordinates) of a body at `p` in attitude `q`, scaled by `scale`.
     pub fn model(&self, p: &Vec3, q: &Quat, scale: f64) -> [[f32; 4]; 4] {
-        let m: Matrix4<f64> = Translation3::from(p - self.origin).to_homogeneous()
-            * q.to_homogeneous()
-            * Matrix4::new_scaling(scale);
+        let m: Matrix4<f64> =
+            Translation3::from(p - self.origin).to_homogeneous() * q.to_homogeneous() * Matrix4::new_scaling(scale);
         m.cast::<f32>().into()
     }
 

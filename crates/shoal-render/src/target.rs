@@ -30,12 +30,8 @@ impl Target {
                 view_formats: &[],
             })
         };
-        let resolve = texture(
-            "frame",
-            1,
-            COLOUR_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
+        let resolve =
+            texture("frame", 1, COLOUR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC);
         let resolve_view = resolve.create_view(&Default::default());
         let msaa_view = (ctx.samples > 1).then(|| {
             texture("frame (4 samples)", 4, COLOUR_FORMAT, wgpu::TextureUsages::RENDER_ATTACHMENT)

@@ -2,11 +2,11 @@
 //! right each vehicle's colour swatch and id (nine and "+ N more" past ten), on dark panels, as
 //! quads textured from the glyph atlas.
 
+use crate::Snapshot;
 use crate::context::{Context, Dynamic, Pass, PipelineSpec};
 use crate::palette::{linear, vehicle_colour};
 use crate::scene::Scene;
 use crate::text::{Atlas, FontError, TextVertex};
-use crate::Snapshot;
 
 const WHITE: [f32; 4] = [0.95, 0.95, 0.95, 1.0];
 const PANEL: [f32; 4] = [0.0, 0.0, 0.0, 0.45];

@@ -46,7 +46,8 @@ impl Shells {
     /// This frame's shells: the obstacles present now, far to near.
     pub fn update(&mut self, ctx: &Context, scene: &Scene, snap: &Snapshot) {
         let eye = scene.view.pose.eye;
-        let mut order: Vec<(f64, &ObstacleLook)> = scene.present(snap.t).map(|ob| ((ob.centre - eye).norm(), ob)).collect();
+        let mut order: Vec<(f64, &ObstacleLook)> =
+            scene.present(snap.t).map(|ob| ((ob.centre - eye).norm(), ob)).collect();
         order.sort_by(|a, b| b.0.total_cmp(&a.0));
         self.fine.clear();
         self.fine.extend(order.iter().map(|(d, ob)| fine(scene, ob.reaction_radius, *d)));
