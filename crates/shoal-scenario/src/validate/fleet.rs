@@ -1,0 +1,194 @@
+//! The fleet and its surroundings: `[law]`, `[[vehicles]]` (with their model files) and
+//! `[[obstacles]]`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use shoal_core::{Obstacle, ObstacleId, VehicleId};
+use shoal_law::LawParams;
+
+use super::{Checker, load_model};
+use crate::raw::{RawInflate, RawLaw, RawObstacle, RawVehicle};
+use crate::{VehicleModel, VehicleSpec};
+
+/// `[law]` weights: w-p and w-c finite and > 0 (`inflate` is checked by [`law_inflation`], once
+/// the hulls and obstacles are known).
+pub(super) fn law(c: &mut Checker<'_>, raw: &RawLaw) -> LawParams {
+    LawParams { w_p: c.positive("law.w-p", raw.w_p, None), w_c: c.positive("law.w-c", raw.w_c, None) }
+}
+
+/// `law.inflate`: with "hull", every obstacle keeps a reaction zone once its collision radius
+/// grows by the fleet's largest hull bounding radius. Returns that growth, m.
+pub(super) fn law_inflation(
+    c: &mut Checker<'_>,
+    inflate: Option<RawInflate>,
+    vehicles: &[VehicleSpec],
+    obstacles: &[Obstacle],
+) -> f64 {
+    match inflate.unwrap_or(RawInflate::None) {
+        RawInflate::None => 0.0,
+        RawInflate::Hull => {
+            let b = vehicles.iter().map(|v| v.model.hull.bounding_radius()).fold(0.0, f64::max);
+            for (j, o) in obstacles.iter().enumerate() {
+                if o.collision_radius + b >= o.diagnostic_radius {
+                    c.fail(
+                        "law.inflate",
+                        format!(
+                            "inflating obstacles[{j}] (\"{}\") by the hull bounding radius {b:.3} m gives r = {:.3} m >= R = {} m: no reaction zone would be left",
+                            o.id,
+                            o.collision_radius + b,
+                            o.diagnostic_radius
+                        ),
+                    );
+                }
+            }
+            b
+        }
+    }
+}
+
+/// `[[vehicles]]`: at least two, unique non-blank ids, finite positions, offsets and headings,
+/// model files (relative to the scenario file) that exist and are valid. Returns the index of
+/// each id (the last vehicle of a repeated id) and the vehicles.
+pub(super) fn vehicles<'r>(
+    c: &mut Checker<'_>,
+    raw: &'r [RawVehicle],
+    origin: &Path,
+) -> (HashMap<&'r str, usize>, Vec<VehicleSpec>) {
+    if raw.len() < 2 {
+        c.fail("vehicles", format!("a fleet needs at least 2 vehicles, got {}", raw.len()));
+    }
+    let base = origin.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut ids: HashMap<&str, usize> = HashMap::new();
+    let mut vehicles = Vec::with_capacity(raw.len());
+    let mut models: HashMap<PathBuf, VehicleModel> = HashMap::new();
+    for (i, v) in raw.iter().enumerate() {
+        let key = format!("vehicles[{i}]");
+        if v.id.trim().is_empty() {
+            c.fail(format!("{key}.id"), "must not be empty");
+        } else if let Some(first) = ids.insert(v.id.as_str(), i) {
+            c.fail(format!("{key}.id"), format!("duplicate vehicle id \"{}\" (first used by vehicles[{first}])", v.id));
+        }
+        let position = c.point(&format!("{key}.position-m"), v.position_m);
+        let offset = c.point(&format!("{key}.offset-m"), v.offset_m.unwrap_or([0.0; 3]));
+        let heading_deg = v.heading_deg.unwrap_or(0.0);
+        c.finite(&format!("{key}.heading-deg"), heading_deg);
+        let model = match &v.model {
+            None => VehicleModel::point(),
+            Some(rel) => vehicle_model(c, &key, &base.join(rel), &mut models),
+        };
+        vehicles.push(VehicleSpec {
+            id: VehicleId::new(v.id.clone()),
+            position,
+            offset,
+            heading: heading_deg.to_radians(),
+            model,
+        });
+    }
+    (ids, vehicles)
+}
+
+/// `vehicles[i].model`: the model file at `path`, read once however many vehicles use it (a
+/// point where it is missing or invalid, its problems reported).
+fn vehicle_model(
+    c: &mut Checker<'_>,
+    key: &str,
+    path: &Path,
+    models: &mut HashMap<PathBuf, VehicleModel>,
+) -> VehicleModel {
+    if let Some(m) = models.get(path) {
+        m.clone()
+    } else if !path.is_file() {
+        c.fail(format!("{key}.model"), format!("model file not found: {}", path.display()));
+        VehicleModel::point()
+    } else {
+        match load_model(path) {
+            Ok(m) => {
+                models.insert(path.to_path_buf(), m.clone());
+                m
+            }
+            Err(e) => {
+                c.problems.extend(e.problems);
+                VehicleModel::point()
+            }
+        }
+    }
+}
+
+/// `[[obstacles]]`: unique non-blank ids, r < R, a start time >= 0; diagnostic zones pairwise
+/// disjoint (A2); no vehicle starting inside a collision zone present at t = 0.
+pub(super) fn obstacles(c: &mut Checker<'_>, raw: &[RawObstacle], vehicles: &[VehicleSpec]) -> Vec<Obstacle> {
+    let mut obstacles = Vec::with_capacity(raw.len());
+    let mut ids: HashMap<&str, usize> = HashMap::new();
+    for (j, o) in raw.iter().enumerate() {
+        obstacles.push(obstacle(c, j, o, &mut ids));
+    }
+    disjoint_zones(c, &obstacles);
+    clear_starts(c, vehicles, &obstacles);
+    obstacles
+}
+
+/// `obstacles[j]`, its id recorded in `ids`.
+fn obstacle<'r>(c: &mut Checker<'_>, j: usize, o: &'r RawObstacle, ids: &mut HashMap<&'r str, usize>) -> Obstacle {
+    let key = format!("obstacles[{j}]");
+    if o.id.trim().is_empty() {
+        c.fail(format!("{key}.id"), "must not be empty");
+    } else if let Some(first) = ids.insert(o.id.as_str(), j) {
+        c.fail(format!("{key}.id"), format!("duplicate obstacle id \"{}\" (first used by obstacles[{first}])", o.id));
+    }
+    let centre = c.point(&format!("{key}.centre-m"), o.centre_m);
+    let r = c.positive(&format!("{key}.collision-radius-m"), o.collision_radius_m, None);
+    let big_r = c.positive(&format!("{key}.diagnostic-radius-m"), o.diagnostic_radius_m, None);
+    if r.is_finite() && big_r.is_finite() && big_r <= r {
+        c.fail(
+            format!("{key}.diagnostic-radius-m"),
+            format!("must be greater than collision-radius-m (r = {r} m, R = {big_r} m): the reaction zone r < d <= R would be empty"),
+        );
+    }
+    let appear_at = o.appear_at_s.unwrap_or(0.0);
+    if c.finite(&format!("{key}.appear-at-s"), appear_at) && appear_at < 0.0 {
+        c.fail(format!("{key}.appear-at-s"), format!("must be >= 0, got {appear_at}"));
+    }
+    let mut ob = Obstacle::new(ObstacleId::new(o.id.clone()), centre, r, big_r);
+    ob.appear_at = appear_at;
+    ob
+}
+
+/// Assumption A2: diagnostic zones pairwise disjoint.
+fn disjoint_zones(c: &mut Checker<'_>, obstacles: &[Obstacle]) {
+    for k in 0..obstacles.len() {
+        for j in 0..k {
+            let (a, b) = (&obstacles[j], &obstacles[k]);
+            let d = (a.centre - b.centre).norm();
+            if d <= a.diagnostic_radius + b.diagnostic_radius {
+                c.fail(
+                    format!("obstacles[{k}]"),
+                    format!(
+                        "diagnostic zone of \"{}\" overlaps that of \"{}\" (obstacles[{j}]): centres {d:.6} m apart, radii {} + {} m; assumption A2 needs disjoint zones",
+                        b.id, a.id, b.diagnostic_radius, a.diagnostic_radius
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// No vehicle may start inside a collision zone of an obstacle present at t = 0.
+fn clear_starts(c: &mut Checker<'_>, vehicles: &[VehicleSpec], obstacles: &[Obstacle]) {
+    for (i, v) in vehicles.iter().enumerate() {
+        for (j, o) in obstacles.iter().enumerate() {
+            if o.is_present(0.0) && (v.position - o.centre).norm() <= o.collision_radius {
+                c.fail(
+                    format!("vehicles[{i}].position-m"),
+                    format!(
+                        "vehicle \"{}\" starts inside the collision zone of obstacle \"{}\" (obstacles[{j}]): distance {:.6} m <= r = {} m",
+                        v.id,
+                        o.id,
+                        (v.position - o.centre).norm(),
+                        o.collision_radius
+                    ),
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,214 @@
+//! Raw → validated conversion: every check of the scenario and model formats lives here, one
+//! function per section of the format. [`scenario`] lists the sections in the order their
+//! problems are reported; each section function takes its raw section (and what it needs from
+//! sections already validated) plus the [`Checker`], and returns its validated part.
+//!
+//! - `top`: name, duration-s, plant;
+//! - `plant`: `[rigid]`, `[environment]` (current, profile, Gauss–Markov), `[ideal]`;
+//! - `links`: `[comms]`, `[bridge]`;
+//! - `fleet`: `[law]`, `[[vehicles]]` and their model files, `[[obstacles]]`;
+//! - `graph`: `[graph]`;
+//! - `run`: `[video]`, `[assert]`, `[safety]`, `[consensus]`, `[output]`;
+//! - `model`: vehicle-model files ([`load_model`]).
+
+mod fleet;
+mod graph;
+mod links;
+mod model;
+mod plant;
+mod run;
+mod top;
+
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use shoal_core::Vec3;
+
+use crate::raw;
+use crate::{Problem, Scenario, ScenarioError};
+
+pub use model::load_model;
+
+/// Largest coordinate magnitude accepted, m.
+const MAX_COORD_M: f64 = 1.0e7;
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    (line, col)
+}
+
+fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) -> Problem {
+    let message = err.message().trim().to_string();
+    let mut key = if path == "." { String::new() } else { path.to_string() };
+    // Name the key itself when the message is about one: the path may end at the table that
+    // holds it (a missing key, or an unknown key of a tagged table) or already at the key.
+    for prefix in ["unknown field `", "missing field `"] {
+        if let Some(field) = message.strip_prefix(prefix).and_then(|rest| rest.split('`').next()) {
+            let already = key == field || key.ends_with(&format!(".{field}"));
+            if !already {
+                key = if key.is_empty() { field.to_string() } else { format!("{key}.{field}") };
+            }
+        }
+    }
+    Problem { file: origin.to_path_buf(), key, line_col: err.span().map(|s| line_col(text, s.start)), reason: message }
+}
+
+/// Parses TOML into a raw type, reporting the key path and position of the first error.
+pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, origin: &Path) -> Result<T, ScenarioError> {
+    let de = toml::Deserializer::parse(text)
+        .map_err(|e| ScenarioError { problems: vec![toml_problem(&e, "", text, origin)] })?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        ScenarioError { problems: vec![toml_problem(e.inner(), &path, text, origin)] }
+    })
+}
+
+/// Collects problems with the key paths they concern.
+struct Checker<'a> {
+    file: &'a Path,
+    problems: Vec<Problem>,
+}
+
+impl<'a> Checker<'a> {
+    fn new(file: &'a Path) -> Self {
+        Self { file, problems: Vec::new() }
+    }
+
+    fn fail(&mut self, key: impl Into<String>, reason: impl Into<String>) {
+        self.problems.push(Problem {
+            file: self.file.to_path_buf(),
+            key: key.into(),
+            line_col: None,
+            reason: reason.into(),
+        });
+    }
+
+    fn finite(&mut self, key: &str, v: f64) -> bool {
+        if v.is_finite() {
+            true
+        } else {
+            self.fail(key, format!("must be a finite number, got {v}"));
+            false
+        }
+    }
+
+    /// Finite and > 0 (and ≤ max when given).
+    fn positive(&mut self, key: &str, v: f64, max: Option<f64>) -> f64 {
+        if self.finite(key, v) {
+            if v <= 0.0 {
+                self.fail(key, format!("must be > 0, got {v}"));
+            } else if let Some(m) = max.filter(|&m| v > m) {
+                self.fail(key, format!("must be <= {m}, got {v}"));
+            }
+        }
+        v
+    }
+
+    /// Finite and >= 0.
+    fn non_negative(&mut self, key: &str, v: f64) -> f64 {
+        if self.finite(key, v) && v < 0.0 {
+            self.fail(key, format!("must be >= 0, got {v}"));
+        }
+        v
+    }
+
+    /// Finite and within [0, 1].
+    fn probability(&mut self, key: &str, v: f64) -> f64 {
+        if self.finite(key, v) && !(0.0..=1.0).contains(&v) {
+            self.fail(key, format!("must be a probability in [0, 1], got {v}"));
+        }
+        v
+    }
+
+    fn point(&mut self, key: &str, p: [f64; 3]) -> Vec3 {
+        if p.iter().any(|c| !c.is_finite()) {
+            self.fail(key, format!("every coordinate must be finite, got {p:?}"));
+        } else if p.iter().any(|c| c.abs() > MAX_COORD_M) {
+            self.fail(key, format!("coordinates must be within ±{MAX_COORD_M} m, got {p:?}"));
+        }
+        Vec3::from(p)
+    }
+
+    /// The problems found, or `ok` when there are none.
+    fn finish<T>(self, ok: T) -> Result<T, ScenarioError> {
+        if self.problems.is_empty() { Ok(ok) } else { Err(ScenarioError { problems: self.problems }) }
+    }
+}
+
+/// Validates a parsed scenario, section by section, in the order its problems are reported.
+pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
+    let raw::RawScenario {
+        name,
+        description,
+        duration_s,
+        seed,
+        plant,
+        ideal,
+        rigid,
+        environment,
+        comms,
+        bridge,
+        law,
+        graph,
+        vehicles,
+        obstacles,
+        consensus,
+        safety,
+        output,
+        video,
+        assertions,
+    } = raw;
+    let mut c = Checker::new(origin);
+    top::name(&mut c, &name);
+    let duration = top::duration(&mut c, duration_s);
+    let plant = top::plant(plant);
+    let rigid = plant::rigid(&mut c, rigid.unwrap_or_default());
+    let environment = plant::environment(&mut c, environment.unwrap_or_default());
+    let comms = links::comms(&mut c, comms.as_ref());
+    let bridge = links::bridge(&mut c, bridge.unwrap_or_default(), &vehicles);
+    let video = run::video(&mut c, video, &vehicles);
+    let integrator = plant::integrator(&mut c, ideal.unwrap_or_default(), duration);
+    let law_params = fleet::law(&mut c, &law);
+    let (vehicle_ids, fleet) = fleet::vehicles(&mut c, &vehicles, origin);
+    let obstacles = fleet::obstacles(&mut c, &obstacles, &fleet);
+    let graph = graph::graph(&mut c, &graph, &vehicle_ids, &fleet);
+    let law_inflation = fleet::law_inflation(&mut c, law.inflate, &fleet, &obstacles);
+    let assertions = run::assertions(&mut c, assertions.unwrap_or_default());
+    let min_separation = run::safety(&mut c, safety.as_ref(), &assertions);
+    let consensus = run::consensus(&mut c, consensus.unwrap_or_default());
+    let (output_rate_hz, output_mcap) = run::output(&mut c, output.as_ref());
+
+    let Some((graph, topology)) = graph else {
+        if c.problems.is_empty() {
+            c.fail("graph", "could not be built");
+        }
+        return Err(ScenarioError { problems: c.problems });
+    };
+    c.finish(Scenario {
+        name,
+        description: description.unwrap_or_default(),
+        source: origin.to_path_buf(),
+        duration,
+        seed: seed.unwrap_or(0),
+        plant,
+        integrator,
+        rigid,
+        environment,
+        comms,
+        bridge,
+        law: law_params,
+        law_inflation,
+        graph,
+        topology,
+        vehicles: fleet,
+        obstacles,
+        consensus,
+        output_rate_hz,
+        output_mcap,
+        assertions,
+        min_separation,
+        video,
+    })
+}
