@@ -139,46 +139,25 @@ impl<'a> Checker<'a> {
 
 /// Validates a parsed scenario, section by section, in the order its problems are reported.
 pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
-    let raw::RawScenario {
-        name,
-        description,
-        duration_s,
-        seed,
-        plant,
-        ideal,
-        rigid,
-        environment,
-        comms,
-        bridge,
-        law,
-        graph,
-        vehicles,
-        obstacles,
-        consensus,
-        safety,
-        output,
-        video,
-        assertions,
-    } = raw;
     let mut c = Checker::new(origin);
-    top::name(&mut c, &name);
-    let duration = top::duration(&mut c, duration_s);
-    let plant = top::plant(plant);
-    let rigid = plant::rigid(&mut c, rigid.unwrap_or_default());
-    let environment = plant::environment(&mut c, environment.unwrap_or_default());
-    let comms = links::comms(&mut c, comms.as_ref());
-    let bridge = links::bridge(&mut c, bridge.unwrap_or_default(), &vehicles);
-    let video = run::video(&mut c, video, &vehicles);
-    let integrator = plant::integrator(&mut c, ideal.unwrap_or_default(), duration);
-    let law_params = fleet::law(&mut c, &law);
-    let (vehicle_ids, fleet) = fleet::vehicles(&mut c, &vehicles, origin);
-    let obstacles = fleet::obstacles(&mut c, &obstacles, &fleet);
-    let graph = graph::graph(&mut c, &graph, &vehicle_ids, &fleet);
-    let law_inflation = fleet::law_inflation(&mut c, law.inflate, &fleet, &obstacles);
-    let assertions = run::assertions(&mut c, assertions.unwrap_or_default());
-    let min_separation = run::safety(&mut c, safety.as_ref(), &assertions);
-    let consensus = run::consensus(&mut c, consensus.unwrap_or_default());
-    let (output_rate_hz, output_mcap) = run::output(&mut c, output.as_ref());
+    top::name(&mut c, &raw.name);
+    let duration = top::duration(&mut c, raw.duration_s);
+    let plant = top::plant(raw.plant);
+    let rigid = plant::rigid(&mut c, raw.rigid.unwrap_or_default());
+    let environment = plant::environment(&mut c, raw.environment.unwrap_or_default());
+    let comms = links::comms(&mut c, raw.comms.as_ref());
+    let bridge = links::bridge(&mut c, raw.bridge.unwrap_or_default(), &raw.vehicles);
+    let video = run::video(&mut c, raw.video, &raw.vehicles);
+    let integrator = plant::integrator(&mut c, raw.ideal.unwrap_or_default(), duration);
+    let law = fleet::law(&mut c, &raw.law);
+    let (vehicle_ids, vehicles) = fleet::vehicles(&mut c, &raw.vehicles, origin);
+    let obstacles = fleet::obstacles(&mut c, &raw.obstacles, &vehicles);
+    let graph = graph::graph(&mut c, &raw.graph, &vehicle_ids, &vehicles);
+    let law_inflation = fleet::law_inflation(&mut c, raw.law.inflate, &vehicles, &obstacles);
+    let assertions = run::assertions(&mut c, raw.assertions.unwrap_or_default());
+    let min_separation = run::safety(&mut c, raw.safety.as_ref(), &assertions);
+    let consensus = run::consensus(&mut c, raw.consensus.unwrap_or_default());
+    let (output_rate_hz, output_mcap) = run::output(&mut c, raw.output.as_ref());
 
     let Some((graph, topology)) = graph else {
         if c.problems.is_empty() {
@@ -187,22 +166,22 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         return Err(ScenarioError { problems: c.problems });
     };
     c.finish(Scenario {
-        name,
-        description: description.unwrap_or_default(),
+        name: raw.name,
+        description: raw.description.unwrap_or_default(),
         source: origin.to_path_buf(),
         duration,
-        seed: seed.unwrap_or(0),
+        seed: raw.seed.unwrap_or(0),
         plant,
         integrator,
         rigid,
         environment,
         comms,
         bridge,
-        law: law_params,
+        law,
         law_inflation,
         graph,
         topology,
-        vehicles: fleet,
+        vehicles,
         obstacles,
         consensus,
         output_rate_hz,
