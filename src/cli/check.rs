@@ -1,6 +1,6 @@
 //! `shoal check`: scenarios headless and in parallel, a table, and a JUnit report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -16,12 +16,12 @@ struct CheckRow {
     outcome: Result<Summary, String>,
 }
 
-fn check_one(p: &PathBuf, interrupt: &Arc<AtomicBool>) -> CheckRow {
+fn check_one(p: &Path, interrupt: &Arc<AtomicBool>) -> CheckRow {
     match Scenario::from_file(p) {
-        Err(e) => CheckRow { file: p.clone(), name: p.display().to_string(), outcome: Err(e.to_string()) },
+        Err(e) => CheckRow { file: p.to_path_buf(), name: p.display().to_string(), outcome: Err(e.to_string()) },
         Ok(s) => {
             let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
-            CheckRow { file: p.clone(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
+            CheckRow { file: p.to_path_buf(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
         }
     }
 }

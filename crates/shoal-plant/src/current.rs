@@ -66,7 +66,7 @@ impl GaussMarkov {
     /// Advances one step and returns the deviation, m/s.
     pub fn step(&mut self) -> Vec3 {
         for k in 0..3 {
-            let w: f64 = (&mut self.rng).sample(StandardNormal);
+            let w: f64 = self.rng.sample(StandardNormal);
             self.deviation[k] = (self.decay * self.deviation[k] + self.kick * w).clamp(-self.max, self.max);
         }
         self.deviation

@@ -67,7 +67,7 @@ pub enum SweepError {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: toml::de::Error,
+        source: Box<toml::de::Error>,
     },
     /// An edited table could not be written back as TOML.
     #[error("scenario: {0}")]
@@ -90,7 +90,7 @@ pub enum SweepError {
 pub enum ValueError {
     /// Not TOML.
     #[error("{}", .0.message())]
-    Toml(#[source] toml::de::Error),
+    Toml(#[source] Box<toml::de::Error>),
     /// Nothing there.
     #[error("no value")]
     Empty,
@@ -164,7 +164,7 @@ fn split_top(s: &str) -> Vec<&str> {
 
 /// A TOML value from its text (`8`, `0.5`, `"acoustic"`, `[0.5, 0.0, 0.0]`).
 pub fn parse_value(text: &str) -> Result<toml::Value, ValueError> {
-    let t: toml::Table = toml::from_str(&format!("v = {}", text.trim())).map_err(ValueError::Toml)?;
+    let t: toml::Table = toml::from_str(&format!("v = {}", text.trim())).map_err(|e| ValueError::Toml(Box::new(e)))?;
     t.get("v").cloned().ok_or(ValueError::Empty)
 }
 
@@ -222,7 +222,7 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
 /// The scenario at `origin` with `sets` applied (each validated as a file would be).
 pub fn variant(text: &str, origin: &Path, sets: &[(String, toml::Value)]) -> Result<Scenario, SweepError> {
     let mut table: toml::Table =
-        toml::from_str(text).map_err(|source| SweepError::Toml { path: origin.to_path_buf(), source })?;
+        toml::from_str(text).map_err(|e| SweepError::Toml { path: origin.to_path_buf(), source: Box::new(e) })?;
     for (k, v) in sets {
         set_key(&mut table, k, v.clone()).map_err(|source| SweepError::Key { arg: format!("{k}={v}"), source })?;
     }

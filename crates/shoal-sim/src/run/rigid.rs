@@ -184,7 +184,7 @@ impl<'o> RigidLoop<'o> {
             return Ok(Break(()));
         }
         let t = k as f64 * self.dt;
-        if k % self.per_tick == 0 {
+        if k.is_multiple_of(self.per_tick) {
             if self.control_tick(ctx, t).is_break() || self.apply_external(ctx, k / self.per_tick, t).is_break() {
                 return Ok(Break(()));
             }
