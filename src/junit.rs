@@ -17,7 +17,7 @@ pub struct Case<'a> {
     /// The scenario file.
     pub file: &'a Path,
     /// Its summary, or why it could not run.
-    pub outcome: Result<&'a Summary, String>,
+    pub outcome: Result<&'a Summary, &'a (dyn std::error::Error + 'a)>,
 }
 
 /// A `failure` element: message, type, text.
@@ -58,7 +58,10 @@ fn case<W: Write>(w: &mut Writer<W>, c: &Case<'_>) -> std::io::Result<()> {
         .with_attribute(("time", time.as_str()));
     element.write_inner_content(|w| match &c.outcome {
         Err(e) => {
-            w.create_element("error").with_attribute(("message", "bad input")).write_text_content(BytesText::new(e))?;
+            let text = e.to_string();
+            w.create_element("error")
+                .with_attribute(("message", "bad input"))
+                .write_text_content(BytesText::new(&text))?;
             Ok(())
         }
         Ok(s) => failures(w, s),
@@ -83,4 +86,27 @@ pub fn write(out: impl Write, cases: &[Case<'_>]) -> std::io::Result<()> {
         Ok::<(), std::io::Error>(())
     })?;
     w.into_inner().write_all(b"\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_messages_are_escaped_and_read_back() {
+        let e = std::io::Error::other("a <bad> & \"odd\" file");
+        let file = Path::new("dir/x&y.toml");
+        let cases = [Case { name: "scenario \"<1>\" & co", file, outcome: Err(&e) }];
+        let mut out = Vec::new();
+        write(&mut out, &cases).expect("write");
+        let text = String::from_utf8(out).expect("utf-8");
+        let doc = roxmltree::Document::parse(&text).expect("well-formed XML");
+        let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).expect("a suite");
+        assert_eq!((suite.attribute("tests"), suite.attribute("errors")), (Some("1"), Some("1")));
+        let case = doc.descendants().find(|n| n.has_tag_name("testcase")).expect("a case");
+        assert_eq!(case.attribute("name"), Some("scenario \"<1>\" & co"));
+        assert_eq!(case.attribute("file"), Some("dir/x&y.toml"));
+        let error = case.children().find(|n| n.has_tag_name("error")).expect("an error");
+        assert_eq!(error.text(), Some("a <bad> & \"odd\" file"));
+    }
 }

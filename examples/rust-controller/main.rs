@@ -87,14 +87,14 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("shoal-rust-controller: {e}");
+            eprintln!("shoal-rust-controller: {e:#}");
             ExitCode::from(1)
         }
     }
 }
 
-fn run(args: &Args) -> Result<u64, String> {
-    let mut client = Client::connect(&args.run_id, args.wait, args.observe).map_err(|e| e.to_string())?;
+fn run(args: &Args) -> anyhow::Result<u64> {
+    let mut client = Client::connect(&args.run_id, args.wait, args.observe)?;
     let law = client.setup.law()?;
     let n = client.setup.names.len();
     let mine: Vec<u32> =
@@ -103,7 +103,7 @@ fn run(args: &Args) -> Result<u64, String> {
     let mut ticks = 0;
     // Between two ticks the run waits for this controller; a run that stops sending (it ended,
     // or it was killed) ends this loop after the wait.
-    while let Some(state) = client.next_state(args.wait).map_err(|e| e.to_string())? {
+    while let Some(state) = client.next_state(args.wait)? {
         ticks += 1;
         if args.verbose {
             println!("tick {}", state.tick);
@@ -123,14 +123,14 @@ fn run(args: &Args) -> Result<u64, String> {
         if args.echo {
             // Transport only (for the round-trip benchmark): zero velocity, no law.
             let zeros: Vec<(u32, Command)> = mine.iter().map(|&i| (i, Command::Velocity(Vec3::zeros()))).collect();
-            client.send(state.tick, &zeros).map_err(|e| e.to_string())?;
+            client.send(state.tick, &zeros)?;
             continue;
         }
         for (xi, v) in x.iter_mut().zip(&state.vehicles) {
             *xi = Vec3::from(v.position);
         }
         // The same function on the same numbers as the built-in law: the same bits.
-        law.fleet_command(&x, &client.setup.field_at(state.t), &mut u).map_err(|e| e.to_string())?;
+        law.fleet_command(&x, &client.setup.field_at(state.t), &mut u)?;
         let mut commands: Vec<(u32, Command)> = mine.iter().map(|&i| (i, Command::Velocity(u[i as usize]))).collect();
         let mut stamp = state.tick;
         match fault {
@@ -138,7 +138,7 @@ fn run(args: &Args) -> Result<u64, String> {
             Some("stale") => stamp = state.tick.saturating_sub(1),
             _ => {}
         }
-        client.send(stamp, &commands).map_err(|e| e.to_string())?;
+        client.send(stamp, &commands)?;
     }
     Ok(ticks)
 }

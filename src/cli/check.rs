@@ -10,18 +10,27 @@ use shoal::{RunOptions, Scenario, Summary};
 use super::args::CheckArgs;
 use super::{EXIT_BAD_INPUT, EXIT_FAIL, EXIT_PASS, exit_for};
 
+/// Why a scenario of the check has no summary.
+#[derive(Debug, thiserror::Error)]
+enum CheckFailure {
+    #[error(transparent)]
+    Scenario(#[from] shoal::ScenarioError),
+    #[error(transparent)]
+    Run(#[from] shoal::sim::SimError),
+}
+
 struct CheckRow {
     file: PathBuf,
     name: String,
-    outcome: Result<Summary, String>,
+    outcome: Result<Summary, CheckFailure>,
 }
 
 fn check_one(p: &Path, interrupt: &Arc<AtomicBool>) -> CheckRow {
     match Scenario::from_file(p) {
-        Err(e) => CheckRow { file: p.to_path_buf(), name: p.display().to_string(), outcome: Err(e.to_string()) },
+        Err(e) => CheckRow { file: p.to_path_buf(), name: p.display().to_string(), outcome: Err(e.into()) },
         Ok(s) => {
             let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
-            CheckRow { file: p.to_path_buf(), name: s.name.clone(), outcome: r.map_err(|e| e.to_string()) }
+            CheckRow { file: p.to_path_buf(), name: s.name.clone(), outcome: r.map_err(CheckFailure::from) }
         }
     }
 }
@@ -76,7 +85,7 @@ pub fn check(a: CheckArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
             .map(|r| shoal::junit::Case {
                 name: &r.name,
                 file: &r.file,
-                outcome: r.outcome.as_ref().map_err(Clone::clone),
+                outcome: r.outcome.as_ref().map_err(|e| e as &dyn std::error::Error),
             })
             .collect();
         let file = std::fs::File::create(path).with_context(|| format!("writing {}", path.display()))?;

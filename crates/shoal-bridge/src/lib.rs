@@ -38,9 +38,9 @@ use shoal_sim::external::{Answer, Command, External, Fault, TickState};
 /// What can go wrong setting the bridge up.
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    /// An iceoryx2 call failed.
+    /// An iceoryx2 call failed (its per-operation error is the source).
     #[error("iceoryx2: {0}")]
-    Ipc(String),
+    Ipc(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The run did not appear (or vanished) within the wait.
     #[error("no shoal run with id \"{0}\" appeared within {1:?} ({2})")]
     NoRun(String, Duration, String),
@@ -49,8 +49,8 @@ pub enum BridgeError {
     BadRunId(String),
 }
 
-fn ipc(e: impl std::fmt::Debug) -> BridgeError {
-    BridgeError::Ipc(format!("{e:?}"))
+fn ipc(e: impl std::error::Error + Send + Sync + 'static) -> BridgeError {
+    BridgeError::Ipc(Box::new(e))
 }
 
 /// The iceoryx2 prefix of run `run_id`.
@@ -501,8 +501,8 @@ pub struct Setup {
 
 impl Setup {
     /// The built-in law of the run, to reproduce it (the paper's law from these constants).
-    pub fn law(&self) -> Result<ConsensusLaw, String> {
-        let graph = Graph::from_edges(self.names.len(), &self.edges).map_err(|e| e.to_string())?;
+    pub fn law(&self) -> Result<ConsensusLaw, shoal_law::GraphError> {
+        let graph = Graph::from_edges(self.names.len(), &self.edges)?;
         Ok(ConsensusLaw::new(
             LawParams { w_p: self.header.w_p, w_c: self.header.w_c },
             graph,
