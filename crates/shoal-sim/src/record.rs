@@ -27,6 +27,22 @@ pub const TRAJECTORY_COLUMNS: [&str; 17] = [
     "saturated",
 ];
 
+/// One output sample of the fleet: per vehicle, what trajectory.csv has a column for.
+pub(crate) struct Sample<'a> {
+    /// Positions, m.
+    pub x: &'a [Vec3],
+    /// Attitudes.
+    pub q: &'a [Quat],
+    /// Velocities, m/s.
+    pub v: &'a [Vec3],
+    /// Commands tracked, m/s.
+    pub u: &'a [Vec3],
+    /// Σ|f| over the thrusters, N.
+    pub thrust: &'a [f64],
+    /// A thruster at its limit in the step before.
+    pub saturated: &'a [bool],
+}
+
 pub(crate) struct Trajectory {
     w: csv::Writer<BufWriter<File>>,
     row: Vec<String>,
@@ -44,17 +60,8 @@ impl Trajectory {
         Ok(Self { w, row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()) })
     }
 
-    pub fn rows(
-        &mut self,
-        t: f64,
-        ids: &[String],
-        x: &[Vec3],
-        q: &[Quat],
-        v: &[Vec3],
-        u: &[Vec3],
-        thrust: &[f64],
-        saturated: &[bool],
-    ) -> std::io::Result<()> {
+    pub fn rows(&mut self, t: f64, ids: &[String], r: &Sample<'_>) -> std::io::Result<()> {
+        let Sample { x, q, v, u, thrust, saturated } = r;
         for i in 0..x.len() {
             self.row.clear();
             self.row.push(num(t));
@@ -247,7 +254,8 @@ mod tests {
         let q = [Quat::from_euler_angles(0.1, -0.2, 0.3), Quat::identity()];
         let v = [Vec3::new(0.5, 0.0, 0.0), Vec3::zeros()];
         let u = [Vec3::new(0.0, 1.0 / 3.0, 0.0), Vec3::new(7.0, 8.0, 9.0)];
-        w.rows(0.25, &ids, &x, &q, &v, &u, &[12.5, 0.0], &[true, false]).expect("rows");
+        let r = Sample { x: &x, q: &q, v: &v, u: &u, thrust: &[12.5, 0.0], saturated: &[true, false] };
+        w.rows(0.25, &ids, &r).expect("rows");
         w.flush().expect("flush");
         let rows = TrajectoryReader::open(&p).expect("open").read_all().expect("rows");
         assert_eq!(rows.len(), 2);

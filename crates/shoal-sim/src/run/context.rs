@@ -15,7 +15,7 @@ use super::{Observer, RunOptions, SimError};
 use crate::external::External;
 use crate::mcap_log::McapLog;
 use crate::monitor::Monitor;
-use crate::record::Trajectory;
+use crate::record::{Sample, Trajectory};
 use crate::summary::{self, BridgeSummary, CommsSummary, RigidSummary, Summary, Verdict, Violation};
 
 /// Summary checkpoints per run (a killed run leaves the last one, marked interrupted).
@@ -155,25 +155,13 @@ impl Sink {
     }
 
     /// Writes one row per vehicle at `t` (trajectory.csv, and trajectory.mcap when asked).
-    #[allow(clippy::too_many_arguments)]
-    fn rows(
-        &mut self,
-        t: f64,
-        ids: &[String],
-        x: &[Vec3],
-        q: &[Quat],
-        v: &[Vec3],
-        u: &[Vec3],
-        thrust: &[f64],
-        saturated: &[bool],
-    ) -> Result<(), SimError> {
+    fn rows(&mut self, t: f64, ids: &[String], r: &Sample<'_>) -> Result<(), SimError> {
         // The paths are built only for an error: this runs at every output sample.
         if let Some(tr) = self.traj.as_mut() {
-            tr.rows(t, ids, x, q, v, u, thrust, saturated)
-                .map_err(|source| SimError::Output { path: self.traj_path.clone(), source })?;
+            tr.rows(t, ids, r).map_err(|source| SimError::Output { path: self.traj_path.clone(), source })?;
         }
         if let Some(m) = self.mcap.as_mut() {
-            m.rows(t, ids, x, q)
+            m.rows(t, ids, r.x, r.q)
                 .map_err(|source| SimError::Output { path: self.traj_path.with_extension("mcap"), source })?;
         }
         self.last_sample_t = t;
@@ -270,22 +258,13 @@ impl<'s, 'o> Ctx<'s, 'o> {
     /// Rows of the ideal plant: level attitude, velocity = command, no thrust.
     pub fn write_rows(&mut self, t: f64, x: &[Vec3], u: &[Vec3]) -> Result<(), SimError> {
         let (zero, none) = (vec![0.0; x.len()], vec![false; x.len()]);
-        self.out.rows(t, &self.setup.ids, x, &self.setup.headings, u, u, &zero, &none)
+        let r = Sample { x, q: &self.setup.headings, v: u, u, thrust: &zero, saturated: &none };
+        self.out.rows(t, &self.setup.ids, &r)
     }
 
     /// Rows of the rigid plant.
-    #[allow(clippy::too_many_arguments)]
-    pub fn write_full_rows(
-        &mut self,
-        t: f64,
-        x: &[Vec3],
-        q: &[Quat],
-        v: &[Vec3],
-        u: &[Vec3],
-        thrust: &[f64],
-        saturated: &[bool],
-    ) -> Result<(), SimError> {
-        self.out.rows(t, &self.setup.ids, x, q, v, u, thrust, saturated)
+    pub fn write_sample(&mut self, t: f64, r: &Sample<'_>) -> Result<(), SimError> {
+        self.out.rows(t, &self.setup.ids, r)
     }
 
     /// The law at `x` (into `measured.u`) for the rows and h; zeros where it is undefined.

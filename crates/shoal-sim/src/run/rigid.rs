@@ -20,6 +20,7 @@ use super::bridged::Bridged;
 use super::context::Ctx;
 use crate::comms::Comms;
 use crate::external::TickState;
+use crate::record::Sample;
 use crate::streams::stream;
 use crate::summary::{ContactKind, ContactRecord, RigidSummary, VehicleSpeed, Violation};
 
@@ -416,7 +417,9 @@ impl<'o> RigidLoop<'o> {
             *thrust = self.plant.thrust(i).iter().map(|f| f.abs()).sum();
             st.saturated[i] = self.plant.saturated(i);
         }
-        ctx.write_full_rows(t, &st.x, &st.q, &st.v, &self.commands, &st.thrust, &st.saturated)
+        let r =
+            Sample { x: &st.x, q: &st.q, v: &st.v, u: &self.commands, thrust: &st.thrust, saturated: &st.saturated };
+        ctx.write_sample(t, &r)
     }
 
     /// After the last step: the figures, the bridge's end (a fault before the first tick under
