@@ -1,8 +1,9 @@
 //! The water's motion as the plant applies it: a uniform part, an optional depth profile, and an
 //! optional slow Gauss–Markov wander of the uniform part, advanced once per physics step.
 
-use rand::{Rng, RngExt};
+use rand::RngExt;
 use rand_distr::StandardNormal;
+use rand_pcg::Pcg64Mcg;
 use shoal_core::Vec3;
 
 /// A current that varies with depth (depth = −z, z up), piecewise linear between its points and
@@ -46,21 +47,15 @@ pub struct GaussMarkov {
     kick: f64,
     max: f64,
     deviation: Vec3,
-    rng: Box<dyn Rng + Send>,
+    rng: Pcg64Mcg,
 }
 
 impl GaussMarkov {
     /// A wander of stationary standard deviation `sigma` (m/s) and correlation time
     /// `time_constant` (s), clamped to ±`max_deviation`, sampled every `dt` seconds from `rng`.
-    pub fn new(time_constant: f64, sigma: f64, max_deviation: f64, dt: f64, rng: impl Rng + Send + 'static) -> Self {
+    pub fn new(time_constant: f64, sigma: f64, max_deviation: f64, dt: f64, rng: Pcg64Mcg) -> Self {
         let decay = (-dt / time_constant).exp();
-        Self {
-            decay,
-            kick: sigma * (1.0 - decay * decay).sqrt(),
-            max: max_deviation,
-            deviation: Vec3::zeros(),
-            rng: Box::new(rng),
-        }
+        Self { decay, kick: sigma * (1.0 - decay * decay).sqrt(), max: max_deviation, deviation: Vec3::zeros(), rng }
     }
 
     /// Advances one step and returns the deviation, m/s.
@@ -101,6 +96,7 @@ impl Current {
     }
 
     /// The start of a physics step: the wander moves on.
+    #[inline]
     pub fn advance(&mut self) {
         if let Some(g) = self.wander.as_mut() {
             self.now = self.uniform + g.step();
@@ -108,6 +104,7 @@ impl Current {
     }
 
     /// The current at world position `p` this step, m/s.
+    #[inline]
     pub fn at(&self, p: &Vec3) -> Vec3 {
         match &self.profile {
             Some(profile) => self.now + profile.at(p),
@@ -123,7 +120,7 @@ mod tests {
     #[test]
     fn the_gauss_markov_wander_has_its_variance_correlation_time_and_bound() {
         let (dt, tau, sigma): (f64, f64, f64) = (0.01, 5.0, 0.05);
-        let rng = || rand_pcg::Pcg64Mcg::new(0x5eed_0000_0000_0000_0000_0000_0000_0011);
+        let rng = || Pcg64Mcg::new(0x5eed_0000_0000_0000_0000_0000_0000_0011);
         let mut g = GaussMarkov::new(tau, sigma, 10.0, dt, rng());
         let xs: Vec<f64> = (0..400_000).map(|_| g.step().x).collect();
         let n = xs.len() as f64;
@@ -146,8 +143,8 @@ mod tests {
         c.set_profile(CurrentProfile::new(vec![(0.0, Vec3::zeros()), (20.0, Vec3::new(0.0, 0.2, 0.0))]));
         assert!((c.at(&p) - Vec3::new(0.1, 0.1, 0.0)).norm() < 1e-15);
         let profile_here = c.at(&p) - Vec3::new(0.1, 0.0, 0.0);
-        c.set_wander(Some(GaussMarkov::new(5.0, 0.05, 1.0, 0.01, rand_pcg::Pcg64Mcg::new(7))));
-        let mut twin = GaussMarkov::new(5.0, 0.05, 1.0, 0.01, rand_pcg::Pcg64Mcg::new(7));
+        c.set_wander(Some(GaussMarkov::new(5.0, 0.05, 1.0, 0.01, Pcg64Mcg::new(7))));
+        let mut twin = GaussMarkov::new(5.0, 0.05, 1.0, 0.01, Pcg64Mcg::new(7));
         for _ in 0..10 {
             c.advance();
             let want = Vec3::new(0.1, 0.0, 0.0) + twin.step();

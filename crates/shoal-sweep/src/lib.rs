@@ -357,3 +357,41 @@ impl Sweep {
 fn min_over(s: &Summary, f: impl Fn(&ObstacleSummary) -> Option<f64>) -> Option<f64> {
     s.obstacles.iter().filter_map(f).reduce(f64::min)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_set_where_they_point_or_the_reason_is_named() {
+        let mut t: toml::Table = toml::from_str("a = 1\n[b]\nc = [1.0, 2.0]\n").expect("toml");
+        set_key(&mut t, "b.c[1]", toml::Value::Float(5.0)).expect("array element");
+        set_key(&mut t, "d.e", toml::Value::Integer(3)).expect("new table");
+        assert_eq!((t["b"]["c"][1].as_float(), t["d"]["e"].as_integer()), (Some(5.0), Some(3)));
+        let v = || toml::Value::Integer(0);
+        assert_eq!(set_key(&mut t, "a.x", v()), Err(KeyError::NotATable("a".into())));
+        assert_eq!(set_key(&mut t, "b.c[x]", v()), Err(KeyError::BadIndex("c[x]".into())));
+        assert_eq!(set_key(&mut t, "a[0]", v()), Err(KeyError::NotAnArray("a".into())));
+        let e = set_key(&mut t, "b.c[7]", v()).expect_err("past the end");
+        assert_eq!(e.to_string(), "c has 2 elements, no [7]");
+    }
+
+    #[test]
+    fn axes_parse_values_with_commas_inside_brackets_and_quotes() {
+        let a: Axis = r#"environment.current-m-s=[0.1, 0, 0],[0.2, 0, 0]"#.parse().expect("arrays");
+        assert_eq!(a.values.len(), 2);
+        let a: Axis = r#"comms.model="acoustic","ideal""#.parse().expect("strings");
+        assert_eq!(a.values[1].as_str(), Some("ideal"));
+        let e = "law.w-p=abc".parse::<Axis>().expect_err("not a value");
+        assert!(e.to_string().starts_with("law.w-p=abc: value \"abc\": "), "{e}");
+        assert_eq!("nokey".parse::<Axis>().expect_err("no =").to_string(), "nokey: expected KEY=V1,V2,…");
+    }
+
+    #[test]
+    fn parallel_map_keeps_the_index_order_whatever_the_workers() {
+        for workers in [1, 2, 7] {
+            assert_eq!(parallel_map(20, workers, |k| k * k), (0..20).map(|k| k * k).collect::<Vec<_>>());
+        }
+        assert!(parallel_map(0, 3, |k| k).is_empty());
+    }
+}

@@ -237,9 +237,10 @@ impl DopriLoop {
             if k < samples {
                 monitor.clearance(tk, &self.xs);
             }
-            let changed: Vec<usize> =
-                (0..self.b_cur.len()).filter(|&c| sign_changed(self.b_prev[c], self.b_cur[c])).collect();
-            if !changed.is_empty() {
+            // Most samples cross nothing: look before collecting what crossed.
+            if self.b_prev.iter().zip(&self.b_cur).any(|(a, b)| sign_changed(*a, *b)) {
+                let changed: Vec<usize> =
+                    (0..self.b_cur.len()).filter(|&c| sign_changed(self.b_prev[c], self.b_cur[c])).collect();
                 let end = changed.iter().map(|&c| self.bisect(ctx, c, t_lo, tk)).fold(tk, f64::min);
                 return (end, end < t1);
             }
