@@ -42,11 +42,33 @@ pub enum BridgeError {
     #[error("iceoryx2: {0}")]
     Ipc(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The run did not appear (or vanished) within the wait.
-    #[error("no shoal run with id \"{0}\" appeared within {1:?} ({2})")]
-    NoRun(String, Duration, String),
+    #[error("no shoal run with id \"{run_id}\" appeared within {wait:?} ({why})")]
+    NoRun {
+        /// The run id asked for.
+        run_id: String,
+        /// How long the client waited.
+        wait: Duration,
+        /// What was missing.
+        #[source]
+        why: Missing,
+    },
     /// A run id that cannot be part of a file name.
     #[error("run id \"{0}\": use letters, digits, '-' and '_' only (at most 64)")]
     BadRunId(String),
+}
+
+/// What a client did not find of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum Missing {
+    /// Its services could not be opened.
+    #[error("{0}")]
+    Services(#[source] Box<BridgeError>),
+    /// Its setup was never published.
+    #[error("its setup was not published")]
+    Setup,
+    /// A part of its setup was never published (or disagrees with the header).
+    #[error("its {0} were not published")]
+    Part(&'static str),
 }
 
 fn ipc(e: impl std::error::Error + Send + Sync + 'static) -> BridgeError {
@@ -548,7 +570,13 @@ impl Client {
             match Services::open(&node, false) {
                 Ok(s) => break s,
                 Err(_) if Instant::now() < until => std::thread::sleep(Duration::from_millis(20)),
-                Err(e) => return Err(BridgeError::NoRun(run_id.into(), wait, e.to_string())),
+                Err(e) => {
+                    return Err(BridgeError::NoRun {
+                        run_id: run_id.into(),
+                        wait,
+                        why: Missing::Services(Box::new(e)),
+                    });
+                }
             }
         };
         let setup_sub = services.vehicles.subscriber_builder().history_request(1).create().map_err(ipc)?;
@@ -578,11 +606,12 @@ impl Client {
                 break (s.payload().to_vec(), *s.user_header());
             }
             if Instant::now() >= until {
-                return Err(BridgeError::NoRun(run_id.into(), wait, "its setup was not published".into()));
+                return Err(BridgeError::NoRun { run_id: run_id.into(), wait, why: Missing::Setup });
             }
             std::thread::sleep(Duration::from_millis(5));
         };
-        let incomplete = |what: &str| BridgeError::NoRun(run_id.into(), wait, format!("its {what} were not published"));
+        let incomplete =
+            |what: &'static str| BridgeError::NoRun { run_id: run_id.into(), wait, why: Missing::Part(what) };
         let edges = loop {
             if header.edges == 0 {
                 break Vec::new();
