@@ -85,7 +85,10 @@ pub fn write(out: impl Write, cases: &[Case<'_>]) -> std::io::Result<()> {
             .write_inner_content(|w| cases.iter().try_for_each(|c| case(w, c)))?;
         Ok::<(), std::io::Error>(())
     })?;
-    w.into_inner().write_all(b"\n")
+    let mut out = w.into_inner();
+    out.write_all(b"\n")?;
+    // A buffered writer's last write happens here: its error must not be lost in a drop.
+    out.flush()
 }
 
 #[cfg(test)]

@@ -36,7 +36,7 @@ fn main() -> ExitCode {
     match code {
         Ok(c) => ExitCode::from(c),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", cli::chain(&e));
             ExitCode::from(cli::EXIT_BAD_INPUT)
         }
     }

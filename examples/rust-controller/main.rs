@@ -87,7 +87,8 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("shoal-rust-controller: {e:#}");
+            // Each error says its cause in its own message (and keeps it as its source).
+            eprintln!("shoal-rust-controller: {e}");
             ExitCode::from(1)
         }
     }

@@ -39,6 +39,24 @@ pub fn bad_input(e: impl std::fmt::Display) -> u8 {
     EXIT_BAD_INPUT
 }
 
+/// An error and its causes in one line, "what: why: why", each said once: shoal's errors keep
+/// their cause as a source *and* say it in their own message, so a cause already said is
+/// skipped.
+pub fn chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let said = cause.to_string();
+        if out.contains(&said) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&said);
+    }
+    out
+}
+
 /// The scenario at `path`, or the built-in flagship.
 pub fn load(path: Option<&Path>) -> Result<Scenario, shoal::ScenarioError> {
     match path {
@@ -46,5 +64,21 @@ pub fn load(path: Option<&Path>) -> Result<Scenario, shoal::ScenarioError> {
         // `shoal render` find from anywhere.
         Some(p) => Scenario::from_file(&std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())),
         None => shoal::builtin_scenario(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use shoal::plant::PlantError;
+    use shoal::sim::SimError;
+
+    #[test]
+    fn a_cause_already_said_is_not_said_again() {
+        let e = anyhow::Error::new(SimError::Plant(PlantError::NoModel(1))).context("running x.toml");
+        let line = super::chain(&e);
+        let cause = PlantError::NoModel(1).to_string();
+        assert_eq!(line, format!("running x.toml: cannot build the rigid plant: {cause}"));
+        let plain = anyhow::anyhow!("no such file").context("writing out.csv");
+        assert_eq!(super::chain(&plain), "writing out.csv: no such file");
     }
 }

@@ -118,7 +118,7 @@ impl Driven {
         b: &RigidBody,
         command: &Vec3,
         wrench: Option<Six>,
-        env: &Environment,
+        water_density: f64,
         current: &Vec3,
         dt: f64,
     ) -> Forces {
@@ -137,7 +137,7 @@ impl Driven {
                 let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, dt);
                 saturated = sh.allocator.allocate_into(&desired, &mut self.command) < 1.0;
                 self.bank.advance(sh.allocator.specs(), &self.command, dt);
-                energy = self.bank.power(sh.allocator.specs(), env.water_density).map(|p| p * dt);
+                energy = self.bank.power(sh.allocator.specs(), water_density).map(|p| p * dt);
                 sh.allocator.wrench(&self.bank.thrust)
             }
         };
@@ -167,7 +167,9 @@ enum Owner {
 
 /// The rigid-body plant.
 pub struct RigidPlant {
-    env: Environment,
+    /// Water density, kg/m³ (for the thrusters' power); the rest of the environment is in the
+    /// vehicles' hydrodynamics and in `current`.
+    water_density: f64,
     current: Current,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
@@ -218,7 +220,7 @@ impl RigidPlant {
         let (ftx, frx) = mpsc::channel();
         let (ttx, trx) = mpsc::channel();
         let mut plant = Self {
-            env,
+            water_density: env.water_density,
             current: Current::uniform(env.current),
             params,
             pipeline: PhysicsPipeline::new(),
@@ -372,7 +374,7 @@ impl RigidPlant {
     /// `commands`.
     pub fn step_mixed(&mut self, commands: &[Vec3], wrench: impl Fn(usize) -> Option<Six>) -> StepStats {
         let dt = self.params.dt;
-        let env = self.env;
+        let water_density = self.water_density;
         self.current.advance();
         let mut stats = StepStats { energy: Some(0.0), ..Default::default() };
         // Serial on purpose: spreading the force models over both cores with rayon measured no
@@ -383,7 +385,7 @@ impl RigidPlant {
             let Some(d) = v.driven.as_mut() else { continue };
             let b = &self.bodies[v.body];
             let current = self.current.at(&nv(b.translation()));
-            let out = d.forces(b, &v.command, wrench(i), &env, &current, dt);
+            let out = d.forces(b, &v.command, wrench(i), water_density, &current, dt);
             stats.saturated += usize::from(out.saturated);
             v.saturated = out.saturated;
             stats.energy = stats.energy.zip(out.energy).map(|(e, p)| e + p);

@@ -35,8 +35,8 @@ pub(super) struct Bridged<'o> {
     abort: Option<String>,
 }
 
-/// A fault the transport reported, as (kind, detail).
-fn transport_fault(f: Fault) -> (FaultKind, String) {
+/// A fault at the start (no controller, a dead one, a transport error), as (kind, detail).
+fn start_fault(f: Fault) -> (FaultKind, String) {
     match f {
         Fault::Timeout => (FaultKind::Timeout, "no controller appeared".to_string()),
         Fault::Dead(why) => (FaultKind::Dead, why),
@@ -46,7 +46,8 @@ fn transport_fault(f: Fault) -> (FaultKind, String) {
 
 impl<'o> Bridged<'o> {
     /// Starts the controller for the scenario's `[bridge] external` vehicles that `driven`
-    /// marks; a controller that does not appear is a fault at tick 0 (and it counts as gone).
+    /// marks; a controller that does not appear, is dead or cannot be reached is a fault at tick 0
+    /// (and it counts as gone).
     pub fn start(ext: &'o mut dyn External, s: &Scenario, ids: &[String], driven: &[bool]) -> Self {
         let n = ids.len();
         let external: Vec<bool> = (0..n).map(|i| s.bridge.external[i] && driven[i]).collect();
@@ -75,7 +76,7 @@ impl<'o> Bridged<'o> {
             abort: None,
         };
         if let Err(f) = started {
-            let (kind, detail) = transport_fault(f);
+            let (kind, detail) = start_fault(f);
             b.gone = true;
             b.summary.dead_at_tick = Some(0);
             b.fault(0, 0.0, None, kind, detail, s.bridge.on_fault);

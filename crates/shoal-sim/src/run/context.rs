@@ -81,7 +81,8 @@ pub(super) struct Measured {
     pub comms: Option<CommsSummary>,
     /// What the external controller did.
     pub bridge: Option<BridgeSummary>,
-    /// Why the run ended ("started" until a loop says otherwise).
+    /// Why the run ended (with a run directory "started" until a loop says otherwise; empty
+    /// without one).
     pub stop_reason: String,
     /// The interrupt flag ended the run.
     pub interrupted: bool,
@@ -203,9 +204,13 @@ impl<'s, 'o> Ctx<'s, 'o> {
     /// Sets the run up and opens its directory, where a first checkpoint says "started".
     pub fn new(s: &'s Scenario, opts: RunOptions<'o>) -> Result<Self, SimError> {
         let n = s.vehicles.len();
+        let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets()));
+        let monitor = Monitor::new(s);
+        // `wall_s` counts from here, as it always has: λ2 (O(n³) for a dense fleet) is part of it.
+        let started = Instant::now();
         let setup = Setup {
             s,
-            law: ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets())),
+            law,
             ids: s.vehicles.iter().map(|v| v.id.to_string()).collect(),
             seed: opts.seed.unwrap_or(s.seed),
             law_obstacles: s.law_obstacles(),
@@ -215,10 +220,10 @@ impl<'s, 'o> Ctx<'s, 'o> {
                 _ => None,
             },
             headings: s.vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect(),
-            started: Instant::now(),
+            started,
         };
         let measured = Measured {
-            monitor: Monitor::new(s),
+            monitor,
             t: 0.0,
             x: s.initial_positions(),
             u: vec![Vec3::zeros(); n],
@@ -300,8 +305,9 @@ impl<'s, 'o> Ctx<'s, 'o> {
         }
     }
 
-    /// After every step: progress, the observer, a checkpoint when one is due, the interrupt
-    /// flag. True when the run must stop (interrupted).
+    /// Once a step (the ideal loops call it at the top of each turn, the rigid loop after each
+    /// physics step): progress, the observer, a checkpoint when one is due, the interrupt flag.
+    /// True when the run must stop (interrupted).
     pub fn tick(&mut self) -> Result<bool, SimError> {
         if let Some(p) = self.hooks.progress.as_mut() {
             p(self.measured.t);

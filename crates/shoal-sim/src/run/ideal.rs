@@ -117,7 +117,8 @@ impl DopriLoop {
         }
     }
 
-    /// One accepted step per turn: limit, integrate, locate events, record, settle.
+    /// A turn: the context's tick, then either a stop or an appear restart at a limit, or one
+    /// accepted step (integrate, locate events, record, settle).
     fn run(mut self, ctx: &mut Ctx<'_, '_>) -> Result<(), SimError> {
         loop {
             if ctx.tick()? {

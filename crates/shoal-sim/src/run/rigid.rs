@@ -2,9 +2,11 @@
 //! step, and reads as ARCHITECTURE.md's tick: at a control tick the law's commands
 //! ([`RigidLoop::control_tick`]), the external controller's ([`RigidLoop::apply_external`]) and
 //! their shaping ([`RigidLoop::shape_commands`]); then every step the plant
-//! ([`RigidLoop::step_plant`]), appearing obstacles, the acoustic links
-//! ([`RigidLoop::exchange_links`]), the divergence guard, the judge ([`RigidLoop::judge`]), the
-//! rows ([`RigidLoop::record`]) and the stop rules ([`RigidLoop::check_stops`]).
+//! ([`RigidLoop::step_plant`]), rapier's contacts ([`RigidLoop::note_contacts`]), appearing
+//! obstacles ([`RigidLoop::show_appearing`]), the new state ([`RigidLoop::read_state`]), the
+//! acoustic links ([`RigidLoop::exchange_links`]), the divergence guard
+//! ([`RigidLoop::check_divergence`]), the judge ([`RigidLoop::judge`]), the rows
+//! ([`RigidLoop::record`]) and the stop rules ([`RigidLoop::check_stops`]).
 
 use std::ops::ControlFlow::{self, Break, Continue};
 
