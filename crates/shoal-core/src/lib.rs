@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 mod model;
 mod violation;
-pub use model::{AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode};
+pub use model::{AllocationPolicy, AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode};
 pub use violation::ViolationKind;
 
 /// A 3-vector of `f64` (positions in metres, velocities in m/s).

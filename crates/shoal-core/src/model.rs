@@ -47,6 +47,28 @@ impl ThrusterSpec {
     }
 }
 
+/// How the thruster allocator meets the thrusters' limits (crates/shoal-plant/src/thrusters.rs
+/// has the details).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AllocationPolicy {
+    /// Roll and pitch first, then yaw, then heave, then horizontal translation, each group given
+    /// the share of its demand the thrusters' remaining headroom allows.
+    Priority,
+    /// One factor for the whole force vector: the wrench keeps its direction and shrinks.
+    #[default]
+    DirectionKeeping,
+}
+
+impl AllocationPolicy {
+    /// The name in model files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AllocationPolicy::Priority => "priority",
+            AllocationPolicy::DirectionKeeping => "direction-keeping",
+        }
+    }
+}
+
 /// How the autopilot steers yaw.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum YawMode {
@@ -97,4 +119,6 @@ pub struct RigidModel {
     pub thrusters: Vec<ThrusterSpec>,
     /// Autopilot gains.
     pub autopilot: AutopilotGains,
+    /// How the allocator meets the thrusters' limits.
+    pub allocation: AllocationPolicy,
 }

@@ -17,4 +17,4 @@ pub use autopilot::Autopilot;
 pub use current::{CurrentProfile, GaussMarkov};
 pub use hydro::{Environment, Frame, Hydro, Six};
 pub use plant::{Contact, PlantError, RigidPlant, StepStats, VehicleSetup};
-pub use thrusters::{Allocation, Allocator, ThrusterBank};
+pub use thrusters::{Allocation, Allocator, PRIORITY_GROUP_NAMES, PRIORITY_GROUPS, ThrusterBank};

@@ -16,7 +16,12 @@ fn neutral(env: &Environment) -> HydroModel {
 fn setup_of(hydro: HydroModel, thrusters: Vec<ThrusterSpec>) -> VehicleSetup {
     VehicleSetup {
         hull: HullShape::Cuboid { half_extents: [0.2285, 0.2875, 0.127] },
-        model: Some(RigidModel { hydro, thrusters, autopilot: AutopilotGains::default() }),
+        model: Some(RigidModel {
+            hydro,
+            thrusters,
+            autopilot: AutopilotGains::default(),
+            allocation: Default::default(),
+        }),
         anchored: false,
         position: Vec3::zeros(),
         attitude: Quat::identity(),
@@ -225,6 +230,7 @@ fn toward_travel_turns_the_vehicle_to_its_course() {
             hydro: bluerov2(),
             thrusters: heavy_thrusters(),
             autopilot: AutopilotGains::default(),
+            allocation: Default::default(),
         }),
         anchored: false,
         position: Vec3::zeros(),

@@ -135,7 +135,7 @@ impl Driven {
             }
             None => {
                 let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, dt);
-                saturated = sh.allocator.allocate_into(&desired, &mut self.command) < 1.0;
+                saturated = sh.allocator.allocate_into(&desired, &mut self.command).iter().any(|a| *a < 1.0);
                 self.bank.advance(sh.allocator.specs(), &self.command, dt);
                 energy = self.bank.power(sh.allocator.specs(), water_density).map(|p| p * dt);
                 sh.allocator.wrench(&self.bank.thrust)
@@ -262,7 +262,7 @@ impl RigidPlant {
                     None => {
                         let s = std::sync::Arc::new(Shared {
                             hydro: Hydro::new(h.clone(), &env),
-                            allocator: Allocator::new(&model.thrusters, None),
+                            allocator: Allocator::new(&model.thrusters, None, model.allocation),
                         });
                         shared_models.push(s.clone());
                         s

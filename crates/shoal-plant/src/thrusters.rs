@@ -1,19 +1,33 @@
-//! Thruster allocation (weighted pseudo-inverse of the 6×k thruster matrix), saturation that
-//! keeps the wrench's direction, and first-order thrust dynamics.
+//! Thruster allocation (weighted pseudo-inverse of the 6×k thruster matrix) under the thrusters'
+//! limits — by priority (attitude first) or keeping the wrench's direction — and first-order
+//! thrust dynamics.
 
 use nalgebra::{DMatrix, DVector};
-use shoal_core::ThrusterSpec;
+use shoal_core::{AllocationPolicy, ThrusterSpec};
 
 use crate::Six;
 
-/// Maps a desired body wrench to thruster forces.
+/// The axis groups of [`AllocationPolicy::Priority`], most important first (indices into a body
+/// wrench: surge, sway, heave, roll, pitch, yaw).
+pub const PRIORITY_GROUPS: [&[usize]; 4] = [&[3, 4], &[5], &[2], &[0, 1]];
+
+/// The names of [`PRIORITY_GROUPS`].
+pub const PRIORITY_GROUP_NAMES: [&str; 4] = ["roll-pitch", "yaw", "heave", "horizontal"];
+
+/// Maps a desired body wrench to thruster forces within each thruster's forward and reverse
+/// limits, by one of two policies ([`AllocationPolicy`]):
 ///
-/// Saturation policy: if any thruster's share exceeds its limit (forward or reverse), the whole
-/// force vector is scaled by the largest factor s ≤ 1 that brings every thruster within its
-/// limit. The produced wrench is then s·(the allocated wrench): its direction is kept and its
-/// magnitude shrinks — the vehicle does less of what was asked, never something else.
+/// - **priority**: roll and pitch are allocated first, then yaw, then heave, then surge and
+///   sway; each group gets the largest share α ≤ 1 of its demand that the headroom the groups
+///   before it left on every thruster allows (the spirit of ArduSub's 6-DOF mixer and PX4's
+///   desaturation: a vehicle keeps its attitude and gives up translation first).
+/// - **direction-keeping**: if any thruster's share exceeds its limit, the whole force vector is
+///   scaled by the largest factor s ≤ 1 that brings every thruster within its limit; the
+///   produced wrench is then s·(the allocated wrench) — its direction is kept and its magnitude
+///   shrinks.
 #[derive(Debug, Clone)]
 pub struct Allocator {
+    policy: AllocationPolicy,
     specs: Vec<ThrusterSpec>,
     b: DMatrix<f64>,
     /// Columns of the pseudo-inverse (6 of length k) and of B (k of length 6), for the step loop.
@@ -26,14 +40,20 @@ pub struct Allocator {
 pub struct Allocation {
     /// Force per thruster, N (positive = along its direction).
     pub forces: Vec<f64>,
-    /// The factor applied to keep every thruster within its limits (1 = not saturated).
-    pub scale: f64,
+    /// The share of each priority group's demand that was produced ([`PRIORITY_GROUPS`]; 1 =
+    /// all of it). Direction-keeping gives every group the one common factor.
+    pub authority: [f64; 4],
 }
 
 impl Allocation {
+    /// The smallest share of a demand produced (1 = not saturated).
+    pub fn scale(&self) -> f64 {
+        self.authority.iter().copied().fold(1.0, f64::min)
+    }
+
     /// Whether a limit was hit.
     pub fn saturated(&self) -> bool {
-        self.scale < 1.0
+        self.scale() < 1.0
     }
 }
 
@@ -41,7 +61,7 @@ impl Allocator {
     /// The allocator of `specs`, with per-thruster weights `weights` (larger = used less;
     /// `None` = all 1). A weighted pseudo-inverse B⁺_W = W^{-1/2} (B W^{-1/2})⁺ via SVD, so a
     /// rank-deficient layout allocates the reachable part of a wrench.
-    pub fn new(specs: &[ThrusterSpec], weights: Option<&[f64]>) -> Self {
+    pub fn new(specs: &[ThrusterSpec], weights: Option<&[f64]>, policy: AllocationPolicy) -> Self {
         let k = specs.len();
         let mut b = DMatrix::zeros(6, k);
         for (i, s) in specs.iter().enumerate() {
@@ -61,7 +81,7 @@ impl Allocator {
         };
         let pinv_cols = (0..6).map(|r| (0..k).map(|i| pinv[(i, r)]).collect()).collect();
         let b_cols = (0..k).map(|i| std::array::from_fn(|r| b[(r, i)])).collect();
-        Self { specs: specs.to_vec(), b, pinv_cols, b_cols }
+        Self { policy, specs: specs.to_vec(), b, pinv_cols, b_cols }
     }
 
     /// Number of thrusters.
@@ -79,15 +99,29 @@ impl Allocator {
         &self.b
     }
 
-    /// Forces for the desired wrench, saturated by the policy above.
-    pub fn allocate(&self, tau: &Six) -> Allocation {
-        let mut forces = Vec::with_capacity(self.len());
-        let scale = self.allocate_into(tau, &mut forces);
-        Allocation { forces, scale }
+    /// The policy under the limits.
+    pub fn policy(&self) -> AllocationPolicy {
+        self.policy
     }
 
-    /// [`Self::allocate`] into a reused buffer (no allocation); returns the saturation scale.
-    pub fn allocate_into(&self, tau: &Six, forces: &mut Vec<f64>) -> f64 {
+    /// Forces for the desired wrench, within the limits by the allocator's policy.
+    pub fn allocate(&self, tau: &Six) -> Allocation {
+        let mut forces = Vec::with_capacity(self.len());
+        let authority = self.allocate_into(tau, &mut forces);
+        Allocation { forces, authority }
+    }
+
+    /// [`Self::allocate`] into a reused buffer (no heap traffic once it has grown); returns the
+    /// share of each priority group's demand that was produced.
+    pub fn allocate_into(&self, tau: &Six, forces: &mut Vec<f64>) -> [f64; 4] {
+        match self.policy {
+            AllocationPolicy::Priority => self.allocate_priority(tau, forces),
+            AllocationPolicy::DirectionKeeping => [self.allocate_direction_keeping(tau, forces); 4],
+        }
+    }
+
+    /// Direction-keeping: the pseudo-inverse's forces, all scaled by one factor.
+    fn allocate_direction_keeping(&self, tau: &Six, forces: &mut Vec<f64>) -> f64 {
         let t = tau.to_array();
         forces.clear();
         forces.resize(self.specs.len(), 0.0);
@@ -108,6 +142,36 @@ impl Allocator {
             forces.iter_mut().for_each(|f| *f *= scale);
         }
         scale
+    }
+
+    /// Priority: each group in turn gets the largest share of its demand that fits in what the
+    /// groups before it left of every thruster's range [−max reverse, max forward].
+    fn allocate_priority(&self, tau: &Six, forces: &mut Vec<f64>) -> [f64; 4] {
+        let t = tau.to_array();
+        forces.clear();
+        forces.resize(self.specs.len(), 0.0);
+        let mut authority = [1.0; 4];
+        for (g, axes) in PRIORITY_GROUPS.iter().enumerate() {
+            // Thruster i's share of this group's demand (no buffer: k ≤ a few dozen).
+            let share = |i: usize| axes.iter().map(|&r| self.pinv_cols[r][i] * t[r]).sum::<f64>();
+            let mut alpha: f64 = 1.0;
+            for (i, (f, s)) in forces.iter().zip(&self.specs).enumerate() {
+                let d = share(i);
+                if d > 0.0 {
+                    alpha = alpha.min((s.max_forward - f) / d);
+                } else if d < 0.0 {
+                    alpha = alpha.min((-s.max_reverse - f) / d);
+                }
+            }
+            let alpha = alpha.clamp(0.0, 1.0);
+            if alpha > 0.0 {
+                for (i, f) in forces.iter_mut().enumerate() {
+                    *f += alpha * share(i);
+                }
+            }
+            authority[g] = alpha;
+        }
+        authority
     }
 
     /// The body wrench produced by `forces`.
@@ -215,7 +279,7 @@ pub(crate) mod tests {
 
     #[test]
     fn a_feasible_wrench_is_reproduced_exactly() {
-        let a = Allocator::new(&heavy(), None);
+        let a = Allocator::new(&heavy(), None, AllocationPolicy::DirectionKeeping);
         assert_eq!(a.matrix().rank(1e-9), 6, "the heavy layout actuates all 6 DOF");
         for tau in [
             Six::new(Vec3::new(10.0, -5.0, 8.0), Vec3::new(0.3, -0.2, 0.5)),
@@ -234,10 +298,10 @@ pub(crate) mod tests {
     #[test]
     fn an_infeasible_wrench_keeps_its_direction_within_every_limit() {
         let specs = heavy();
-        let a = Allocator::new(&specs, None);
+        let a = Allocator::new(&specs, None, AllocationPolicy::DirectionKeeping);
         let tau = Six::new(Vec3::new(400.0, 150.0, -90.0), Vec3::new(2.0, 0.0, -3.0));
         let r = a.allocate(&tau);
-        assert!(r.saturated() && r.scale < 1.0);
+        assert!(r.saturated() && r.scale() < 1.0);
         for (f, s) in r.forces.iter().zip(&specs) {
             assert!(*f <= s.max_forward * (1.0 + 1e-12) && -*f <= s.max_reverse * (1.0 + 1e-12), "{f}");
         }
@@ -245,14 +309,14 @@ pub(crate) mod tests {
         let got = a.wrench(&r.forces).to_array();
         let want = tau.to_array();
         for k in 0..6 {
-            assert!((got[k] - r.scale * want[k]).abs() < 1e-9 * (1.0 + want[k].abs()), "dof {k}");
+            assert!((got[k] - r.scale() * want[k]).abs() < 1e-9 * (1.0 + want[k].abs()), "dof {k}");
         }
     }
 
     #[test]
     fn asymmetric_limits_bind_in_the_reverse_direction() {
         let specs = heavy();
-        let a = Allocator::new(&specs, None);
+        let a = Allocator::new(&specs, None, AllocationPolicy::DirectionKeeping);
         // Straight down with vertical thrusters pointing up: each pushes in reverse (28.6 N).
         let r = a.allocate(&Six::new(Vec3::new(0.0, 0.0, -1000.0), Vec3::zeros()));
         let down = a.wrench(&r.forces).lin.z;
@@ -263,10 +327,84 @@ pub(crate) mod tests {
 
     #[test]
     fn no_thrusters_means_no_force() {
-        let a = Allocator::new(&[], None);
+        let a = Allocator::new(&[], None, AllocationPolicy::Priority);
         let r = a.allocate(&Six::new(Vec3::new(1.0, 0.0, 0.0), Vec3::zeros()));
         assert!(r.forces.is_empty() && !r.saturated());
         assert_eq!(a.wrench(&r.forces), Six::default());
+    }
+
+    /// Every thruster within its own forward and reverse limit (to rounding).
+    fn within_limits(forces: &[f64], specs: &[ThrusterSpec]) -> bool {
+        forces
+            .iter()
+            .zip(specs)
+            .all(|(f, s)| *f <= s.max_forward * (1.0 + 1e-12) && -*f <= s.max_reverse * (1.0 + 1e-12))
+    }
+
+    #[test]
+    fn without_saturation_both_policies_give_the_pseudo_inverse() {
+        let specs = heavy();
+        let tau = Six::new(Vec3::new(10.0, -5.0, 8.0), Vec3::new(0.3, -0.2, 0.5));
+        let p = Allocator::new(&specs, None, AllocationPolicy::Priority).allocate(&tau);
+        let d = Allocator::new(&specs, None, AllocationPolicy::DirectionKeeping).allocate(&tau);
+        assert_eq!(p.authority, [1.0; 4]);
+        assert!(p.forces.iter().zip(&d.forces).all(|(a, b)| (a - b).abs() < 1e-12), "{:?} {:?}", p.forces, d.forces);
+    }
+
+    #[test]
+    fn priority_keeps_the_attitude_moments_and_gives_translation_what_is_left() {
+        // The desired wrench of a BlueROV2 asked for 59 m/s (the drag feed-forward at the law's
+        // unreachable command), with the pitch moment that would keep it level.
+        let specs = heavy();
+        let tau = Six::new(Vec3::new(2.8e4, 0.0, 5.4e5), Vec3::new(0.3, -5.9, 0.1));
+        let a = Allocator::new(&specs, None, AllocationPolicy::Priority);
+        let r = a.allocate(&tau);
+        assert!(within_limits(&r.forces, &specs), "{:?}", r.forces);
+        let got = a.wrench(&r.forces);
+        // Roll, pitch and yaw exactly as asked.
+        assert!((got.ang - tau.ang).norm() < 1e-9, "{:?}", got.ang);
+        assert_eq!(&r.authority[..2], &[1.0, 1.0]);
+        // Heave and surge get a share each, in the asked direction, and no sway appears.
+        assert!(r.authority[2] > 0.0 && r.authority[2] < 1.0 && r.authority[3] > 0.0 && r.authority[3] < 1.0);
+        assert!((got.lin.z - r.authority[2] * tau.lin.z).abs() < 1e-9 && got.lin.x > 0.0 && got.lin.y.abs() < 1e-9);
+        // The old policy delivers a pitch moment thousands of times too small.
+        let old = Allocator::new(&specs, None, AllocationPolicy::DirectionKeeping);
+        let pitch = old.wrench(&old.allocate(&tau).forces).ang.y;
+        assert!(pitch.abs() < 0.01 && pitch < 0.0, "direction-keeping pitch {pitch}");
+    }
+
+    #[test]
+    fn the_largest_surge_is_the_reverse_limited_pair_s_closed_form() {
+        // Surge alone: the pseudo-inverse asks the same force of all four horizontal thrusters at
+        // 45°; the rear pair pushes in reverse, so it binds first at 28.6 N each:
+        // F_x,max = 4 · 28.6 · cos 45°.
+        let specs = heavy();
+        let tau = Six::new(Vec3::new(1e4, 0.0, 0.0), Vec3::zeros());
+        for policy in [AllocationPolicy::Priority, AllocationPolicy::DirectionKeeping] {
+            let a = Allocator::new(&specs, None, policy);
+            let got = a.wrench(&a.allocate(&tau).forces);
+            let closed = 4.0 * 28.6 * std::f64::consts::FRAC_1_SQRT_2;
+            assert!((got.lin.x - closed).abs() < 1e-9, "{policy:?}: {} vs {closed}", got.lin.x);
+        }
+    }
+
+    #[test]
+    fn each_group_gets_the_headroom_the_groups_before_it_left() {
+        // A yaw demand too large for the horizontal thrusters, with a roll moment first and a
+        // sway demand last: roll is met, yaw scaled to fit what roll left, sway gets nothing.
+        let specs = heavy();
+        let tau = Six::new(Vec3::new(0.0, 50.0, 0.0), Vec3::new(1.0, 0.0, 40.0));
+        let a = Allocator::new(&specs, None, AllocationPolicy::Priority);
+        let r = a.allocate(&tau);
+        assert!(within_limits(&r.forces, &specs));
+        let got = a.wrench(&r.forces);
+        assert!((got.ang.x - 1.0).abs() < 1e-9, "roll {}", got.ang.x);
+        assert!(r.authority[1] > 0.0 && r.authority[1] < 1.0, "{:?}", r.authority);
+        assert!((got.ang.z - r.authority[1] * 40.0).abs() < 1e-9);
+        // Yaw used a horizontal thruster to its limit: nothing is left for sway.
+        assert!(r.forces[..4].iter().zip(&specs).any(|(f, s)| (f.abs() - s.limit_for(*f)).abs() < 1e-9));
+        assert_eq!(r.authority[3], 0.0);
+        assert!(got.lin.y.abs() < 1e-9);
     }
 
     #[test]

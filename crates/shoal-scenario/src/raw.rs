@@ -615,6 +615,22 @@ pub struct RawAutopilot {
     /// Largest overshoot of a velocity step this model promises, fraction (default 0.02; tested).
     #[serde(default)]
     pub promised_overshoot: Option<f64>,
+    /// How the thrusters' limits are met (default "direction-keeping").
+    #[serde(default)]
+    pub allocation: Option<RawAllocation>,
+}
+
+/// How the thruster allocator meets the thrusters' limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawAllocation {
+    /// Roll and pitch first, then yaw, then heave, then horizontal translation: each group gets
+    /// the share of its demand that the headroom the groups before it left allows (each thruster
+    /// within its own forward and reverse limit).
+    Priority,
+    /// One factor scales the whole force vector so every thruster is within its limit: the
+    /// wrench keeps its direction and shrinks.
+    DirectionKeeping,
 }
 
 /// A hull shape.

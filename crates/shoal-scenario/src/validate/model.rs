@@ -4,10 +4,10 @@
 use std::num::ParseFloatError;
 use std::path::Path;
 
-use shoal_core::{AutopilotGains, HullShape, HydroModel, RigidModel, ThrusterSpec, Vec3};
+use shoal_core::{AllocationPolicy, AutopilotGains, HullShape, HydroModel, RigidModel, ThrusterSpec, Vec3};
 
 use super::{Checker, parse_toml};
-use crate::raw::{RawAutopilot, RawHull, RawModel, RawRigidBody, RawThruster};
+use crate::raw::{RawAllocation, RawAutopilot, RawHull, RawModel, RawRigidBody, RawThruster};
 use crate::{ScenarioError, VehicleModel};
 
 /// Why a Wavefront OBJ file gave no vertices.
@@ -155,8 +155,13 @@ fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
     };
     let hydro = rigid_body(c, rb);
     let thrusters = raw.thrusters.iter().enumerate().map(|(i, t)| thruster(c, i, t)).collect();
-    let autopilot = autopilot(c, raw.autopilot.clone().unwrap_or_default());
-    Some(RigidModel { hydro, thrusters, autopilot })
+    let raw_autopilot = raw.autopilot.clone().unwrap_or_default();
+    let allocation = match raw_autopilot.allocation {
+        Some(RawAllocation::Priority) => AllocationPolicy::Priority,
+        Some(RawAllocation::DirectionKeeping) | None => AllocationPolicy::DirectionKeeping,
+    };
+    let autopilot = autopilot(c, raw_autopilot);
+    Some(RigidModel { hydro, thrusters, autopilot, allocation })
 }
 
 /// `[rigid-body]`: positive mass, inertia and volume; a finite centre of buoyancy; coefficients
