@@ -31,6 +31,7 @@ fn main() -> ExitCode {
         Command::Plot(a) => Ok(cli::files::plot(a)),
         Command::Compare(a) => cli::compare::compare(a),
         Command::Validate(a) => Ok(cli::files::validate(a)),
+        Command::Model(a) => Ok(cli::model::model(a)),
         Command::Schema(a) => Ok(cli::files::schema(a)),
     };
     match code {

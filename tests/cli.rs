@@ -370,3 +370,54 @@ fn sweep_plot_draws_an_svg_that_parses() {
     let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
     assert!(doc.descendants().any(|n| n.has_tag_name("text")), "the figure has its labels");
 }
+
+#[test]
+fn model_characterises_a_vehicle_against_its_closed_forms() {
+    let out =
+        shoal().args(["model", "models/bluerov2-heavy.toml", "--json"]).current_dir(root()).output().expect("model");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!((r["thrusters"].as_u64(), r["rank"].as_u64()), (Some(8), Some(6)));
+    // Surge: the four vectored thrusters at 45°, the rear pair reverse-limited at 28.64 N.
+    let surge = 4.0 * 28.64 * std::f64::consts::FRAC_1_SQRT_2;
+    let got = r["limits"][0]["positive"].as_f64().expect("surge limit");
+    assert!((got - surge).abs() < 1e-9, "{got} vs {surge}");
+    // Terminal surge speed: X_u U + X_u|u| U² = F_max with X_u = 13.7, X_u|u| = 141.
+    let u = r["terminal_speeds"][0]["positive"].as_f64().expect("terminal speed");
+    assert!((13.7 * u + 141.0 * u * u - surge).abs() < 1e-9 && (u - 0.711).abs() < 1e-3, "{u}");
+    // Net buoyancy ρ g ∇ − m g in sea water (1025 kg/m³).
+    let net = r["net_buoyancy_n"].as_f64().expect("buoyancy");
+    assert!((net - (1025.0 * 9.81 * 0.0134 - 13.5 * 9.81)).abs() < 1e-9);
+    // The model promises a velocity step settles within 3 s to 2 %.
+    let steps = r["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), 6);
+    assert!(steps[..3].iter().all(|s| s["settling_s"].as_f64().is_some_and(|t| t <= 3.0)), "{steps:?}");
+}
+
+#[test]
+fn a_layout_without_pitch_authority_is_accepted_only_when_buoyancy_holds_pitch() {
+    let dir = temp_dir("model-pitch");
+    let bad = root().join("tests/bad/models/pitch-held-by-nothing.toml");
+    let text = std::fs::read_to_string(&bad).expect("bad model");
+    // The same six thrusters with the centre of buoyancy 1 cm above the CG.
+    let held = write(
+        &dir,
+        "held.toml",
+        &text.replace("centre-of-buoyancy-m = [0.0, 0.0, 0.0]", "centre-of-buoyancy-m = [0.0, 0.0, 0.01]"),
+    );
+    let out = shoal().arg("model").arg(&held).arg("--json").output().expect("model");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(r["rank"].as_u64(), Some(5));
+    assert_eq!(r["limits"][4]["axis"], "pitch");
+    assert_eq!(r["limits"][4]["actuated"], false);
+    assert!(r["pitch_restoring_rad_s"].as_f64().is_some_and(|w| w > 0.0));
+    let out = shoal().arg("model").arg(&bad).output().expect("model");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("thrusters: the thrusters cannot produce a pitch moment"), "{err}");
+    // `shoal validate` takes model files too.
+    let out = shoal().arg("validate").arg(&held).arg(root().join("models/station.toml")).output().expect("validate");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("ok (vehicle model \"pitch-held-by-nothing\", 6 thrusters"));
+}

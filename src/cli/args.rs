@@ -32,6 +32,9 @@ pub enum Command {
     Compare(CompareArgs),
     /// Check scenario files without running them (exit 0 valid, 2 invalid).
     Validate(ValidateArgs),
+    /// Check and characterise a vehicle model file: actuated axes, thrust limits per axis,
+    /// buoyancy, restoring, terminal speeds, simulated step responses (exit 2 if invalid).
+    Model(ModelArgs),
     /// Print the JSON Schema of the scenario format (or of the vehicle-model format).
     Schema(SchemaArgs),
 }
@@ -207,8 +210,20 @@ pub struct CompareArgs {
 }
 
 #[derive(clap::Args)]
+pub struct ModelArgs {
+    /// The model file.
+    pub file: PathBuf,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Water density, kg/m³.
+    #[arg(long, default_value_t = 1025.0)]
+    pub water_density: f64,
+}
+
+#[derive(clap::Args)]
 pub struct ValidateArgs {
-    /// Scenario files.
+    /// Scenario files (or vehicle model files).
     #[arg(required = true)]
     pub scenarios: Vec<PathBuf>,
 }

@@ -4,10 +4,21 @@ use super::args::{PlotArgs, SchemaArgs, ValidateArgs};
 use super::{EXIT_BAD_INPUT, EXIT_PASS, bad_input};
 use shoal::Scenario;
 
-/// `shoal validate FILES`: each file checked, every problem printed.
+/// `shoal validate FILES`: each file checked (a scenario, or a vehicle model), every problem
+/// printed.
 pub fn validate(a: ValidateArgs) -> u8 {
     let mut code = EXIT_PASS;
     for p in &a.scenarios {
+        if super::model::is_model_file(p) {
+            match shoal::scenario::load_model(p) {
+                Ok(m) => println!("{}: ok (vehicle model \"{}\", {})", p.display(), m.name, super::model::kind(&m)),
+                Err(e) => {
+                    eprintln!("{e}");
+                    code = EXIT_BAD_INPUT;
+                }
+            }
+            continue;
+        }
         match Scenario::from_file(p) {
             Ok(s) => println!(
                 "{}: ok ({} vehicles, {} edges, {} obstacles)",

@@ -10,6 +10,7 @@ pub mod bridge;
 pub mod check;
 pub mod compare;
 pub mod files;
+pub mod model;
 pub mod progress;
 pub mod run;
 pub mod sweep;

@@ -16,7 +16,10 @@ use serde::{Deserialize, Serialize};
 
 mod model;
 mod violation;
-pub use model::{AllocationPolicy, AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode};
+pub use model::{
+    AXES, AllocationPolicy, AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode, actuated_axes,
+    reached_wrenches, thruster_matrix,
+};
 pub use violation::ViolationKind;
 
 /// A 3-vector of `f64` (positions in metres, velocities in m/s).

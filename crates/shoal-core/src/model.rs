@@ -23,6 +23,57 @@ pub struct HydroModel {
     pub centre_of_buoyancy: Vec3,
 }
 
+/// The axes of a body wrench, in order (surge, sway, heave force; roll, pitch, yaw moment).
+pub const AXES: [&str; 6] = ["surge", "sway", "heave", "roll", "pitch", "yaw"];
+
+impl HydroModel {
+    /// The natural frequency of the restoring moment about `axis` (3 roll, 4 pitch), rad/s:
+    /// ω = √(ρ g ∇ · z_B / (I + added inertia)) for small angles, with the centre of buoyancy z_B
+    /// above the CG; `None` when nothing restores the axis (z_B ≤ 0, no displaced volume, or
+    /// another axis).
+    pub fn restoring_frequency(&self, axis: usize, water_density: f64, gravity: f64) -> Option<f64> {
+        let inertia = match axis {
+            3 => self.inertia.x,
+            4 => self.inertia.y,
+            _ => return None,
+        };
+        let stiffness = water_density * gravity * self.displaced_volume * self.centre_of_buoyancy.z;
+        (stiffness > 0.0).then(|| (stiffness / (inertia + self.added_mass[axis])).sqrt())
+    }
+}
+
+/// The thruster matrix B (6×k): the body wrench is B · forces.
+pub fn thruster_matrix(specs: &[ThrusterSpec]) -> nalgebra::DMatrix<f64> {
+    let mut b = nalgebra::DMatrix::zeros(6, specs.len());
+    for (i, s) in specs.iter().enumerate() {
+        let torque = s.position.cross(&s.direction);
+        for r in 0..3 {
+            b[(r, i)] = s.direction[r];
+            b[(r + 3, i)] = torque[r];
+        }
+    }
+    b
+}
+
+/// The wrench the thrusters produce when asked for the unit wrench along each axis: column k is
+/// B B⁺ e_k, the part of that axis the thrusters reach (all zeros without thrusters).
+pub fn reached_wrenches(specs: &[ThrusterSpec]) -> [[f64; 6]; 6] {
+    if specs.is_empty() {
+        return [[0.0; 6]; 6];
+    }
+    let b = thruster_matrix(specs);
+    let Ok(pinv) = b.clone().pseudo_inverse(1e-10) else { return [[0.0; 6]; 6] };
+    let projector = &b * pinv;
+    std::array::from_fn(|k| std::array::from_fn(|r| projector[(r, k)]))
+}
+
+/// For each axis of a body wrench ([`AXES`]): whether the thrusters can produce it alone (the
+/// unit wrench along it is in the range of B, to 1e-9).
+pub fn actuated_axes(specs: &[ThrusterSpec]) -> [bool; 6] {
+    let reached = reached_wrenches(specs);
+    std::array::from_fn(|k| (0..6).all(|r| (reached[k][r] - if r == k { 1.0 } else { 0.0 }).abs() < 1e-9))
+}
+
 /// One thruster, fixed to the body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ThrusterSpec {

@@ -5,6 +5,7 @@
 #![warn(missing_docs)]
 
 mod autopilot;
+pub mod characterise;
 mod current;
 mod hydro;
 mod plant;

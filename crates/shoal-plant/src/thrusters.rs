@@ -3,7 +3,7 @@
 //! thrust dynamics.
 
 use nalgebra::{DMatrix, DVector};
-use shoal_core::{AllocationPolicy, ThrusterSpec};
+use shoal_core::{AllocationPolicy, ThrusterSpec, thruster_matrix};
 
 use crate::Six;
 
@@ -63,14 +63,7 @@ impl Allocator {
     /// rank-deficient layout allocates the reachable part of a wrench.
     pub fn new(specs: &[ThrusterSpec], weights: Option<&[f64]>, policy: AllocationPolicy) -> Self {
         let k = specs.len();
-        let mut b = DMatrix::zeros(6, k);
-        for (i, s) in specs.iter().enumerate() {
-            let torque = s.position.cross(&s.direction);
-            for r in 0..3 {
-                b[(r, i)] = s.direction[r];
-                b[(r + 3, i)] = torque[r];
-            }
-        }
+        let b = thruster_matrix(specs);
         let pinv = if k == 0 {
             DMatrix::zeros(0, 6)
         } else {

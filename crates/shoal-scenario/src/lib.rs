@@ -562,12 +562,8 @@ impl Scenario {
         for (i, v) in self.vehicles.iter().enumerate() {
             let Some(r) = &v.model.rigid else { continue };
             let h = &r.hydro;
-            let b = env.water_density * env.gravity * h.displaced_volume;
-            let bg = h.centre_of_buoyancy.z;
-            for (axis, inertia, added) in
-                [("roll", h.inertia.x, h.added_mass[3]), ("pitch", h.inertia.y, h.added_mass[4])]
-            {
-                let omega = (b * bg.max(0.0) / (inertia + added)).sqrt();
+            for (axis, k) in [("roll", 3), ("pitch", 4)] {
+                let omega = h.restoring_frequency(k, env.water_density, env.gravity).unwrap_or(0.0);
                 if omega * dt > 0.5 {
                     problems.push(Problem {
                         file: self.source.clone(),

@@ -154,13 +154,14 @@ fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
         return None;
     };
     let hydro = rigid_body(c, rb);
-    let thrusters = raw.thrusters.iter().enumerate().map(|(i, t)| thruster(c, i, t)).collect();
+    let thrusters: Vec<ThrusterSpec> = raw.thrusters.iter().enumerate().map(|(i, t)| thruster(c, i, t)).collect();
     let raw_autopilot = raw.autopilot.clone().unwrap_or_default();
     let allocation = match raw_autopilot.allocation {
         Some(RawAllocation::Priority) => AllocationPolicy::Priority,
         Some(RawAllocation::DirectionKeeping) | None => AllocationPolicy::DirectionKeeping,
     };
     let autopilot = autopilot(c, raw_autopilot);
+    attitude_held(c, &hydro, &thrusters);
     Some(RigidModel { hydro, thrusters, autopilot, allocation })
 }
 
@@ -207,6 +208,28 @@ fn thruster(c: &mut Checker<'_>, i: usize, t: &RawThruster) -> ThrusterSpec {
     let direction = if d.norm() > 0.0 { d.normalize() } else { d };
     let disc_diameter = t.disc_diameter_m.map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
     ThrusterSpec { position, direction, max_forward, max_reverse, time_constant, disc_diameter }
+}
+
+/// A vehicle with thrusters must hold its roll and pitch: by its thrusters, or (where they
+/// produce no such moment, as on a six-thruster BlueROV2 in pitch) by its restoring moment — the
+/// centre of buoyancy above the CG. Nothing holding an axis is an error naming it.
+fn attitude_held(c: &mut Checker<'_>, hydro: &HydroModel, thrusters: &[ThrusterSpec]) {
+    if thrusters.is_empty() {
+        return;
+    }
+    let actuated = shoal_core::actuated_axes(thrusters);
+    for (k, axis) in [(3, "roll"), (4, "pitch")] {
+        // Any positive water density and gravity: only whether something restores the axis counts.
+        if !actuated[k] && hydro.restoring_frequency(k, 1025.0, 9.81).is_none() {
+            c.fail(
+                "thrusters",
+                format!(
+                    "the thrusters cannot produce a {axis} moment and nothing restores {axis} (the centre of buoyancy \
+                     is not above the CG): the vehicle cannot hold its {axis}"
+                ),
+            );
+        }
+    }
 }
 
 /// `[autopilot]`: positive P gains and settling time, D gains and overshoot >= 0 (shoal's
