@@ -379,3 +379,46 @@ fn a_wrench_command_bypasses_autopilot_and_thrusters_and_an_oversized_one_is_ref
     assert_eq!(pushing, 1, "{:?}", thrust("auv1"));
     assert!(thrust("auv2").iter().any(|t| *t > 1.0));
 }
+
+#[test]
+fn thrusters_csv_has_each_thruster_s_command_and_thrust_and_adds_up_to_the_trajectory() {
+    // Saturated on purpose (no speed limit), so some thrusters sit at their limits.
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replace("speed-limit-m-s = 0.6\n", "")
+            .replace("duration-s = 240.0", "duration-s = 10.0")
+            .replace("[output]\n", "[output]\nthrusters = true\n")
+    });
+    assert!(s.output_thrusters);
+    let dir = temp_dir("thrusters-csv");
+    shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let mut th = csv::Reader::from_path(dir.join("thrusters.csv")).expect("thrusters.csv");
+    assert_eq!(th.headers().expect("header").iter().collect::<Vec<_>>(), shoal::sim::THRUSTER_COLUMNS.to_vec());
+    let rows: Vec<csv::StringRecord> = th.records().map(|r| r.expect("row")).collect();
+    let traj = shoal::sim::TrajectoryReader::open(&dir.join("trajectory.csv")).expect("open").read_all().expect("rows");
+    // Eight thrusters per vehicle per sample, in the trajectory's order.
+    assert_eq!(rows.len(), 8 * traj.len());
+    let num = |r: &csv::StringRecord, k: usize| r[k].parse::<f64>().expect("number");
+    let mut at_limit = 0;
+    for (row, group) in traj.iter().zip(rows.chunks(8)) {
+        assert!(group.iter().all(|g| num(g, 0) == row.t && g[1] == *row.vehicle));
+        assert_eq!(group.iter().map(|g| &g[2]).collect::<Vec<_>>(), ["0", "1", "2", "3", "4", "5", "6", "7"]);
+        assert_eq!(&group[0][3], "T1 front-starboard");
+        // trajectory.csv's thrust is Σ|f| over these thrusters, summed in the same order.
+        let total: f64 = group.iter().map(|g| num(g, 5).abs()).sum();
+        assert_eq!(total, row.thrust, "t = {} {}", row.t, row.vehicle);
+        // A thruster's command is within its limits (T200: 36.38 N forward, 28.64 N reverse).
+        assert!(group.iter().all(|g| num(g, 4) <= 36.38 * (1.0 + 1e-12) && -num(g, 4) <= 28.64 * (1.0 + 1e-12)));
+        let limited = group.iter().filter(|g| &g[6] == "1").count();
+        // A saturated allocation has a thruster at its limit.
+        if row.saturated {
+            assert!(limited > 0, "t = {} {}: saturated with no thruster at a limit", row.t, row.vehicle);
+        }
+        at_limit += limited;
+    }
+    assert!(at_limit > 0, "a saturated run puts thrusters at their limits");
+    // The ideal plant has no thrusters: no file.
+    let ideal = s.with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal");
+    let dir = temp_dir("thrusters-csv-ideal");
+    shoal::run(&ideal, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    assert!(!dir.join("thrusters.csv").exists());
+}

@@ -77,6 +77,8 @@ pub fn actuated_axes(specs: &[ThrusterSpec]) -> [bool; 6] {
 /// One thruster, fixed to the body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ThrusterSpec {
+    /// Its name in the model file, for reports (None: known by its index).
+    pub name: Option<String>,
     /// Where it acts, body frame, m.
     pub position: Vec3,
     /// Unit direction of positive thrust, body frame.

@@ -5,7 +5,7 @@ use std::sync::mpsc;
 
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
-use shoal_core::{HullShape, Obstacle, Quat, RigidModel, Vec3, VehicleState, YawMode};
+use shoal_core::{HullShape, Obstacle, Quat, RigidModel, ThrusterSpec, Vec3, VehicleState, YawMode};
 
 use crate::current::Current;
 use crate::{Allocator, Autopilot, CurrentProfile, Environment, GaussMarkov, Hydro, Six, ThrusterBank};
@@ -91,7 +91,9 @@ struct Shared {
 impl Shared {
     /// Whether this is the shared data of `model` (whose autopilot gains live per vehicle).
     fn is_for(&self, model: &RigidModel) -> bool {
-        self.hydro.model == model.hydro && self.allocator.specs() == model.thrusters.as_slice()
+        self.hydro.model == model.hydro
+            && self.allocator.specs() == model.thrusters.as_slice()
+            && self.allocator.policy() == model.allocation
     }
 }
 
@@ -340,6 +342,17 @@ impl RigidPlant {
     /// Vehicle `i`'s current thrust per thruster, N.
     pub fn thrust(&self, i: usize) -> &[f64] {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.bank.thrust)
+    }
+
+    /// Vehicle `i`'s thrust command per thruster in the last step (the allocator's output, within
+    /// the limits), N.
+    pub fn thrust_command(&self, i: usize) -> &[f64] {
+        self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.command)
+    }
+
+    /// Vehicle `i`'s thrusters.
+    pub fn thrusters(&self, i: usize) -> &[ThrusterSpec] {
+        self.vehicles[i].driven.as_ref().map_or(&[], |d| d.shared.allocator.specs())
     }
 
     /// Sets the uniform part of the current for the next steps, m/s.

@@ -243,6 +243,7 @@ pub(crate) mod tests {
     pub(crate) fn heavy() -> Vec<ThrusterSpec> {
         let s = std::f64::consts::FRAC_1_SQRT_2;
         let h = |x: f64, y: f64, dx: f64, dy: f64| ThrusterSpec {
+            name: None,
             position: Vec3::new(x, y, -0.085),
             direction: Vec3::new(dx, dy, 0.0),
             max_forward: 36.4,
@@ -251,6 +252,7 @@ pub(crate) mod tests {
             disc_diameter: Some(0.076),
         };
         let v = |x: f64, y: f64| ThrusterSpec {
+            name: None,
             position: Vec3::new(x, y, 0.0),
             direction: Vec3::new(0.0, 0.0, 1.0),
             max_forward: 36.4,

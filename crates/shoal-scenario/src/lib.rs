@@ -358,6 +358,8 @@ pub struct Scenario {
     pub output_rate_hz: f64,
     /// Whether the run directory also gets `trajectory.mcap`.
     pub output_mcap: bool,
+    /// Whether the run directory also gets `thrusters.csv` (rigid plant).
+    pub output_thrusters: bool,
     /// Bounds the run must meet (`[assert]`).
     pub assertions: Assertions,
     /// Smallest allowed hull-to-hull distance, m (`[safety] min-separation-m`; None: not checked).

@@ -457,6 +457,10 @@ pub struct RawOutput {
     /// Also write `trajectory.mcap` (Foxglove: transforms and scene per sample; default false).
     #[serde(default)]
     pub mcap: Option<bool>,
+    /// Also write `thrusters.csv` on the rigid plant: each thruster's commanded and actual thrust
+    /// and whether it was at a limit, per output sample (default false).
+    #[serde(default)]
+    pub thrusters: Option<bool>,
 }
 
 /// How the camera moves.

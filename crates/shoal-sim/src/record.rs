@@ -84,6 +84,62 @@ impl Trajectory {
     }
 }
 
+/// Column names of thrusters.csv, in order.
+pub const THRUSTER_COLUMNS: [&str; 7] = ["t_s", "vehicle", "thruster", "name", "command_n", "thrust_n", "at_limit"];
+
+/// One thruster at one output sample.
+pub(crate) struct ThrusterSample<'a> {
+    /// Its index in the vehicle's model.
+    pub index: usize,
+    /// Its name in the model file (empty when it has none).
+    pub name: &'a str,
+    /// The allocator's command, N.
+    pub command: f64,
+    /// The thrust it gave (after its lag), N.
+    pub thrust: f64,
+    /// The command was at its forward or reverse limit.
+    pub at_limit: bool,
+}
+
+/// `thrusters.csv`: one row per thruster per vehicle per output sample (rigid plant, opt-in).
+pub(crate) struct ThrusterLog {
+    w: csv::Writer<BufWriter<File>>,
+}
+
+impl ThrusterLog {
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
+        w.write_record(THRUSTER_COLUMNS).map_err(std::io::Error::other)?;
+        Ok(Self { w })
+    }
+
+    /// The thrusters of vehicle `id` at `t`.
+    pub fn rows<'a>(
+        &mut self,
+        t: f64,
+        id: &str,
+        thrusters: impl Iterator<Item = ThrusterSample<'a>>,
+    ) -> std::io::Result<()> {
+        for th in thrusters {
+            let rec = [
+                num(t),
+                id.to_string(),
+                th.index.to_string(),
+                th.name.to_string(),
+                num(th.command),
+                num(th.thrust),
+                if th.at_limit { "1" } else { "0" }.to_string(),
+            ];
+            self.w.write_record(&rec).map_err(std::io::Error::other)?;
+        }
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+}
+
 /// Why trajectory.csv could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum TrajectoryError {

@@ -157,7 +157,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
     let assertions = run::assertions(&mut c, raw.assertions.unwrap_or_default());
     let min_separation = run::safety(&mut c, raw.safety.as_ref(), &assertions);
     let consensus = run::consensus(&mut c, raw.consensus.unwrap_or_default());
-    let (output_rate_hz, output_mcap) = run::output(&mut c, raw.output.as_ref());
+    let (output_rate_hz, output_mcap, output_thrusters) = run::output(&mut c, raw.output.as_ref());
 
     let Some((graph, topology)) = graph else {
         if c.problems.is_empty() {
@@ -186,6 +186,7 @@ pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario,
         consensus,
         output_rate_hz,
         output_mcap,
+        output_thrusters,
         assertions,
         min_separation,
         video,

@@ -207,7 +207,8 @@ fn thruster(c: &mut Checker<'_>, i: usize, t: &RawThruster) -> ThrusterSpec {
     let time_constant = c.non_negative(&format!("{key}.time-constant-s"), t.time_constant_s.unwrap_or(0.1));
     let direction = if d.norm() > 0.0 { d.normalize() } else { d };
     let disc_diameter = t.disc_diameter_m.map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
-    ThrusterSpec { position, direction, max_forward, max_reverse, time_constant, disc_diameter }
+    let name = t.name.clone();
+    ThrusterSpec { name, position, direction, max_forward, max_reverse, time_constant, disc_diameter }
 }
 
 /// A vehicle with thrusters must hold its roll and pitch: by its thrusters, or (where they

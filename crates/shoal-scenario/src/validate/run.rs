@@ -130,7 +130,7 @@ pub(super) fn consensus(c: &mut Checker<'_>, cons: RawConsensus) -> ConsensusSpe
 }
 
 /// `[output]`: the trajectory rate (at most 1 MHz) and whether to write MCAP.
-pub(super) fn output(c: &mut Checker<'_>, raw: Option<&RawOutput>) -> (f64, bool) {
+pub(super) fn output(c: &mut Checker<'_>, raw: Option<&RawOutput>) -> (f64, bool, bool) {
     let rate_hz = c.positive("output.rate-hz", raw.and_then(|o| o.rate_hz).unwrap_or(10.0), Some(1.0e6));
-    (rate_hz, raw.and_then(|o| o.mcap).unwrap_or(false))
+    (rate_hz, raw.and_then(|o| o.mcap).unwrap_or(false), raw.and_then(|o| o.thrusters).unwrap_or(false))
 }

@@ -15,7 +15,7 @@ use super::{Observer, RunOptions, SimError};
 use crate::external::External;
 use crate::mcap_log::McapLog;
 use crate::monitor::Monitor;
-use crate::record::{Sample, Trajectory};
+use crate::record::{Sample, ThrusterLog, ThrusterSample, Trajectory};
 use crate::summary::{self, BridgeSummary, CommsSummary, RigidSummary, Summary, Verdict, Violation};
 
 /// Summary checkpoints per run (a killed run leaves the last one, marked interrupted).
@@ -92,6 +92,7 @@ pub(super) struct Measured {
 pub(super) struct Sink {
     traj: Option<Trajectory>,
     mcap: Option<McapLog>,
+    thrusters: Option<ThrusterLog>,
     traj_path: PathBuf,
     summary_path: Option<PathBuf>,
     rate_hz: f64,
@@ -130,6 +131,7 @@ impl Sink {
         let mut sink = Sink {
             traj: None,
             mcap: None,
+            thrusters: None,
             traj_path: PathBuf::new(),
             summary_path: None,
             rate_hz: s.output_rate_hz,
@@ -145,6 +147,10 @@ impl Sink {
             let path = dir.join("trajectory.mcap");
             let hulls = s.vehicles.iter().map(|v| v.model.hull.clone()).collect();
             sink.mcap = Some(io(&path, McapLog::create(&path, hulls, s.obstacles.clone()))?);
+        }
+        if s.output_thrusters && s.plant == PlantKind::Rigid {
+            let path = dir.join("thrusters.csv");
+            sink.thrusters = Some(io(&path, ThrusterLog::create(&path))?);
         }
         sink.summary_path = Some(dir.join("summary.json"));
         Ok(sink)
@@ -174,8 +180,31 @@ impl Sink {
         t >= self.next_checkpoint
     }
 
-    /// Flushes trajectory.csv.
+    /// Whether thrusters.csv is being written.
+    pub fn wants_thrusters(&self) -> bool {
+        self.thrusters.is_some()
+    }
+
+    /// Writes vehicle `id`'s thrusters at `t` into thrusters.csv (when asked for).
+    pub fn thruster_rows<'a>(
+        &mut self,
+        t: f64,
+        id: &str,
+        rows: impl Iterator<Item = ThrusterSample<'a>>,
+    ) -> Result<(), SimError> {
+        match self.thrusters.as_mut() {
+            Some(log) => log
+                .rows(t, id, rows)
+                .map_err(|source| SimError::Output { path: self.traj_path.with_file_name("thrusters.csv"), source }),
+            None => Ok(()),
+        }
+    }
+
+    /// Flushes trajectory.csv (and thrusters.csv).
     fn flush(&mut self) -> Result<(), SimError> {
+        if let Some(log) = self.thrusters.as_mut() {
+            io(&self.traj_path.with_file_name("thrusters.csv"), log.flush())?;
+        }
         match self.traj.as_mut() {
             Some(tr) => io(&self.traj_path, tr.flush()),
             None => Ok(()),

@@ -22,7 +22,7 @@ use super::bridged::Bridged;
 use super::context::Ctx;
 use crate::comms::Comms;
 use crate::external::TickState;
-use crate::record::Sample;
+use crate::record::{Sample, ThrusterSample};
 use crate::streams::stream;
 use crate::summary::{ContactKind, ContactRecord, RigidSummary, VehicleSpeed, Violation};
 
@@ -88,6 +88,20 @@ fn shape(u: &mut Vec3, limit: Option<f64>) -> bool {
         }
         _ => false,
     }
+}
+
+/// Vehicle `i`'s thrusters now: command, thrust, and whether the command is at a limit.
+fn thruster_samples(plant: &RigidPlant, i: usize) -> impl Iterator<Item = ThrusterSample<'_>> {
+    plant.thrusters(i).iter().enumerate().map(move |(k, spec)| {
+        let command = plant.thrust_command(i).get(k).copied().unwrap_or(0.0);
+        ThrusterSample {
+            index: k,
+            name: spec.name.as_deref().unwrap_or(""),
+            command,
+            thrust: plant.thrust(i).get(k).copied().unwrap_or(0.0),
+            at_limit: command.abs() >= spec.limit_for(command) * (1.0 - 1e-9),
+        }
+    })
 }
 
 /// The plant of `s`: its vehicles, obstacles, water and current.
@@ -421,7 +435,13 @@ impl<'o> RigidLoop<'o> {
         }
         let r =
             Sample { x: &st.x, q: &st.q, v: &st.v, u: &self.commands, thrust: &st.thrust, saturated: &st.saturated };
-        ctx.write_sample(t, &r)
+        ctx.write_sample(t, &r)?;
+        if ctx.out.wants_thrusters() {
+            for i in 0..st.x.len() {
+                ctx.out.thruster_rows(t, &ctx.setup.ids[i], thruster_samples(&self.plant, i))?;
+            }
+        }
+        Ok(())
     }
 
     /// After the last step: the figures, the bridge's end (a fault before the first tick under
