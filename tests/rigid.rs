@@ -422,3 +422,93 @@ fn thrusters_csv_has_each_thruster_s_command_and_thrust_and_adds_up_to_the_traje
     shoal::run(&ideal, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
     assert!(!dir.join("thrusters.csv").exists());
 }
+
+/// The shipped BlueROV2 Heavy alone in still water, flying `command` for `seconds`: its speeds
+/// along the command, and its largest |roll| and |pitch| after `from` seconds, degrees.
+fn fly(commands: &[(f64, Vec3)], from: f64) -> (Vec<f64>, f64, f64, Vec<Vec3>) {
+    let m = shoal::scenario::load_model(&root().join("models/bluerov2-heavy.toml")).expect("model");
+    let setup = VehicleSetup {
+        hull: m.hull.clone(),
+        model: m.rigid.clone(),
+        anchored: false,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
+        yaw_mode: YawMode::Hold,
+    };
+    let dt = 1.0 / 200.0;
+    let mut plant = RigidPlant::new(std::slice::from_ref(&setup), &[], Environment::default(), dt).expect("plant");
+    let (mut along, mut velocities, mut roll, mut pitch) = (Vec::new(), Vec::new(), 0.0f64, 0.0f64);
+    let mut t = 0.0;
+    for &(seconds, cmd) in commands {
+        for _ in 0..(seconds / dt).round() as usize {
+            plant.step(&[cmd]);
+            t += dt;
+            let st = plant.state(0);
+            along.push(st.velocity.dot(&cmd) / cmd.norm());
+            velocities.push(st.velocity);
+            let (r, p, _) = st.attitude.euler_angles();
+            if t >= from {
+                roll = roll.max(r.abs().to_degrees());
+                pitch = pitch.max(p.abs().to_degrees());
+            }
+        }
+    }
+    (along, roll, pitch, velocities)
+}
+
+#[test]
+fn at_full_surge_demand_the_vehicle_flies_level_at_its_closed_form_terminal_speed() {
+    // Asked for 5 m/s forward (seven times what it can do). The thrust it has forward: the four
+    // vectored thrusters at 45°, the rear pair reverse-limited at 28.64 N, F = 4·28.64·cos 45°;
+    // level flight at the speed where X_u U + X_u|u| U² = F (X_u = 13.7, X_u|u| = 141):
+    // U = (−X_u + √(X_u² + 4 X_u|u| F)) / (2 X_u|u|) ≈ 0.711 m/s.
+    let f = 4.0 * 28.64 * std::f64::consts::FRAC_1_SQRT_2;
+    let u = (-13.7 + (13.7f64 * 13.7 + 4.0 * 141.0 * f).sqrt()) / (2.0 * 141.0);
+    let (along, roll, pitch, _) = fly(&[(30.0, Vec3::new(5.0, 0.0, 0.0))], 0.0);
+    let end = along[along.len() - 1];
+    assert!((end - u).abs() <= 0.01 * u, "terminal {end} m/s, closed form {u} m/s");
+    assert!(roll <= 1.0 && pitch <= 1.0, "level: roll {roll}°, pitch {pitch}°");
+}
+
+#[test]
+fn a_diagonal_cruise_and_a_fast_level_surge_keep_the_vehicle_level() {
+    for cmd in [Vec3::new(0.42, 0.30, 0.30), Vec3::new(0.70, 0.0, 0.0), Vec3::new(-0.4, 0.4, -0.3)] {
+        let (along, roll, pitch, _) = fly(&[(20.0, cmd)], 0.0);
+        assert!(roll <= 3.0 && pitch <= 3.0, "{cmd:?}: roll {roll}°, pitch {pitch}°");
+        let end = along[along.len() - 1];
+        assert!((end - cmd.norm()).abs() <= 0.02 * cmd.norm(), "{cmd:?}: flies at {end} m/s");
+    }
+}
+
+#[test]
+fn a_saturated_demand_in_any_direction_keeps_the_attitude_within_5_degrees() {
+    // The law's first command in the flagship without a speed limit is ~59 m/s.
+    for dir in [
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(0.0, -1.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(-1.0, 1.0, -1.0),
+        Vec3::new(0.6, 0.8, 0.2),
+    ] {
+        let (_, roll, pitch, _) = fly(&[(30.0, 59.0 * dir.normalize())], 0.0);
+        assert!(roll <= 5.0 && pitch <= 5.0, "{dir:?}: roll {roll}°, pitch {pitch}°");
+    }
+}
+
+#[test]
+fn after_saturation_ends_the_integrators_do_not_throw_the_vehicle_past_its_command() {
+    // 15 s of a demand it cannot meet, then a cruise it can: the velocity loop's integrator was
+    // frozen while the thrusters were saturated, so the cruise overshoots no more than the
+    // model promises for a plain step (2 %).
+    let m = shoal::scenario::load_model(&root().join("models/bluerov2-heavy.toml")).expect("model");
+    let promise = m.rigid.expect("rigid").autopilot.promised_overshoot;
+    let cruise = Vec3::new(0.3, 0.0, 0.0);
+    let (along, _, _, v) = fly(&[(15.0, Vec3::new(5.0, 0.0, 3.0)), (20.0, cruise)], 0.0);
+    let after = &v[3000..];
+    // Coming down from ~0.7 m/s: the "overshoot" is how far below the cruise it dips.
+    let lowest = after.iter().map(|v| v.x).fold(f64::INFINITY, f64::min);
+    assert!(lowest >= cruise.x * (1.0 - promise), "dips to {lowest} m/s");
+    assert!((along[along.len() - 1] - 0.3).abs() < 0.006, "settles on the cruise");
+}

@@ -106,9 +106,9 @@ impl ThrusterSpec {
 pub enum AllocationPolicy {
     /// Roll and pitch first, then yaw, then heave, then horizontal translation, each group given
     /// the share of its demand the thrusters' remaining headroom allows.
+    #[default]
     Priority,
     /// One factor for the whole force vector: the wrench keeps its direction and shrinks.
-    #[default]
     DirectionKeeping,
 }
 
@@ -144,6 +144,14 @@ pub struct AutopilotGains {
     pub attitude_p: f64,
     /// Attitude derivative gain, 1/s (per rad/s of body rate).
     pub attitude_d: f64,
+    /// Velocity loop integral gain, 1/s² (desired acceleration per m of accumulated error).
+    pub velocity_i: f64,
+    /// Attitude loop integral gain, 1/s³ (desired angular acceleration per rad·s of error).
+    pub attitude_i: f64,
+    /// Largest |integral| of the velocity loop, as a desired acceleration, m/s².
+    pub integral_limit_lin: f64,
+    /// Largest |integral| of the attitude loop, as a desired angular acceleration, rad/s².
+    pub integral_limit_ang: f64,
     /// Settling time (2 %) of a velocity step the model promises, s.
     pub promised_settling_s: f64,
     /// Overshoot of a velocity step the model promises not to exceed, fraction.
@@ -157,6 +165,10 @@ impl Default for AutopilotGains {
             velocity_d: 0.05,
             attitude_p: 16.0,
             attitude_d: 8.0,
+            velocity_i: 0.3,
+            attitude_i: 8.0,
+            integral_limit_lin: 0.3,
+            integral_limit_ang: 2.0,
             promised_settling_s: 3.0,
             promised_overshoot: 0.02,
         }

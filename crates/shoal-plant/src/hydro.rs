@@ -135,19 +135,29 @@ impl Hydro {
         self.acceleration_in(&self.frame(q, current_world), nu, tau, dt)
     }
 
+    /// C_RB(ν)ν (origin at the CG) and C_A(ν_r)ν_r for a diagonal M_A, as forces to subtract
+    /// (the Munk moment is in C_A's moment): the one Coriolis function the equations of motion
+    /// and the autopilot's feed-forward share.
+    pub fn coriolis(&self, nu: &Six, nu_r: &Six) -> (Six, Six) {
+        let m = &self.model;
+        let (v, w) = (nu.lin, nu.ang);
+        let inertia_w = m.inertia.component_mul(&w);
+        let av = Vec3::new(m.added_mass[0], m.added_mass[1], m.added_mass[2]);
+        let aw = Vec3::new(m.added_mass[3], m.added_mass[4], m.added_mass[5]);
+        let av_vr = av.component_mul(&nu_r.lin);
+        let c_rb = Six::new(m.mass * w.cross(&v), w.cross(&inertia_w));
+        let c_a = Six::new(w.cross(&av_vr), nu_r.lin.cross(&av_vr) + w.cross(&aw.component_mul(&w)));
+        (c_rb, c_a)
+    }
+
     /// [`Self::acceleration`] with the attitude-dependent terms already computed.
     pub fn acceleration_in(&self, frame: &Frame, nu: &Six, tau: &Six, dt: f64) -> Six {
         let m = &self.model;
         let (v, w) = (nu.lin, nu.ang);
         let vc = frame.current_body;
         let nu_r = Six::new(v - vc, w);
-        let inertia_w = m.inertia.component_mul(&w);
         let av = Vec3::new(m.added_mass[0], m.added_mass[1], m.added_mass[2]);
-        let aw = Vec3::new(m.added_mass[3], m.added_mass[4], m.added_mass[5]);
-        let av_vr = av.component_mul(&nu_r.lin);
-        // C_RB(ν)ν (origin at the CG) and C_A(ν_r)ν_r for a diagonal M_A.
-        let c_rb = Six::new(m.mass * w.cross(&v), w.cross(&inertia_w));
-        let c_a = Six::new(w.cross(&av_vr), nu_r.lin.cross(&av_vr) + w.cross(&aw.component_mul(&w)));
+        let (c_rb, c_a) = self.coriolis(nu, &nu_r);
         // M_A ν̇_r = M_A ν̇ + [A_v (ω × v_c,b); 0]: the current seen from a turning body.
         let current_turn = av.component_mul(&w.cross(&vc));
         let d = self.damping(&nu_r);

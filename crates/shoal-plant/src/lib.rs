@@ -14,7 +14,7 @@ mod thrusters;
 #[cfg(test)]
 mod physics_tests;
 
-pub use autopilot::Autopilot;
+pub use autopilot::{Autopilot, Reach};
 pub use current::{CurrentProfile, GaussMarkov};
 pub use hydro::{Environment, Frame, Hydro, Six};
 pub use plant::{Contact, PlantError, RigidPlant, StepStats, VehicleSetup};

@@ -7,6 +7,7 @@ use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 use shoal_core::{HullShape, Obstacle, Quat, RigidModel, ThrusterSpec, Vec3, VehicleState, YawMode};
 
+use crate::autopilot::Reach;
 use crate::current::Current;
 use crate::{Allocator, Autopilot, CurrentProfile, Environment, GaussMarkov, Hydro, Six, ThrusterBank};
 
@@ -86,6 +87,8 @@ pub struct StepStats {
 struct Shared {
     hydro: Hydro,
     allocator: Allocator,
+    /// The speeds the vehicle can reach along its axes (the autopilot clips its command to them).
+    reach: Reach,
 }
 
 impl Shared {
@@ -102,6 +105,8 @@ struct Driven {
     bank: ThrusterBank,
     autopilot: Autopilot,
     command: Vec<f64>,
+    /// The share of each priority group's demand the allocator produced in the last step.
+    authority: [f64; 4],
 }
 
 /// One vehicle's contribution to a step.
@@ -136,8 +141,9 @@ impl Driven {
                 w
             }
             None => {
-                let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, dt);
-                saturated = sh.allocator.allocate_into(&desired, &mut self.command).iter().any(|a| *a < 1.0);
+                let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, &sh.reach, &self.authority, dt);
+                self.authority = sh.allocator.allocate_into(&desired, &mut self.command);
+                saturated = self.authority.iter().any(|a| *a < 1.0);
                 self.bank.advance(sh.allocator.specs(), &self.command, dt);
                 energy = self.bank.power(sh.allocator.specs(), water_density).map(|p| p * dt);
                 sh.allocator.wrench(&self.bank.thrust)
@@ -262,10 +268,10 @@ impl RigidPlant {
                 let shared = match shared_models.iter().find(|s| s.is_for(model)) {
                     Some(s) => s.clone(),
                     None => {
-                        let s = std::sync::Arc::new(Shared {
-                            hydro: Hydro::new(h.clone(), &env),
-                            allocator: Allocator::new(&model.thrusters, None, model.allocation),
-                        });
+                        let hydro = Hydro::new(h.clone(), &env);
+                        let allocator = Allocator::new(&model.thrusters, None, model.allocation);
+                        let reach = Reach::of(&hydro, &allocator);
+                        let s = std::sync::Arc::new(Shared { hydro, allocator, reach });
                         shared_models.push(s.clone());
                         s
                     }
@@ -275,6 +281,7 @@ impl RigidPlant {
                     bank: ThrusterBank::new(model.thrusters.len()),
                     autopilot: Autopilot::new(model.autopilot.clone(), v.yaw_mode, &v.attitude),
                     command: Vec::with_capacity(model.thrusters.len()),
+                    authority: [1.0; 4],
                 };
                 (body, Some(driven))
             };

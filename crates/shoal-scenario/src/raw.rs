@@ -613,13 +613,26 @@ pub struct RawAutopilot {
     /// Attitude D gain, 1/s (default 8).
     #[serde(default)]
     pub attitude_d: Option<f64>,
+    /// Velocity loop I gain, 1/s² (default 0.3; 0 turns it off).
+    #[serde(default)]
+    pub velocity_i: Option<f64>,
+    /// Attitude I gain, 1/s³ (default 8; 0 turns it off).
+    #[serde(default)]
+    pub attitude_i: Option<f64>,
+    /// Largest |integral| of the velocity loop, as a desired acceleration, m/s² (default 0.3).
+    #[serde(default)]
+    pub integral_limit_m_s2: Option<f64>,
+    /// Largest |integral| of the attitude loop, as a desired angular acceleration, rad/s²
+    /// (default 2).
+    #[serde(default)]
+    pub integral_limit_rad_s2: Option<f64>,
     /// Settling time (2 %) of a velocity step this model promises, s (default 3; tested).
     #[serde(default)]
     pub promised_settling_s: Option<f64>,
     /// Largest overshoot of a velocity step this model promises, fraction (default 0.02; tested).
     #[serde(default)]
     pub promised_overshoot: Option<f64>,
-    /// How the thrusters' limits are met (default "direction-keeping").
+    /// How the thrusters' limits are met (default "priority").
     #[serde(default)]
     pub allocation: Option<RawAllocation>,
 }

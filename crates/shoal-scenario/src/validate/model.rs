@@ -157,8 +157,8 @@ fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
     let thrusters: Vec<ThrusterSpec> = raw.thrusters.iter().enumerate().map(|(i, t)| thruster(c, i, t)).collect();
     let raw_autopilot = raw.autopilot.clone().unwrap_or_default();
     let allocation = match raw_autopilot.allocation {
-        Some(RawAllocation::Priority) => AllocationPolicy::Priority,
-        Some(RawAllocation::DirectionKeeping) | None => AllocationPolicy::DirectionKeeping,
+        Some(RawAllocation::Priority) | None => AllocationPolicy::Priority,
+        Some(RawAllocation::DirectionKeeping) => AllocationPolicy::DirectionKeeping,
     };
     let autopilot = autopilot(c, raw_autopilot);
     attitude_held(c, &hydro, &thrusters);
@@ -242,6 +242,12 @@ fn autopilot(c: &mut Checker<'_>, a: RawAutopilot) -> AutopilotGains {
         velocity_d: c.non_negative("autopilot.velocity-d", a.velocity_d.unwrap_or(def.velocity_d)),
         attitude_p: c.positive("autopilot.attitude-p", a.attitude_p.unwrap_or(def.attitude_p), None),
         attitude_d: c.non_negative("autopilot.attitude-d", a.attitude_d.unwrap_or(def.attitude_d)),
+        velocity_i: c.non_negative("autopilot.velocity-i", a.velocity_i.unwrap_or(def.velocity_i)),
+        attitude_i: c.non_negative("autopilot.attitude-i", a.attitude_i.unwrap_or(def.attitude_i)),
+        integral_limit_lin: c
+            .non_negative("autopilot.integral-limit-m-s2", a.integral_limit_m_s2.unwrap_or(def.integral_limit_lin)),
+        integral_limit_ang: c
+            .non_negative("autopilot.integral-limit-rad-s2", a.integral_limit_rad_s2.unwrap_or(def.integral_limit_ang)),
         promised_settling_s: c.positive(
             "autopilot.promised-settling-s",
             a.promised_settling_s.unwrap_or(def.promised_settling_s),
