@@ -4,7 +4,7 @@
 //!
 //! ```
 //! let s = shoal::builtin_scenario().unwrap();
-//! assert_eq!(s.name, "fleet-5-bluerov2");
+//! assert_eq!(s.name, "fleet-5-bluerov2-hull-aware");
 //! assert_eq!(shoal::paper_5_2().unwrap().name, "paper-5-2");
 //! ```
 #![warn(missing_docs)]
@@ -27,10 +27,12 @@ pub use shoal_scenario::{Scenario, ScenarioError};
 pub use shoal_sim::{RunOptions, Summary, Verdict, run};
 
 /// The scenario `shoal run` uses when given none: the flagship, five BlueROV2 Heavy in the paper's
-/// section 5.2 geometry on the rigid plant.
-pub const BUILTIN_SCENARIO_TOML: &str = include_str!("../scenarios/fleet-5-bluerov2.toml");
+/// section 5.2 geometry on the rigid plant with the hull-aware barrier (it passes; its
+/// point-protecting twin, `scenarios/fleet-5-bluerov2.toml`, fails: two hulls touch obstacles
+/// their reference points clear).
+pub const BUILTIN_SCENARIO_TOML: &str = include_str!("../scenarios/fleet-5-bluerov2-hull-aware.toml");
 /// The name the built-in scenario is reported under.
-pub const BUILTIN_SCENARIO_ORIGIN: &str = "<built-in>/scenarios/fleet-5-bluerov2.toml";
+pub const BUILTIN_SCENARIO_ORIGIN: &str = "<built-in>/scenarios/fleet-5-bluerov2-hull-aware.toml";
 /// The model file the built-in scenario uses, embedded so the binary needs no files beside it.
 pub const BUILTIN_MODEL_TOML: &str = include_str!("../models/bluerov2-heavy.toml");
 /// The paper's section 5.2 (ideal plant), embedded.
@@ -55,7 +57,7 @@ pub fn builtin_scenario() -> Result<Scenario, ScenarioError> {
             }],
         });
     }
-    let mut s = Scenario::from_toml_str(BUILTIN_SCENARIO_TOML, &scenarios.join("fleet-5-bluerov2.toml"))?;
+    let mut s = Scenario::from_toml_str(BUILTIN_SCENARIO_TOML, &scenarios.join("fleet-5-bluerov2-hull-aware.toml"))?;
     s.source = BUILTIN_SCENARIO_ORIGIN.into();
     Ok(s)
 }

@@ -35,16 +35,18 @@ fn run_without_a_scenario_runs_the_builtin_flagship_on_the_rigid_plant() {
     let dir = temp_dir("cli-builtin");
     let out = shoal().current_dir(&dir).args(["run", "--quiet"]).output().expect("run shoal");
     let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2/summary.json")).expect("summary"),
+        &std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2-hull-aware/summary.json")).expect("summary"),
     )
     .expect("json");
-    assert_eq!(summary["scenario"], "fleet-5-bluerov2");
+    assert_eq!(summary["scenario"], "fleet-5-bluerov2-hull-aware");
     assert_eq!(summary["plant"], "rigid");
-    // The law protects the reference points, not the hulls: two BlueROV2 hulls touch the
-    // obstacles their points clear (EXPERIMENTS.md). That is the verdict, and the exit code.
-    assert_eq!(summary["verdict"], "fail");
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    // The hull-aware flagship passes: no hull touches anything, and it gathers.
+    assert_eq!(summary["verdict"], "pass", "{}", summary["violations"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(out.stdout.is_empty(), "--quiet prints nothing");
+    // Without --quiet it says where the failing twin is.
+    let loud = shoal().current_dir(&dir).args(["run"]).output().expect("run shoal");
+    assert!(String::from_utf8_lossy(&loud.stdout).contains("scenarios/fleet-5-bluerov2.toml"));
     for key in [
         "seed",
         "duration_s",
@@ -59,7 +61,8 @@ fn run_without_a_scenario_runs_the_builtin_flagship_on_the_rigid_plant() {
         assert!(!summary[key].is_null(), "summary lacks {key}");
     }
     assert!(summary["certificate"].is_null(), "the certificate is an ideal-plant figure");
-    let traj = std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2/trajectory.csv")).expect("trajectory");
+    let traj =
+        std::fs::read_to_string(dir.join("runs/fleet-5-bluerov2-hull-aware/trajectory.csv")).expect("trajectory");
     assert!(traj.starts_with(&shoal::sim::TRAJECTORY_COLUMNS.join(",")));
 }
 

@@ -208,11 +208,11 @@ fn the_point_protecting_law_lets_hulls_touch_and_the_hull_aware_twin_does_not() 
     // Where and when (± one 5 ms physics step): as EXPERIMENTS.md §6 reports them.
     let when = |a: &str, o: &str| touched.iter().find(|v| v.vehicle == a && v.other == o).map(|v| v.t);
     assert!(
-        (when("auv1", "obstacle-3").expect("auv1 touches obstacle 3") - 12.78).abs() <= 0.005 + 1e-9,
+        (when("auv1", "obstacle-3").expect("auv1 touches obstacle 3") - 12.69).abs() <= 0.005 + 1e-9,
         "{touched:?}"
     );
     assert!(
-        (when("auv2", "obstacle-1").expect("auv2 touches obstacle 1") - 19.555).abs() <= 0.005 + 1e-9,
+        (when("auv2", "obstacle-1").expect("auv2 touches obstacle 1") - 19.45).abs() <= 0.005 + 1e-9,
         "{touched:?}"
     );
     assert_eq!(point.verdict, shoal::Verdict::Fail);
@@ -246,18 +246,19 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.other.as_str()), ("point", "auv1", "obstacle-3"));
     assert!((v.t - 0.6).abs() <= 0.1 + 1e-9, "{}", v.t);
     assert_eq!(check("paper-5-2.toml").verdict, shoal::Verdict::Pass);
-    // Without a speed limit the thrusters saturate and two hulls touch; the ideal plant flies
-    // the same law cleanly, and the speed-limited twin passes.
+    // Without a speed limit the thrusters saturate (each axis gets what it can, attitude first)
+    // and two hulls touch; the ideal plant flies the same law cleanly, and the speed-limited
+    // twin passes.
     let sat = check("must-fail-saturated-thrusters.toml");
     let c = sat.violations.iter().find(|v| v.kind == ViolationKind::Contact).expect("a hull–hull contact");
-    assert_eq!((c.vehicle.as_str(), c.other.as_str()), ("auv1", "auv5"));
-    assert!((c.t - 26.74).abs() <= 0.005 + 1e-9, "{}", c.t);
+    assert_eq!((c.vehicle.as_str(), c.other.as_str()), ("auv3", "auv4"));
+    assert!((c.t - 27.395).abs() <= 0.005 + 1e-9, "{}", c.t);
     // Resting against each other, the two hulls are one contact, not one per bounce.
     assert_eq!(sat.violations.iter().filter(|v| v.kind == ViolationKind::Contact).count(), 1, "{:?}", sat.violations);
     // The plant's own account agrees: rapier reports the pair a few steps earlier (its contacts
     // start when rapier begins to apply impulses, the judge's at a 2 mm gap).
     let rapier = sat.rigid.as_ref().expect("rigid").contacts.first().expect("rapier saw it");
-    assert_eq!((rapier.a.as_str(), rapier.b.as_str()), ("auv1", "auv5"));
+    assert_eq!((rapier.a.as_str(), rapier.b.as_str()), ("auv3", "auv4"));
     assert!(rapier.t <= c.t && c.t - rapier.t < 0.05, "rapier {} s, judge {} s", rapier.t, c.t);
     assert!(sat.saturation_fraction > 0.5);
     let ideal = shoal::run(
@@ -267,23 +268,26 @@ fn the_must_fail_scenarios_fail_as_described_and_their_twins_pass() {
     .expect("run");
     assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
     assert_eq!(check("fleet-5-bluerov2-hull-aware.toml").verdict, shoal::Verdict::Pass);
-    // A current stronger than the thrusters sets a vehicle onto a rock the law steers away from;
-    // the ideal plant flies the law clear of it, and a gentler current is held on the rigid plant.
-    let set = check("must-fail-current-onto-rock.toml");
-    let v = set.violations.first().expect("a violation");
-    assert_eq!((v.kind.as_str(), v.vehicle.as_str(), v.other.as_str()), ("hull", "auv1", "rock"));
-    assert!((v.t - 4.485).abs() <= 0.005 + 1e-9, "{}", v.t);
-    assert!(set.violations.iter().all(|v| v.kind == ViolationKind::Hull), "{:?}", set.violations);
-    assert!(set.obstacles[0].min_point_clearance_m.expect("present") > 0.0, "the point stays out: a hull contact");
+    // A current stronger than the thrusters carries a vehicle past a rock and away from its
+    // station; the ideal plant flies the law and gathers, and a gentler current is held on the
+    // rigid plant.
+    let set = check("must-fail-strong-current.toml");
+    assert_eq!(set.verdict, shoal::Verdict::Fail);
+    assert!(set.violations.is_empty(), "{:?}", set.violations);
+    let a = set.assertions.iter().find(|a| !a.pass).expect("a failed bound");
+    assert_eq!((a.name.as_str(), a.measured), ("max-time-to-consensus-s", None), "never gathers");
+    let rock = set.obstacles[0].min_hull_clearance_m.expect("present");
+    assert!(rock > 0.0 && rock < 0.2, "a near miss, not a contact: {rock} m");
     assert!(set.saturation_fraction > 0.95, "{}", set.saturation_fraction);
     assert!(set.counters.actuator_limit_steps > 20_000, "{:?}", set.counters);
     let ideal = shoal::run(
-        &scenario("must-fail-current-onto-rock.toml").with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal"),
+        &scenario("must-fail-strong-current.toml").with_plant(shoal::scenario::PlantKind::Ideal).expect("ideal"),
         RunOptions::default(),
     )
     .expect("run");
-    assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?}", ideal.violations);
-    let gentle = edited("must-fail-current-onto-rock.toml", |t| t.replace("[0.0, 1.2, 0.0]", "[0.0, 0.6, 0.0]"));
+    assert_eq!(ideal.verdict, shoal::Verdict::Pass, "{:?} {:?}", ideal.violations, ideal.assertions);
+    // A current within the vehicle's sway reach (0.61 m/s: `shoal model`) is held.
+    let gentle = edited("must-fail-strong-current.toml", |t| t.replace("[0.0, 1.2, 0.0]", "[0.0, 0.4, 0.0]"));
     let gentle = shoal::run(&gentle, RunOptions::default()).expect("run");
     assert_eq!(gentle.verdict, shoal::Verdict::Pass, "{:?}", gentle.violations);
     assert!(gentle.consensus.time_to_consensus_s.is_some());
@@ -294,7 +298,7 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     let with_sep = |name: &str, m: f64| {
         edited(name, |t| t.replace("[consensus]", &format!("[safety]\nmin-separation-m = {m}\n\n[consensus]")))
     };
-    // The hull-aware fleet never touches, but auv1 and auv5 pass within ~9 cm of each other.
+    // The hull-aware fleet never touches, but auv1 and auv5 pass within ~17 cm of each other.
     let near = shoal::run(&with_sep("fleet-5-bluerov2-hull-aware.toml", 0.05), RunOptions::default()).expect("run");
     assert_eq!(near.verdict, shoal::Verdict::Pass, "{:?}", near.violations);
     let sep = near.separation.as_ref().expect("separation figures");
@@ -317,9 +321,13 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     assert_eq!(a.measured, Some(strict.violations.len() as f64));
     // With saturated thrusters the separation is breached before the hulls touch.
     let bad = shoal::run(&with_sep("must-fail-saturated-thrusters.toml", 0.3), RunOptions::default()).expect("run");
-    let first = bad.violations.iter().find(|v| v.kind == ViolationKind::Separation).expect("a separation violation");
-    let contact = bad.violations.iter().find(|v| v.kind == ViolationKind::Contact).expect("then the contact");
-    assert_eq!((first.vehicle.as_str(), first.other.as_str()), ("auv1", "auv5"));
+    let contact = bad.violations.iter().find(|v| v.kind == ViolationKind::Contact).expect("a contact");
+    let first = bad
+        .violations
+        .iter()
+        .find(|v| v.kind == ViolationKind::Separation && (v.vehicle.as_str(), v.other.as_str()) == ("auv3", "auv4"))
+        .expect("a separation violation of the pair that touches");
+    assert_eq!((contact.vehicle.as_str(), contact.other.as_str()), ("auv3", "auv4"));
     assert!(first.t < contact.t, "closer than 0.3 m ({} s) before touching ({} s)", first.t, contact.t);
 }
 

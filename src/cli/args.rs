@@ -96,7 +96,8 @@ pub struct VideoArgs {
 
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Scenario file (default: the built-in flagship, five BlueROV2 Heavy in the paper's 5.2).
+    /// Scenario file (default: the built-in flagship, five BlueROV2 Heavy in the paper's 5.2 with
+    /// the hull-aware barrier).
     pub scenario: Option<PathBuf>,
     /// Plant that moves the vehicles (overrides the scenario).
     #[arg(long, value_enum)]

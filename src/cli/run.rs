@@ -56,12 +56,43 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     controller.close();
     if !a.quiet {
         print_summary(&summary, &out);
+        if a.scenario.is_none() {
+            println!(
+                "built-in   the hull-aware flagship; its point-protecting twin, scenarios/fleet-5-bluerov2.toml, \
+                 fails: the law keeps each reference point out of the collision zones, not the hull"
+            );
+        }
     }
     if video_failed && summary.verdict == Verdict::Pass {
         // The run passed but what was asked of it (the video) was not made.
         return Ok(EXIT_BAD_INPUT);
     }
     Ok(exit_for(summary.verdict))
+}
+
+/// The fleet's worst attitude, and the allocation groups that lost authority (summed over the
+/// fleet), from the rigid figures.
+fn print_attitude(r: &shoal::sim::summary::RigidSummary) {
+    let worst = |f: fn(&shoal::sim::summary::VehicleAttitude) -> f64| {
+        r.attitude.iter().max_by(|a, b| f(a).total_cmp(&f(b))).map(|a| (f(a), a.vehicle.as_str()))
+    };
+    if let (Some(roll), Some(pitch), Some(err)) =
+        (worst(|a| a.max_roll_deg), worst(|a| a.max_pitch_deg), worst(|a| a.rms_attitude_error_deg))
+    {
+        println!(
+            "attitude   max |roll| {:.1}° ({}), max |pitch| {:.1}° ({}), RMS attitude error up to {:.2}° ({})",
+            roll.0, roll.1, pitch.0, pitch.1, err.0, err.1
+        );
+    }
+    let lost = r.authority_lost.iter().fold([0u64; 4], |acc, l| {
+        [acc[0] + l.roll_pitch_steps, acc[1] + l.yaw_steps, acc[2] + l.heave_steps, acc[3] + l.horizontal_steps]
+    });
+    if lost.iter().any(|n| *n > 0) {
+        let names = ["roll-pitch", "yaw", "heave", "horizontal"];
+        let parts: Vec<String> =
+            names.iter().zip(lost).filter(|(_, n)| *n > 0).map(|(g, n)| format!("{g} {n}")).collect();
+        println!("authority  vehicle steps short of the demand: {}", parts.join(", "));
+    }
 }
 
 fn fmt_opt(v: Option<f64>, unit: &str) -> String {
@@ -123,6 +154,7 @@ fn print_summary(s: &Summary, out: &Path) {
         );
         let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
         println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
+        print_attitude(r);
     }
     for a in &s.assertions {
         println!(

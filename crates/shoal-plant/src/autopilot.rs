@@ -49,17 +49,18 @@ impl Reach {
         }
     }
 
-    /// `v` (body frame, through the water) scaled down, direction kept, until no axis is beyond
-    /// its reach.
+    /// `v` (body frame, through the water) within reach, as ArduSub's and PX4's velocity
+    /// controllers limit a setpoint: the horizontal part scaled down as a whole (its direction
+    /// kept) until surge and sway are each within reach, the vertical part clamped on its own.
     pub fn clip(&self, v: &Vec3) -> Vec3 {
+        let limit = |k: usize| if v[k] >= 0.0 { self.positive[k] } else { self.negative[k] };
         let mut scale: f64 = 1.0;
-        for k in 0..3 {
-            let limit = if v[k] >= 0.0 { self.positive[k] } else { self.negative[k] };
-            if v[k].abs() > limit {
-                scale = scale.min(limit / v[k].abs());
+        for k in 0..2 {
+            if v[k].abs() > limit(k) {
+                scale = scale.min(limit(k) / v[k].abs());
             }
         }
-        scale * v
+        Vec3::new(scale * v.x, scale * v.y, v.z.clamp(-self.negative[2], self.positive[2]))
     }
 }
 
@@ -118,7 +119,7 @@ impl Autopilot {
     ) -> Six {
         let q = &frame.q;
         let mass = hydro.effective_mass();
-        // What the vehicle can reach: the command through the water, clipped per axis.
+        // What the vehicle can reach: the command through the water, clipped to its reach.
         let through_water = reach.clip(&(q.inverse_transform_vector(command) - frame.current_body));
         let cmd_body = through_water + frame.current_body;
         let error = cmd_body - nu.lin;
@@ -155,6 +156,11 @@ impl Autopilot {
                 + c_a.ang
                 - restoring.ang,
         )
+    }
+
+    /// The attitude it steers toward: level, at the held (or travel) heading.
+    pub fn target(&self) -> Quat {
+        self.target
     }
 
     /// `toward-travel`: the target heading follows the command's horizontal direction.

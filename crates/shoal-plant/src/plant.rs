@@ -138,6 +138,7 @@ impl Driven {
             Some(w) => {
                 // The wrench replaces the thrusters: they idle, and report no thrust.
                 self.bank.thrust.iter_mut().for_each(|f| *f = 0.0);
+                self.authority = [1.0; 4];
                 w
             }
             None => {
@@ -355,6 +356,17 @@ impl RigidPlant {
     /// the limits), N.
     pub fn thrust_command(&self, i: usize) -> &[f64] {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.command)
+    }
+
+    /// Vehicle `i`'s attitude target (level at its autopilot's heading; None without one).
+    pub fn attitude_target(&self, i: usize) -> Option<Quat> {
+        self.vehicles[i].driven.as_ref().map(|d| d.autopilot.target())
+    }
+
+    /// The share of each priority group's demand ([`crate::PRIORITY_GROUPS`]) vehicle `i`'s
+    /// allocator produced in the last step (all 1 without thrusters or under a wrench command).
+    pub fn authority(&self, i: usize) -> [f64; 4] {
+        self.vehicles[i].driven.as_ref().map_or([1.0; 4], |d| d.authority)
     }
 
     /// Vehicle `i`'s thrusters.

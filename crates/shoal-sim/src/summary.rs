@@ -473,4 +473,38 @@ pub struct RigidSummary {
     pub max_speed: Vec<VehicleSpeed>,
     /// Hull contacts rapier reported (each is also a violation).
     pub contacts: Vec<ContactRecord>,
+    /// Per driven vehicle, its attitude over the run (every physics step).
+    pub attitude: Vec<VehicleAttitude>,
+    /// Per driven vehicle, how many physics steps each priority group of its allocation got less
+    /// than its demand (roll-pitch, yaw, heave, horizontal translation).
+    pub authority_lost: Vec<AuthorityLost>,
+}
+
+/// One vehicle's attitude over a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleAttitude {
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Largest |roll|, degrees.
+    pub max_roll_deg: f64,
+    /// Largest |pitch|, degrees.
+    pub max_pitch_deg: f64,
+    /// RMS over the physics steps of the angle between the attitude and the autopilot's target
+    /// (level, at the held or travel heading), degrees.
+    pub rms_attitude_error_deg: f64,
+}
+
+/// Physics steps in which an allocation group got less than its demand, for one vehicle.
+#[derive(Debug, Clone, Serialize)]
+pub struct AuthorityLost {
+    /// Vehicle id.
+    pub vehicle: String,
+    /// Roll and pitch.
+    pub roll_pitch_steps: u64,
+    /// Yaw.
+    pub yaw_steps: u64,
+    /// Heave.
+    pub heave_steps: u64,
+    /// Surge and sway.
+    pub horizontal_steps: u64,
 }

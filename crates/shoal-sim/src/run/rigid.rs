@@ -24,7 +24,9 @@ use crate::comms::Comms;
 use crate::external::TickState;
 use crate::record::{Sample, ThrusterSample};
 use crate::streams::stream;
-use crate::summary::{ContactKind, ContactRecord, RigidSummary, VehicleSpeed, Violation};
+use crate::summary::{
+    AuthorityLost, ContactKind, ContactRecord, RigidSummary, VehicleAttitude, VehicleSpeed, Violation,
+};
 
 /// Runs the rigid plant from t = 0 to the end or a stop rule.
 pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, field: ObstacleField) -> Result<(), SimError> {
@@ -76,6 +78,10 @@ struct RigidLoop<'o> {
     state: FleetState,
     /// Vehicle control ticks (the law-saturation fraction's denominator).
     ticks: u64,
+    /// Per vehicle: largest |roll| and |pitch| (rad), Σ attitude error² (rad²), steps counted,
+    /// and the steps each allocation group lost authority.
+    attitude: Vec<(f64, f64, f64, u64)>,
+    authority_lost: Vec<[u64; 4]>,
     summary: RigidSummary,
 }
 
@@ -173,6 +179,8 @@ impl<'o> RigidLoop<'o> {
                 saturated: vec![false; n],
             },
             ticks: 0,
+            attitude: vec![(0.0, 0.0, 0.0, 0); n],
+            authority_lost: vec![[0; 4]; n],
             summary: RigidSummary {
                 physics_rate_hz: cfg.physics_rate_hz,
                 control_rate_hz: cfg.control_rate_hz,
@@ -187,6 +195,8 @@ impl<'o> RigidLoop<'o> {
                     .map(|id| VehicleSpeed { vehicle: id.clone(), max_speed_m_s: 0.0 })
                     .collect(),
                 contacts: Vec::new(),
+                attitude: Vec::new(),
+                authority_lost: Vec::new(),
             },
             plant,
         };
@@ -217,7 +227,11 @@ impl<'o> RigidLoop<'o> {
         self.show_appearing(ctx, t_next);
         self.read_state();
         self.exchange_links(t_next);
-        if self.check_divergence(ctx, t_next).is_break() || self.judge(ctx, t_next)?.is_break() {
+        if self.check_divergence(ctx, t_next).is_break() {
+            return Ok(Break(()));
+        }
+        self.note_motion();
+        if self.judge(ctx, t_next)?.is_break() {
             return Ok(Break(()));
         }
         self.record(ctx, t_next)?;
@@ -363,14 +377,28 @@ impl<'o> RigidLoop<'o> {
         Break(())
     }
 
-    /// The judge on the new poses (and the top speeds). A reference point inside a collision
-    /// zone is recorded as a violation, and the law is undefined there, so the run ends (as on
-    /// the ideal plant), with rows at that time.
-    fn judge(&mut self, ctx: &mut Ctx<'_, '_>, t_next: f64) -> Result<ControlFlow<()>, SimError> {
+    /// Each driven vehicle's top speed, attitude (largest roll and pitch, error from the
+    /// autopilot's target) and the allocation groups that lost authority this step.
+    fn note_motion(&mut self) {
         for (i, vi) in self.state.v.iter().enumerate() {
             let m = &mut self.summary.max_speed[i].max_speed_m_s;
             *m = m.max(vi.norm());
+            let Some(target) = self.plant.attitude_target(i) else { continue };
+            let q = &self.state.q[i];
+            let (roll, pitch, _) = q.euler_angles();
+            let error = q.angle_to(&target);
+            let a = &mut self.attitude[i];
+            *a = (a.0.max(roll.abs()), a.1.max(pitch.abs()), a.2 + error * error, a.3 + 1);
+            for (lost, share) in self.authority_lost[i].iter_mut().zip(self.plant.authority(i)) {
+                *lost += u64::from(share < 1.0);
+            }
         }
+    }
+
+    /// The judge on the new poses. A reference point inside a collision
+    /// zone is recorded as a violation, and the law is undefined there, so the run ends (as on
+    /// the ideal plant), with rows at that time.
+    fn judge(&mut self, ctx: &mut Ctx<'_, '_>, t_next: f64) -> Result<ControlFlow<()>, SimError> {
         let m = &mut ctx.measured;
         m.t = t_next;
         m.x.copy_from_slice(&self.state.x);
@@ -422,6 +450,32 @@ impl<'o> RigidLoop<'o> {
         self.summary.law_saturation_fraction = m.speed_limited_ticks as f64 / self.ticks.max(1) as f64;
         self.summary.thruster_saturation_fraction =
             m.actuator_limit_steps as f64 / (m.steps * self.n_driven).max(1) as f64;
+        self.summary.attitude = (0..self.attitude.len())
+            .filter(|&i| self.attitude[i].3 > 0)
+            .map(|i| {
+                let (roll, pitch, sum_sq, steps) = self.attitude[i];
+                VehicleAttitude {
+                    vehicle: ctx.setup.ids[i].clone(),
+                    max_roll_deg: roll.to_degrees(),
+                    max_pitch_deg: pitch.to_degrees(),
+                    rms_attitude_error_deg: (sum_sq / steps as f64).sqrt().to_degrees(),
+                }
+            })
+            .collect();
+        self.summary.authority_lost = (0..self.attitude.len())
+            .filter(|&i| self.attitude[i].3 > 0)
+            .map(|i| {
+                let [roll_pitch_steps, yaw_steps, heave_steps, horizontal_steps] = self.authority_lost[i];
+                AuthorityLost {
+                    vehicle: ctx.setup.ids[i].clone(),
+                    roll_pitch_steps,
+                    yaw_steps,
+                    heave_steps,
+                    horizontal_steps,
+                }
+            })
+            .collect();
+        let m = &mut ctx.measured;
         m.rigid = Some(self.summary.clone());
         m.comms = self.comms.as_ref().map(Comms::summary);
     }
