@@ -11,7 +11,7 @@ base=scenarios/fleet-5-bluerov2-hull-aware.toml
 out=experiments/sweeps
 mkdir -p "$out"
 # Links with 0.1 s latency and no loss unless swept; hulls must stay 5 cm apart (the passing
-# fleet's closest pass is 9.3 cm), so a sweep point fails on a separation breach too.
+# fleet's closest pass is 17.4 cm), so a sweep point fails on a separation breach too.
 acoustic=(--set 'comms.model="acoustic"' --set comms.latency-s=0.1 --set safety.min-separation-m=0.05)
 "$shoal" sweep "$base" "${acoustic[@]}" --param comms.period-s=0.1,0.25,0.5,1,2,4,8,16,32,64 \
     --seeds 7 --out "$out/period.csv" --plot "$out/period.svg"

@@ -138,28 +138,51 @@ impl Allocator {
     }
 
     /// Priority: each group in turn gets the largest share of its demand that fits in what the
-    /// groups before it left of every thruster's range [−max reverse, max forward].
+    /// groups before it left of every thruster's range [−max reverse, max forward]. When the
+    /// whole demand fits (the common case) that is the pseudo-inverse's answer, found in one pass.
     fn allocate_priority(&self, tau: &Six, forces: &mut Vec<f64>) -> [f64; 4] {
         let t = tau.to_array();
+        let k = self.specs.len();
         forces.clear();
-        forces.resize(self.specs.len(), 0.0);
+        forces.resize(k, 0.0);
+        for (col, tr) in self.pinv_cols.iter().zip(&t) {
+            for (f, p) in forces.iter_mut().zip(col) {
+                *f += p * tr;
+            }
+        }
+        if forces.iter().zip(&self.specs).all(|(f, s)| -s.max_reverse <= *f && *f <= s.max_forward) {
+            return [1.0; 4];
+        }
+        // A group's share of each thruster, on the stack for any usual layout.
+        let mut inline = [0.0; 16];
+        let mut heap = Vec::new();
+        let share: &mut [f64] = if k <= inline.len() {
+            &mut inline[..k]
+        } else {
+            heap.resize(k, 0.0);
+            &mut heap
+        };
+        forces.iter_mut().for_each(|f| *f = 0.0);
         let mut authority = [1.0; 4];
         for (g, axes) in PRIORITY_GROUPS.iter().enumerate() {
-            // Thruster i's share of this group's demand (no buffer: k ≤ a few dozen).
-            let share = |i: usize| axes.iter().map(|&r| self.pinv_cols[r][i] * t[r]).sum::<f64>();
+            share.iter_mut().for_each(|d| *d = 0.0);
+            for &r in axes.iter() {
+                for (d, p) in share.iter_mut().zip(&self.pinv_cols[r]) {
+                    *d += p * t[r];
+                }
+            }
             let mut alpha: f64 = 1.0;
-            for (i, (f, s)) in forces.iter().zip(&self.specs).enumerate() {
-                let d = share(i);
-                if d > 0.0 {
+            for ((f, s), d) in forces.iter().zip(&self.specs).zip(share.iter()) {
+                if *d > 0.0 {
                     alpha = alpha.min((s.max_forward - f) / d);
-                } else if d < 0.0 {
+                } else if *d < 0.0 {
                     alpha = alpha.min((-s.max_reverse - f) / d);
                 }
             }
             let alpha = alpha.clamp(0.0, 1.0);
             if alpha > 0.0 {
-                for (i, f) in forces.iter_mut().enumerate() {
-                    *f += alpha * share(i);
+                for (f, d) in forces.iter_mut().zip(share.iter()) {
+                    *f += alpha * d;
                 }
             }
             authority[g] = alpha;

@@ -384,10 +384,11 @@ pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
     let mut tmp = PathBuf::from(path);
     tmp.set_extension("json.tmp");
     {
-        let mut f = std::fs::File::create(&tmp)?;
+        // Buffered: a large fleet's summary is many small writes.
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
         serde_json::to_writer_pretty(&mut f, summary).map_err(std::io::Error::other)?;
         f.write_all(b"\n")?;
-        f.sync_all()?;
+        f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
     }
     std::fs::rename(&tmp, path)
 }

@@ -384,11 +384,21 @@ impl<'o> RigidLoop<'o> {
             let m = &mut self.summary.max_speed[i].max_speed_m_s;
             *m = m.max(vi.norm());
             let Some(target) = self.plant.attitude_target(i) else { continue };
-            let q = &self.state.q[i];
-            let (roll, pitch, _) = q.euler_angles();
-            let error = q.angle_to(&target);
+            let q = self.state.q[i].quaternion();
             let a = &mut self.attitude[i];
-            *a = (a.0.max(roll.abs()), a.1.max(pitch.abs()), a.2 + error * error, a.3 + 1);
+            // Roll and pitch as nalgebra's Euler angles compute them, with the trigonometry done
+            // only when the angle could beat the largest so far (it rarely does).
+            let (sr, cr) = (2.0 * (q.w * q.i + q.j * q.k), 1.0 - 2.0 * (q.i * q.i + q.j * q.j));
+            if !(cr > 0.0 && sr.abs() <= a.0.tan() * cr && a.0 < std::f64::consts::FRAC_PI_2) {
+                a.0 = a.0.max(sr.atan2(cr).abs());
+            }
+            let sp = 2.0 * (q.w * q.j - q.k * q.i);
+            if sp.abs() > a.1.sin() {
+                a.1 = a.1.max(sp.clamp(-1.0, 1.0).asin().abs());
+            }
+            let error = self.state.q[i].angle_to(&target);
+            a.2 += error * error;
+            a.3 += 1;
             for (lost, share) in self.authority_lost[i].iter_mut().zip(self.plant.authority(i)) {
                 *lost += u64::from(share < 1.0);
             }
