@@ -520,3 +520,73 @@ fn after_saturation_ends_the_integrators_do_not_throw_the_vehicle_past_its_comma
     assert!(lowest >= cruise.x * (1.0 - promise), "dips to {lowest} m/s");
     assert!((along[along.len() - 1] - 0.3).abs() < 0.006, "settles on the cruise");
 }
+
+#[test]
+fn a_vehicle_without_pitch_authority_flies_with_the_pitch_its_restoring_moment_gives() {
+    // Six thrusters as on a standard BlueROV2: four vectored horizontal ones 1 cm below the CG,
+    // two vertical ones on the sides at the CG's x. No pitch moment can be asked of them; the
+    // vehicle holds pitch by its restoring moment alone (centre of buoyancy 1 cm above the CG).
+    let m = shoal::scenario::load_model(&root().join("models/bluerov2-heavy.toml")).expect("model");
+    let mut rigid = m.rigid.clone().expect("rigid");
+    let z_t = -0.01;
+    rigid.thrusters.truncate(4);
+    for t in &mut rigid.thrusters {
+        t.position.z = z_t;
+    }
+    let mut vertical = m.rigid.clone().expect("rigid").thrusters[4].clone();
+    for y in [-0.218, 0.218] {
+        vertical.position = Vec3::new(0.0, y, 0.0);
+        rigid.thrusters.push(vertical.clone());
+    }
+    assert!(!shoal::core::actuated_axes(&rigid.thrusters)[4], "no pitch authority");
+    let h = rigid.hydro.clone();
+    let setup = VehicleSetup {
+        hull: m.hull.clone(),
+        model: Some(rigid),
+        anchored: false,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
+        yaw_mode: YawMode::Hold,
+    };
+    let env = Environment::default();
+    let dt = 1.0 / 200.0;
+    let mut plant = RigidPlant::new(std::slice::from_ref(&setup), &[], env, dt).expect("plant");
+    let speed = 0.2;
+    let mut pitch = Vec::new();
+    for k in 0..(60.0 / dt) as usize {
+        plant.step(&[Vec3::new(speed, 0.0, 0.0)]);
+        if k as f64 * dt >= 50.0 {
+            pitch.push(plant.state(0).attitude.euler_angles().1);
+        }
+    }
+    let flown = pitch.iter().sum::<f64>() / pitch.len() as f64;
+    // The static balance of pitch moments at steady level-course speed U, pitch θ (body
+    // velocity u = U cos θ, w = U sin θ; FLU, positive θ nose down): the horizontal thrust
+    // F_x = (X_u + X_u|u| |u|) u − (W − B) sin θ acts z_t below the CG, the restoring moment is
+    // −B z_B sin θ, and the Munk moment u w (Z_ẇ − X_u̇):
+    //   z_t F_x − B z_B sin θ + u w (Z_ẇ − X_u̇) = 0, solved by bisection.
+    let (w_n, b_n) = (h.mass * env.gravity, env.water_density * env.gravity * h.displaced_volume);
+    let balance = |th: f64| {
+        let (u, w) = (speed * th.cos(), speed * th.sin());
+        let fx = (h.linear_damping[0] + h.quadratic_damping[0] * u.abs()) * u - (w_n - b_n) * th.sin();
+        z_t * fx - b_n * h.centre_of_buoyancy.z * th.sin() + u * w * (h.added_mass[2] - h.added_mass[0])
+    };
+    let (mut lo, mut hi) = (-0.5, 0.5);
+    assert!(balance(lo) * balance(hi) < 0.0, "a balance within ±29°");
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if balance(lo) * balance(mid) <= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let theta = 0.5 * (lo + hi);
+    assert!(theta.abs().to_degrees() > 2.0, "a visible pitch: {}°", theta.to_degrees());
+    assert!(
+        (flown - theta).abs().to_degrees() < 0.2,
+        "flies at {:.3}°, the balance gives {:.3}°",
+        flown.to_degrees(),
+        theta.to_degrees()
+    );
+}
