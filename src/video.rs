@@ -355,6 +355,12 @@ pub fn render_run(
 ) -> Result<VideoStats, VideoError> {
     let path = dir.join("trajectory.csv");
     let rows = TrajectoryReader::open(&path)?;
+    if rows.torn_tail() {
+        eprintln!(
+            "warning: {}: its last line is incomplete (the run was killed while writing it); it is left out",
+            path.display()
+        );
+    }
     let mut video = VideoFeed::start(s, settings, out)?;
     let mut replay = Replay::new(&path, s);
     for row in rows {

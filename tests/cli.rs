@@ -424,3 +424,88 @@ fn a_layout_without_pitch_authority_is_accepted_only_when_buoyancy_holds_pitch()
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("ok (vehicle model \"pitch-held-by-nothing\", 6 thrusters"));
 }
+
+/// A long rigid run (it never stops on its own within the test), started in `dir`.
+fn long_run(dir: &std::path::Path) -> std::process::Child {
+    let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2-hull-aware.toml")).expect("flagship");
+    let text = text
+        .replace("duration-s = 240.0", "duration-s = 20000.0")
+        .replace("stop = true", "stop = false")
+        .replace("../models/", &format!("{}/models/", root().display()));
+    let scenario = write(dir, "long.toml", &text);
+    let child = shoal()
+        .arg("run")
+        .arg(&scenario)
+        .args(["--quiet", "--out"])
+        .arg(dir)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("run");
+    // Wait for rows and a checkpoint past t = 0.
+    let start = std::time::Instant::now();
+    while start.elapsed() < std::time::Duration::from_secs(60) {
+        let rows = std::fs::metadata(dir.join("trajectory.csv")).map_or(0, |m| m.len());
+        let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default();
+        if rows > 100_000 && !summary.contains("still running at t = 0 s") && summary.contains("still running") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child
+}
+
+#[test]
+fn sigterm_and_sighup_stop_a_run_as_ctrl_c_does_and_sigkill_leaves_whole_rows() {
+    for signal in ["TERM", "HUP"] {
+        let dir = temp_dir(&format!("signal-{signal}"));
+        let child = long_run(&dir);
+        let sent = std::process::Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status();
+        assert!(sent.expect("kill").success());
+        let out = child.wait_with_output().expect("wait");
+        assert_eq!(out.status.code(), Some(130), "SIG{signal}: exit {:?}", out.status);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(summary["verdict"], "interrupted", "SIG{signal}");
+        let reason = summary["stop_reason"].as_str().expect("reason");
+        assert!(reason.contains(&format!("SIG{signal}")), "{reason}");
+        assert!(summary["duration_s"].as_f64().expect("duration") > 0.0);
+        let traj = std::fs::read(dir.join("trajectory.csv")).expect("trajectory");
+        assert_eq!(traj.last(), Some(&b'\n'), "the last row is whole");
+    }
+    // SIGKILL cannot be handled: what is on disk is whole rows and the last checkpoint.
+    let dir = temp_dir("signal-KILL");
+    let mut child = long_run(&dir);
+    child.kill().expect("SIGKILL");
+    child.wait().expect("wait");
+    let traj = std::fs::read(dir.join("trajectory.csv")).expect("trajectory");
+    assert_eq!(traj.last(), Some(&b'\n'), "SIGKILL left a torn row");
+    let rows = shoal::sim::TrajectoryReader::open(&dir.join("trajectory.csv")).expect("open");
+    assert!(!rows.torn_tail());
+    assert!(rows.read_all().expect("every row reads").len() > 100);
+}
+
+#[test]
+fn plot_reads_a_trajectory_whose_last_line_a_killed_writer_tore() {
+    let dir = temp_dir("torn-plot");
+    let run = dir.join("run");
+    let st =
+        shoal().args(["run", "scenarios/paper-5-1.toml", "--quiet", "--out"]).arg(&run).current_dir(root()).status();
+    assert_eq!(st.expect("run").code(), Some(0));
+    let mut traj = std::fs::read_to_string(run.join("trajectory.csv")).expect("trajectory");
+    traj.push_str("80.1,auv1,15.59,18.8");
+    std::fs::write(run.join("trajectory.csv"), traj).expect("tear it");
+    let out = shoal().arg("plot").arg(&run).output().expect("plot");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("its last line is incomplete"));
+}
+
+#[test]
+fn a_sweep_of_zero_seeds_is_bad_input() {
+    let out = shoal()
+        .args(["sweep", "scenarios/paper-5-1.toml", "--param", "law.w-p=0.5", "--seeds", "0", "--quiet"])
+        .current_dir(root())
+        .output()
+        .expect("sweep");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seeds"));
+}

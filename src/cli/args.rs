@@ -168,8 +168,8 @@ pub struct SweepArgs {
     /// A fixed override for every run, e.g. `--set comms.model='"acoustic"'`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Seeds per grid point (seed0, seed0 + 1, …).
-    #[arg(long, default_value_t = 1)]
+    /// Seeds per grid point (seed0, seed0 + 1, …); at least 1.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub seeds: u64,
     /// The first seed.
     #[arg(long, default_value_t = 0)]

@@ -109,7 +109,14 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
         thrust: Vec::new(),
         saturated: Vec::new(),
     };
-    for row in TrajectoryReader::open(&path)? {
+    let reader = TrajectoryReader::open(&path)?;
+    if reader.torn_tail() {
+        eprintln!(
+            "warning: {}: its last line is incomplete (the run was killed while writing it); it is left out",
+            path.display()
+        );
+    }
+    for row in reader {
         let row = row?;
         let i = match by.get(&row.vehicle) {
             Some(&i) => i,

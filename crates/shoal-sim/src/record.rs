@@ -1,7 +1,7 @@
 //! `trajectory.csv`: decimated rows, one per vehicle per sample time.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use shoal_core::{Quat, Vec3};
@@ -43,8 +43,39 @@ pub(crate) struct Sample<'a> {
     pub saturated: &'a [bool],
 }
 
+/// A CSV file written one whole sample at a time: each sample's rows are formatted in memory and
+/// handed to the kernel in one write, so a run killed at any moment (SIGKILL) leaves whole rows
+/// only.
+struct WholeRows {
+    file: File,
+    buffer: Vec<u8>,
+}
+
+impl WholeRows {
+    fn create(path: &Path, header: &[&str]) -> std::io::Result<Self> {
+        let mut w = Self { file: File::create(path)?, buffer: Vec::new() };
+        w.sample(|csv| csv.write_record(header))?;
+        Ok(w)
+    }
+
+    /// Writes what `rows` formats, whole.
+    fn sample(&mut self, rows: impl FnOnce(&mut csv::Writer<&mut Vec<u8>>) -> csv::Result<()>) -> std::io::Result<()> {
+        self.buffer.clear();
+        {
+            let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(&mut self.buffer);
+            rows(&mut csv).map_err(std::io::Error::other)?;
+            csv.flush()?;
+        }
+        self.file.write_all(&self.buffer)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
+    }
+}
+
 pub(crate) struct Trajectory {
-    w: csv::Writer<BufWriter<File>>,
+    w: WholeRows,
     row: Vec<String>,
 }
 
@@ -55,28 +86,29 @@ fn num(v: f64) -> String {
 
 impl Trajectory {
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
-        w.write_record(TRAJECTORY_COLUMNS).map_err(std::io::Error::other)?;
-        Ok(Self { w, row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()) })
+        Ok(Self { w: WholeRows::create(path, &TRAJECTORY_COLUMNS)?, row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()) })
     }
 
     pub fn rows(&mut self, t: f64, ids: &[String], r: &Sample<'_>) -> std::io::Result<()> {
         let Sample { x, q, v, u, thrust, saturated } = r;
-        for i in 0..x.len() {
-            self.row.clear();
-            self.row.push(num(t));
-            self.row.push(ids[i].clone());
-            self.row.extend(x[i].iter().map(|c| num(*c)));
-            let qi = q[i].quaternion();
-            self.row.extend([qi.w, qi.i, qi.j, qi.k].map(num));
-            self.row.extend(v[i].iter().map(|c| num(*c)));
-            self.row.extend(u[i].iter().map(|c| num(*c)));
-            self.row.push(num(thrust[i]));
-            // 1 when a thruster was at its limit in the step before the sample (rigid plant).
-            self.row.push(if saturated[i] { "1" } else { "0" }.to_string());
-            self.w.write_record(&self.row).map_err(std::io::Error::other)?;
-        }
-        Ok(())
+        let row = &mut self.row;
+        self.w.sample(|csv| {
+            for i in 0..x.len() {
+                row.clear();
+                row.push(num(t));
+                row.push(ids[i].clone());
+                row.extend(x[i].iter().map(|c| num(*c)));
+                let qi = q[i].quaternion();
+                row.extend([qi.w, qi.i, qi.j, qi.k].map(num));
+                row.extend(v[i].iter().map(|c| num(*c)));
+                row.extend(u[i].iter().map(|c| num(*c)));
+                row.push(num(thrust[i]));
+                // 1 when a thruster was at its limit in the step before the sample (rigid plant).
+                row.push(if saturated[i] { "1" } else { "0" }.to_string());
+                csv.write_record(&*row)?;
+            }
+            Ok(())
+        })
     }
 
     pub fn flush(&mut self) -> std::io::Result<()> {
@@ -103,14 +135,12 @@ pub(crate) struct ThrusterSample<'a> {
 
 /// `thrusters.csv`: one row per thruster per vehicle per output sample (rigid plant, opt-in).
 pub(crate) struct ThrusterLog {
-    w: csv::Writer<BufWriter<File>>,
+    w: WholeRows,
 }
 
 impl ThrusterLog {
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
-        w.write_record(THRUSTER_COLUMNS).map_err(std::io::Error::other)?;
-        Ok(Self { w })
+        Ok(Self { w: WholeRows::create(path, &THRUSTER_COLUMNS)? })
     }
 
     /// The thrusters of vehicle `id` at `t`.
@@ -120,19 +150,21 @@ impl ThrusterLog {
         id: &str,
         thrusters: impl Iterator<Item = ThrusterSample<'a>>,
     ) -> std::io::Result<()> {
-        for th in thrusters {
-            let rec = [
-                num(t),
-                id.to_string(),
-                th.index.to_string(),
-                th.name.to_string(),
-                num(th.command),
-                num(th.thrust),
-                if th.at_limit { "1" } else { "0" }.to_string(),
-            ];
-            self.w.write_record(&rec).map_err(std::io::Error::other)?;
-        }
-        Ok(())
+        self.w.sample(|csv| {
+            for th in thrusters {
+                let rec = [
+                    num(t),
+                    id.to_string(),
+                    th.index.to_string(),
+                    th.name.to_string(),
+                    num(th.command),
+                    num(th.thrust),
+                    if th.at_limit { "1" } else { "0" }.to_string(),
+                ];
+                csv.write_record(&rec)?;
+            }
+            Ok(())
+        })
     }
 
     pub fn flush(&mut self) -> std::io::Result<()> {
@@ -214,17 +246,44 @@ struct Columns([usize; TRAJECTORY_COLUMNS.len()]);
 /// existed read as never saturated.
 pub struct TrajectoryReader {
     path: PathBuf,
-    records: csv::StringRecordsIntoIter<File>,
+    records: csv::StringRecordsIntoIter<std::io::Take<File>>,
     columns: Columns,
     has_saturated: bool,
     line: usize,
+    torn_tail: bool,
+}
+
+/// The length of `file` up to the end of its last whole line (a run killed while writing can
+/// leave a torn last line; shoal writes whole rows, other writers may not).
+fn whole_length(file: &mut File) -> std::io::Result<u64> {
+    let len = file.seek(SeekFrom::End(0))?;
+    let mut end = len;
+    let mut chunk = vec![0u8; 64 * 1024];
+    while end > 0 {
+        let start = end.saturating_sub(chunk.len() as u64);
+        let part = &mut chunk[..(end - start) as usize];
+        file.seek(SeekFrom::Start(start))?;
+        file.read_exact(part)?;
+        if end == len && part.last() == Some(&b'\n') {
+            return Ok(len);
+        }
+        if let Some(k) = part.iter().rposition(|b| *b == b'\n') {
+            return Ok(start + k as u64 + 1);
+        }
+        end = start;
+    }
+    Ok(0)
 }
 
 impl TrajectoryReader {
-    /// Opens `path` and checks its header.
+    /// Opens `path` and checks its header. A torn last line is left out ([`Self::torn_tail`]).
     pub fn open(path: &Path) -> Result<Self, TrajectoryError> {
         let open = |source| TrajectoryError::Open { path: path.to_path_buf(), source };
-        let mut reader = csv::Reader::from_path(path).map_err(open)?;
+        let mut file = File::open(path).map_err(|e| open(e.into()))?;
+        let whole = whole_length(&mut file).map_err(|e| open(e.into()))?;
+        let torn_tail = whole < file.metadata().map_err(|e| open(e.into()))?.len();
+        file.seek(SeekFrom::Start(0)).map_err(|e| open(e.into()))?;
+        let mut reader = csv::Reader::from_reader(file.take(whole));
         let header = reader.headers().map_err(open)?.clone();
         let mut idx = [usize::MAX; TRAJECTORY_COLUMNS.len()];
         for (k, name) in TRAJECTORY_COLUMNS.iter().enumerate() {
@@ -241,7 +300,14 @@ impl TrajectoryReader {
             columns: Columns(idx),
             has_saturated,
             line: 1,
+            torn_tail,
         })
+    }
+
+    /// Whether the file's last line was incomplete (a run killed while writing it) and is left
+    /// out.
+    pub fn torn_tail(&self) -> bool {
+        self.torn_tail
     }
 
     /// The file being read.
@@ -322,6 +388,21 @@ mod tests {
             assert_eq!(r.attitude, [qi.w, qi.i, qi.j, qi.k]);
             assert_eq!((r.thrust, r.saturated), ([12.5, 0.0][i], i == 0));
         }
+    }
+
+    #[test]
+    fn a_torn_last_line_is_left_out_and_said() {
+        let header = TRAJECTORY_COLUMNS.join(",");
+        let row = "0.5,a,1,2,3,1,0,0,0,0,0,0,0,0,0,4,0";
+        let p = temp("torn", &format!("{header}\n{row}\n0.6,a,1,2"));
+        let r = TrajectoryReader::open(&p).expect("open");
+        assert!(r.torn_tail());
+        let rows = r.read_all().expect("the whole rows");
+        assert_eq!((rows.len(), rows[0].t), (1, 0.5));
+        let p = temp("whole", &format!("{header}\n{row}\n"));
+        let r = TrajectoryReader::open(&p).expect("open");
+        assert!(!r.torn_tail());
+        assert_eq!(r.read_all().expect("rows").len(), 1);
     }
 
     #[test]

@@ -348,7 +348,7 @@ impl<'s, 'o> Ctx<'s, 'o> {
         }
         if self.hooks.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
             self.measured.interrupted = true;
-            self.measured.stop_reason = "interrupted by the user (SIGINT) before the end".into();
+            self.measured.stop_reason = "interrupted by a signal (SIGINT, SIGTERM or SIGHUP) before the end".into();
             return Ok(true);
         }
         Ok(false)
