@@ -152,6 +152,13 @@ fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
     assert_eq!(kinds, [(50, "timeout"), (51, "timeout"), (52, "timeout"), (53, "timeout"), (54, "dead")], "{kinds:?}");
     assert_eq!(b.dead_at_tick, Some(54));
     assert_eq!(r.stop_reason, format!("reached duration-s = {} s", s.duration), "the run went to its end");
+    // A controller that went fails the run, dated when it was found gone, and says so.
+    assert_eq!(r.verdict, Verdict::Fail);
+    let v = r.violations.last().expect("a violation");
+    assert_eq!(v.kind.as_str(), "controller");
+    assert!((v.t - 5.4).abs() < 1e-9, "found gone at tick 54: {}", v.t);
+    let gone = b.gone.as_deref().expect("what became of it");
+    assert!(gone.starts_with("the controller went at tick 54") && gone.contains("held their positions"), "{gone}");
     for c in &mut ch {
         let _ = c.kill();
     }
@@ -165,7 +172,7 @@ fn a_controller_that_stops_answering_or_is_killed_never_hangs_the_run() {
     // still gathers. The controller hangs at tick 100 before it is killed, so the tick of the
     // kill is known however late the killing thread is scheduled (on a loaded machine the
     // controller would otherwise answer more ticks before the kill lands).
-    let s = with_bridge("timeout-ms = 2000.0\non-fault = \"fallback\"");
+    let s = with_bridge("timeout-ms = 2000.0\non-fault = \"fallback\"\nrequire-controller = false");
     let id = run_id("kill");
     let killed_at = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     let k2 = killed_at.clone();
@@ -243,7 +250,18 @@ fn a_run_without_a_controller_times_out_cleanly_and_says_so() {
     let b = r.bridge.as_ref().expect("bridge");
     assert_eq!((b.faults[0].tick, b.faults[0].kind.as_str()), (0, "timeout"));
     assert_eq!(b.ticks, 0, "nothing is handed to a controller that never came");
-    assert_eq!(r.verdict, Verdict::Pass, "the built-in law flew the fleet");
+    // Failed by default: a run asked for an external controller and none came.
+    assert_eq!(r.verdict, Verdict::Fail, "{:?}", r.violations);
+    assert_eq!(r.violations.iter().filter(|v| v.kind.as_str() == "controller").count(), 1);
+    let gone = b.gone.as_deref().expect("said");
+    assert!(gone.contains("no controller connected within 0.3 s") && gone.contains("flew the built-in law"), "{gone}");
+    no_leftovers(&id);
+    // Opted out: the built-in law flew the fleet, and that is judged.
+    let s = with_bridge("connect-timeout-ms = 300.0\non-fault = \"fallback\"\nrequire-controller = false");
+    let id = run_id("nobodyok");
+    let (r, ch) = run_bridged(&s, &id, None, Vec::new);
+    finish(ch);
+    assert_eq!(r.verdict, Verdict::Pass, "the built-in law flew the fleet: {:?}", r.violations);
     no_leftovers(&id);
     // With abort, nothing runs at all.
     let s = with_bridge("connect-timeout-ms = 300.0\non-fault = \"abort\"");
@@ -395,4 +413,25 @@ fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
         .expect("run");
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("nobody"));
+}
+
+#[test]
+fn shoal_run_says_on_stderr_that_no_controller_came_and_fails() {
+    let dir = temp_dir("bridge-nobody-cli");
+    let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2-hull-aware.toml")).expect("flagship");
+    let text = text.replace("../models/", &format!("{}/models/", root().display()))
+        + "\n[bridge]\nconnect-timeout-ms = 300.0\n";
+    let scenario = crate::util::write(&dir, "nobody.toml", &text);
+    let id = run_id("nobodycli");
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(&scenario)
+        .args(["--controller", "external:auv1,auv2", "--timeout-ms", "200", "--run-id", &id, "--quiet", "--out"])
+        .arg(dir.join("run"))
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(1), "a failed run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("controller: no controller connected within 0.3 s; auv1, auv2 held their positions"), "{err}");
+    no_leftovers(&id);
 }

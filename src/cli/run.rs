@@ -54,6 +54,10 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         }
     };
     controller.close();
+    // What became of a controller that went is said on stderr, whatever --quiet says.
+    if let Some(gone) = summary.bridge.as_ref().and_then(|b| b.gone.as_ref()) {
+        eprintln!("controller: {gone}");
+    }
     if !a.quiet {
         print_summary(&summary, &out);
         if a.scenario.is_none() {
@@ -124,7 +128,15 @@ fn print_summary(s: &Summary, out: &Path) {
         );
     }
     for v in &s.violations {
-        println!("VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m", v.t, v.vehicle, v.other, v.kind, v.depth_m);
+        if v.other.is_empty() {
+            // A violation of the run (a controller that failed, a plant that diverged).
+            println!("VIOLATION  {} ({})", v.description(), v.kind);
+        } else {
+            println!(
+                "VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m",
+                v.t, v.vehicle, v.other, v.kind, v.depth_m
+            );
+        }
     }
     if let Some(c) = &s.certificate {
         println!(
@@ -155,6 +167,30 @@ fn print_summary(s: &Summary, out: &Path) {
         let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
         println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
         print_attitude(r);
+    }
+    if let Some(b) = &s.bridge {
+        println!(
+            "bridge     {} ({}): {} ticks handed over, {} answered in full; {} faults",
+            b.run_id, b.mode, b.ticks, b.answered_ticks, b.faults_total
+        );
+        for f in &b.faults {
+            let who = f.vehicle.as_deref().map_or(String::new(), |v| format!(" {v}"));
+            println!(
+                "FAULT      tick {} (t = {} s){who}: {} — {} ({})",
+                f.tick,
+                f.t,
+                f.kind.as_str(),
+                f.detail,
+                f.policy
+            );
+        }
+        if b.faults_total > b.faults.len() as u64 {
+            println!(
+                "FAULT      … {} more (summary.json keeps the first {})",
+                b.faults_total - b.faults.len() as u64,
+                b.faults.len()
+            );
+        }
     }
     for a in &s.assertions {
         println!(

@@ -495,6 +495,8 @@ pub struct BridgeSpec {
     pub max_velocity: f64,
     /// Largest valid wrench component, N or N·m.
     pub max_wrench: f64,
+    /// A controller that never connected, died or stopped answering fails the run.
+    pub require_controller: bool,
 }
 
 impl Scenario {

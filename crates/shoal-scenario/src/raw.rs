@@ -369,6 +369,11 @@ pub struct RawBridge {
     /// (default 1000).
     #[serde(default)]
     pub max_wrench: Option<f64>,
+    /// Whether a run whose controller never connected, died or stopped answering fails (a
+    /// "controller" violation; default true). False: the policy flies the vehicles and the run
+    /// is judged on what they did.
+    #[serde(default)]
+    pub require_controller: Option<bool>,
 }
 
 /// Lockstep or free-running.

@@ -127,7 +127,7 @@ impl Violation {
             ViolationKind::Contact => format!("the hulls of {a} and {b} touched"),
             ViolationKind::Separation => format!("{a} and {b} came closer than the minimum separation"),
             ViolationKind::Diverged => format!("the plant's state of {a} became non-finite"),
-            ViolationKind::Controller => format!("{a} / {b}: controller"),
+            ViolationKind::Controller => "the external controller failed (see bridge.gone and bridge.faults)".into(),
         };
         let when = if self.between_samples { " between two samples" } else { "" };
         format!("t = {} s: {what}{when}, depth {} m", self.t, self.depth_m)
@@ -299,6 +299,9 @@ pub struct BridgeSummary {
     pub dead_at_tick: Option<u64>,
     /// Free mode: the largest age of a command used, ticks.
     pub max_command_age_ticks: Option<u64>,
+    /// What became of a controller that never connected, died or stopped answering, and of its
+    /// vehicles, in words (null while it served).
+    pub gone: Option<String>,
 }
 
 /// One bridge fault.

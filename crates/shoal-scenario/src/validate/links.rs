@@ -98,6 +98,7 @@ pub(super) fn bridge(c: &mut Checker<'_>, rb: RawBridge, vehicles: &[RawVehicle]
         },
         max_velocity: c.positive("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(100.0), None),
         max_wrench: c.positive("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0), None),
+        require_controller: rb.require_controller.unwrap_or(true),
     }
 }
 

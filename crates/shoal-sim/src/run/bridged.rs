@@ -62,6 +62,7 @@ impl<'o> Bridged<'o> {
             faults_total: 0,
             dead_at_tick: None,
             max_command_age_ticks: None,
+            gone: None,
         };
         let started = ext.start(s, &external);
         let mut b = Bridged {
@@ -99,10 +100,30 @@ impl<'o> Bridged<'o> {
         &self.summary
     }
 
-    /// Ends the handing-over and returns the summary.
-    pub fn end(self, t: f64) -> BridgeSummary {
+    /// Ends the handing-over and returns the summary, with what became of a controller that
+    /// went (and when it went).
+    pub fn end(mut self, t: f64, s: &Scenario) -> (BridgeSummary, Option<f64>) {
         self.ext.end(self.summary.ticks, t);
-        self.summary
+        let went = self.gone.then(|| self.went(s)).flatten();
+        self.summary.gone = went.as_ref().map(|w| w.1.clone());
+        (self.summary, went.map(|w| w.0))
+    }
+
+    /// When and how the controller went, and what its vehicles did then.
+    fn went(&self, s: &Scenario) -> Option<(f64, String)> {
+        let f = self.summary.faults.iter().rev().find(|f| matches!(f.kind, FaultKind::Dead | FaultKind::Timeout))?;
+        let vehicles = self.summary.external.join(", ");
+        let then = match s.bridge.on_fault {
+            FaultPolicy::Hold => format!("{vehicles} held their positions"),
+            FaultPolicy::Fallback => format!("{vehicles} flew the built-in law"),
+            FaultPolicy::Abort => "the run was aborted".to_string(),
+        };
+        let what = if f.tick == 0 && self.summary.ticks == 0 {
+            format!("no controller connected within {} s", s.bridge.connect_timeout)
+        } else {
+            format!("the controller went at tick {} (t = {} s): {}", f.tick, f.t, f.detail)
+        };
+        Some((f.t, format!("{what}; {then}")))
     }
 
     fn fault(

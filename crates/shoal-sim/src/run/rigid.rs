@@ -513,11 +513,20 @@ impl<'o> RigidLoop<'o> {
     fn finish(mut self, ctx: &mut Ctx<'_, '_>) -> Result<(), SimError> {
         self.publish(ctx);
         if let Some(mut b) = self.bridged.take() {
-            if let Some(reason) = b.take_abort() {
+            let aborted = b.take_abort().map(|reason| {
                 ctx.measured.stop_reason = reason;
                 ctx.measured.monitor.violations.push(Violation::of_run(0.0, "", ViolationKind::Controller));
+            });
+            let s = ctx.setup.s;
+            let (summary, went) = b.end(ctx.measured.t, s);
+            // A controller that went fails the run (unless the scenario says its policy may fly
+            // on); an abort has said so already.
+            let already = aborted.is_some()
+                || ctx.measured.monitor.violations.iter().any(|v| v.kind == ViolationKind::Controller);
+            if let Some(t) = went.filter(|_| s.bridge.require_controller && !already) {
+                ctx.measured.monitor.violations.push(Violation::of_run(t, "", ViolationKind::Controller));
             }
-            ctx.measured.bridge = Some(b.end(ctx.measured.t));
+            ctx.measured.bridge = Some(summary);
         }
         let st = &self.state;
         let finite = st.x.iter().chain(&st.v).all(|p| p.iter().all(|c| c.is_finite()));
