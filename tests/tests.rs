@@ -12,3 +12,4 @@ mod render;
 mod rigid;
 mod safety;
 mod util;
+mod verdicts;

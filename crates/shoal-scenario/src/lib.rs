@@ -33,7 +33,7 @@ use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId, YawMode};
 use shoal_law::{Graph, LawParams};
 
 pub use overrides::{BridgeOverrides, OverrideError};
-pub use validate::load_model;
+pub use validate::{Bounds, Range, load_model};
 
 /// One thing wrong with an input file.
 #[derive(Debug, Clone, PartialEq)]
@@ -614,18 +614,29 @@ impl Scenario {
     }
 }
 
-/// The JSON Schema of the scenario format, pretty-printed (what `shoal schema` prints).
-pub fn scenario_schema_json() -> String {
-    let schema = schemars::schema_for!(raw::RawScenario);
-    let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
+/// The JSON Schema of the scenario format (its `minimum`/`maximum` are what validation enforces).
+pub fn json_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(raw::RawScenario)).unwrap_or_default()
+}
+
+/// The JSON Schema of the vehicle-model format.
+pub fn model_json_schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(raw::RawModel)).unwrap_or_default()
+}
+
+fn pretty(schema: &schemars::Schema) -> String {
+    // Straight from the schema, which keeps the fields' order (a `Value` would sort them).
+    let mut s = serde_json::to_string_pretty(schema).unwrap_or_default();
     s.push('\n');
     s
 }
 
+/// The JSON Schema of the scenario format, pretty-printed (what `shoal schema` prints).
+pub fn scenario_schema_json() -> String {
+    pretty(&schemars::schema_for!(raw::RawScenario))
+}
+
 /// The JSON Schema of the vehicle-model format, pretty-printed.
 pub fn model_schema_json() -> String {
-    let schema = schemars::schema_for!(raw::RawModel);
-    let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
-    s.push('\n');
-    s
+    pretty(&schemars::schema_for!(raw::RawModel))
 }

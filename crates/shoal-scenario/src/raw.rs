@@ -4,6 +4,21 @@
 use schemars::JsonSchema;
 use serde::Deserialize;
 
+pub(crate) use crate::MAX_FRAME_SIDE;
+
+/// Largest coordinate of any position, m (a unit mistake, not a sea, beyond it).
+pub(crate) const MAX_COORD_M: f64 = 1.0e7;
+/// Longest simulated duration, s (a year).
+pub(crate) const MAX_DURATION_S: f64 = 3.2e7;
+/// Fastest current, m/s (beyond any sea).
+pub(crate) const MAX_CURRENT_M_S: f64 = 10.0;
+/// Largest obstacle radius, m.
+pub(crate) const MAX_RADIUS_M: f64 = 1.0e5;
+/// Largest dimension within a vehicle's body (hull, thruster arm, centre of buoyancy), m.
+pub(crate) const MAX_BODY_M: f64 = 100.0;
+/// Most vehicles in one scenario.
+pub(crate) const MAX_VEHICLES: usize = 10_000;
+
 /// A shoal scenario: one trial of a fleet running the consensus law (SI units throughout).
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -14,8 +29,10 @@ pub struct RawScenario {
     #[serde(default)]
     pub description: Option<String>,
     /// Simulated duration in seconds.
+    #[schemars(range(min = 1e-3, max = MAX_DURATION_S))]
     pub duration_s: f64,
     /// Seed of every random stream of the run (default 0). `--seed` overrides it.
+    #[schemars(range(min = 0, max = u64::MAX))]
     #[serde(default)]
     pub seed: Option<u64>,
     /// The plant that moves the vehicles (default "rigid"). `--plant` overrides it.
@@ -89,13 +106,16 @@ pub enum RawYaw {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawRigid {
     /// Physics (and autopilot) rate, Hz (default 200). Must be a whole multiple of the control rate.
+    #[schemars(range(min = 1.0, max = 1.0e5))]
     #[serde(default)]
     pub physics_rate_hz: Option<f64>,
     /// Rate at which each vehicle evaluates the law, Hz (default 10); the command is held between.
+    #[schemars(range(min = 1e-3, max = 1.0e5))]
     #[serde(default)]
     pub control_rate_hz: Option<f64>,
     /// Speed limit applied to the law's command before the autopilot (norm clipped, direction
     /// kept), m/s (default: none). Reported as law-level saturation.
+    #[schemars(range(min = 1e-3, max = 100.0))]
     #[serde(default)]
     pub speed_limit_m_s: Option<f64>,
     /// Yaw steering (default "hold").
@@ -108,12 +128,15 @@ pub struct RawRigid {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawEnvironment {
     /// Water density, kg/m³ (default 1025, sea water).
+    #[schemars(range(min = 500.0, max = 2000.0))]
     #[serde(default)]
     pub water_density_kg_m3: Option<f64>,
     /// Gravitational acceleration, m/s² (default 9.81).
+    #[schemars(range(min = 0.1, max = 100.0))]
     #[serde(default)]
     pub gravity_m_s2: Option<f64>,
     /// Uniform current, world frame, m/s (default zero). Not with `current-profile`.
+    #[schemars(inner(range(min = -MAX_CURRENT_M_S, max = MAX_CURRENT_M_S)))]
     #[serde(default)]
     pub current_m_s: Option<[f64; 3]>,
     /// A current that varies with depth (depth = −z, z up): points (depth, velocity), piecewise
@@ -131,8 +154,10 @@ pub struct RawEnvironment {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawCurrentPoint {
     /// Depth below z = 0, m (depth = −z).
+    #[schemars(range(min = -MAX_COORD_M, max = MAX_COORD_M))]
     pub depth_m: f64,
     /// Current there, world frame, m/s.
+    #[schemars(inner(range(min = -MAX_CURRENT_M_S, max = MAX_CURRENT_M_S)))]
     pub velocity_m_s: [f64; 3],
 }
 
@@ -141,10 +166,13 @@ pub struct RawCurrentPoint {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawGaussMarkov {
     /// Correlation time τ, s.
+    #[schemars(range(min = 1e-3, max = MAX_DURATION_S))]
     pub time_constant_s: f64,
     /// Stationary standard deviation σ per axis, m/s.
+    #[schemars(range(min = 0.0, max = MAX_CURRENT_M_S))]
     pub sigma_m_s: f64,
     /// Bound on the deviation per axis, m/s (default 3σ).
+    #[schemars(range(min = 1e-6, max = MAX_CURRENT_M_S))]
     #[serde(default)]
     pub max_deviation_m_s: Option<f64>,
 }
@@ -170,31 +198,39 @@ pub struct RawComms {
     pub model: Option<RawCommsModel>,
     /// Each vehicle broadcasts its position every this many seconds, at a phase of its own
     /// (drawn once from its seeded stream).
+    #[schemars(range(min = 1e-3, max = 3600.0))]
     #[serde(default)]
     pub period_s: Option<f64>,
     /// Fixed latency added to the propagation delay, s (default 0).
+    #[schemars(range(min = 0.0, max = 3600.0))]
     #[serde(default)]
     pub latency_s: Option<f64>,
     /// Speed of sound, m/s (default 1500): the delay is range / sound speed + latency.
+    #[schemars(range(min = 100.0, max = 10_000.0))]
     #[serde(default)]
     pub sound_speed_m_s: Option<f64>,
     /// Messages between vehicles farther apart than this are lost, m (default: no limit).
+    #[schemars(range(min = 1e-3, max = MAX_COORD_M))]
     #[serde(default)]
     pub range_m: Option<f64>,
     /// Probability that a message is lost, independently (Bernoulli; default 0). Not with
     /// `burst`.
+    #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub loss: Option<f64>,
     /// A two-state (Gilbert–Elliott) burst-loss model per link instead of `loss`.
     #[serde(default)]
     pub burst: Option<RawBurst>,
     /// Standard deviation of the position error on a received fix, per axis: a fixed part, m.
+    #[schemars(range(min = 0.0, max = 1000.0))]
     #[serde(default)]
     pub noise_sigma_m: Option<f64>,
     /// …plus this fraction of the range (USBL fixes degrade with slant range; e.g. 0.002).
+    #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub noise_per_m: Option<f64>,
     /// Standard deviation of a vehicle's error on its own position, per axis, m (default 0).
+    #[schemars(range(min = 0.0, max = 1000.0))]
     #[serde(default)]
     pub nav_sigma_m: Option<f64>,
 }
@@ -204,13 +240,17 @@ pub struct RawComms {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawBurst {
     /// Probability of going from good to bad at a message.
+    #[schemars(range(min = 0.0, max = 1.0))]
     pub p_good_to_bad: f64,
     /// Probability of going from bad to good at a message.
+    #[schemars(range(min = 0.0, max = 1.0))]
     pub p_bad_to_good: f64,
     /// Loss probability in the good state (default 0).
+    #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub loss_good: Option<f64>,
     /// Loss probability in the bad state (default 1).
+    #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub loss_bad: Option<f64>,
 }
@@ -235,15 +275,19 @@ pub struct RawIdeal {
     #[serde(default)]
     pub integrator: Option<RawIntegrator>,
     /// Relative tolerance of dopri5 (default 1e-10).
+    #[schemars(range(min = 1e-14, max = 0.1))]
     #[serde(default)]
     pub rtol: Option<f64>,
     /// Absolute tolerance of dopri5, m (default 1e-10).
+    #[schemars(range(min = 1e-14, max = 1.0))]
     #[serde(default)]
     pub atol: Option<f64>,
     /// Largest dopri5 step, s (default: no limit beyond the output interval).
+    #[schemars(range(min = 1e-6, max = MAX_DURATION_S))]
     #[serde(default)]
     pub max_step_s: Option<f64>,
     /// Step of euler / rk4, s (default 0.01).
+    #[schemars(range(min = 1e-6, max = MAX_DURATION_S))]
     #[serde(default)]
     pub step_s: Option<f64>,
 }
@@ -253,8 +297,10 @@ pub struct RawIdeal {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawLaw {
     /// Weight w_p of the consensus error (> 0).
+    #[schemars(range(min = 1e-3, max = 1e3))]
     pub w_p: f64,
     /// Weight w_c of the control effort (> 0).
+    #[schemars(range(min = 1e-3, max = 1e3))]
     pub w_c: f64,
     /// What the barrier protects (default "none": the reference point, as in the paper; "hull":
     /// every collision radius grows by the fleet's largest hull bounding radius, so the law keeps
@@ -291,6 +337,7 @@ pub enum RawGraph {
     /// Each vehicle linked to its k nearest at the initial positions (symmetrised).
     KNearest {
         /// Number of nearest vehicles each one links to.
+        #[schemars(range(min = 1, max = MAX_VEHICLES))]
         k: usize,
     },
     /// An explicit list of undirected edges.
@@ -298,6 +345,7 @@ pub enum RawGraph {
         /// Pairs of vehicle ids.
         edges: Vec<[String; 2]>,
         /// Optional positive weight a_ij per edge (default 1).
+        #[schemars(inner(range(min = 1e-6, max = 1e6)))]
         #[serde(default)]
         weights: Option<Vec<f64>>,
     },
@@ -310,11 +358,14 @@ pub struct RawVehicle {
     /// Unique id.
     pub id: String,
     /// Initial position of the reference point, m, world frame (z up).
+    #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     pub position_m: [f64; 3],
     /// Formation offset δ_i, m: consensus is reached on x_i − δ_i (default zero).
+    #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
     pub offset_m: Option<[f64; 3]>,
     /// Initial heading, degrees from +x toward +y (default 0; the vehicle starts level).
+    #[schemars(range(min = -360.0, max = 360.0))]
     #[serde(default)]
     pub heading_deg: Option<f64>,
     /// Vehicle model file, relative to this scenario file (default: a point, as in the paper).
@@ -329,12 +380,16 @@ pub struct RawObstacle {
     /// Unique id.
     pub id: String,
     /// Centre O_j, m, world frame.
+    #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     pub centre_m: [f64; 3],
     /// Collision-zone radius r_j, m (> 0).
+    #[schemars(range(min = 1e-3, max = MAX_RADIUS_M))]
     pub collision_radius_m: f64,
     /// Diagnostic-zone radius R_j, m (> r_j). The reaction zone is r_j < d <= R_j.
+    #[schemars(range(min = 1e-3, max = MAX_RADIUS_M))]
     pub diagnostic_radius_m: f64,
     /// Time at which the obstacle appears, s (default 0: present from the start).
+    #[schemars(range(min = 0.0, max = MAX_DURATION_S))]
     #[serde(default)]
     pub appear_at_s: Option<f64>,
 }
@@ -351,9 +406,11 @@ pub struct RawBridge {
     #[serde(default)]
     pub mode: Option<RawBridgeMode>,
     /// How long a lockstep tick waits for its command, ms of wall-clock time (default 1000).
+    #[schemars(range(min = 1.0, max = 3.6e6))]
     #[serde(default)]
     pub timeout_ms: Option<f64>,
     /// How long the run waits for a controller to appear at the start, ms (default 10000).
+    #[schemars(range(min = 1.0, max = 3.6e6))]
     #[serde(default)]
     pub connect_timeout_ms: Option<f64>,
     /// What a fault (timeout, dead controller, invalid or stale command) does: "hold" (default:
@@ -363,10 +420,12 @@ pub struct RawBridge {
     pub on_fault: Option<RawFaultPolicy>,
     /// A velocity command faster than this is invalid, m/s (default 100: garbage, not a fast
     /// law — the speed limit shapes valid commands as it shapes the built-in law's).
+    #[schemars(range(min = 1e-3, max = 1e4))]
     #[serde(default)]
     pub max_velocity_m_s: Option<f64>,
     /// A wrench with a force or moment component larger than this is invalid, N or N·m
     /// (default 1000).
+    #[schemars(range(min = 1e-3, max = 1e9))]
     #[serde(default)]
     pub max_wrench: Option<f64>,
     /// Whether a run whose controller never connected, died or stopped answering fails (a
@@ -404,6 +463,7 @@ pub enum RawFaultPolicy {
 pub struct RawSafety {
     /// Smallest allowed distance between two hulls, m (default: none — not checked; on the rigid
     /// plant touching hulls are always a "contact" violation).
+    #[schemars(range(min = 0.0, max = 1000.0))]
     #[serde(default)]
     pub min_separation_m: Option<f64>,
 }
@@ -413,12 +473,14 @@ pub struct RawSafety {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawConsensus {
     /// Spread max_i ‖(x_i − δ_i) − mean‖ under which the fleet is gathered, m (default 0.01).
+    #[schemars(range(min = 1e-9, max = MAX_COORD_M))]
     #[serde(default)]
     pub tolerance_m: Option<f64>,
     /// End the run once the spread has stayed under the tolerance for `hold-s` (default false).
     #[serde(default)]
     pub stop: Option<bool>,
     /// How long the spread must stay under the tolerance to stop, s (default 1).
+    #[schemars(range(min = 0.0, max = MAX_DURATION_S))]
     #[serde(default)]
     pub hold_s: Option<f64>,
 }
@@ -429,18 +491,23 @@ pub struct RawConsensus {
 pub struct RawAssert {
     /// Smallest hull clearance to any obstacle's collision sphere, m (point clearance for point
     /// hulls) must be at least this.
+    #[schemars(range(min = 0.0, max = MAX_COORD_M))]
     #[serde(default)]
     pub min_hull_clearance_m: Option<f64>,
     /// Smallest point clearance to any collision sphere must be at least this, m.
+    #[schemars(range(min = 0.0, max = MAX_COORD_M))]
     #[serde(default)]
     pub min_point_clearance_m: Option<f64>,
     /// The fleet must gather (spread under the consensus tolerance to the end) by this time, s.
+    #[schemars(range(min = 1e-3, max = MAX_DURATION_S))]
     #[serde(default)]
     pub max_time_to_consensus_s: Option<f64>,
     /// The spread at the end must be at most this, m.
+    #[schemars(range(min = 1e-9, max = MAX_COORD_M))]
     #[serde(default)]
     pub max_final_spread_m: Option<f64>,
     /// The thruster-level saturation fraction must be at most this (0–1).
+    #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub max_saturation_fraction: Option<f64>,
     /// No two hulls may touch, on either plant (default false: not asserted).
@@ -457,6 +524,7 @@ pub struct RawAssert {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawOutput {
     /// Rows per second of simulated time in trajectory.csv (default 10).
+    #[schemars(range(min = 1e-3, max = 1.0e6))]
     #[serde(default)]
     pub rate_hz: Option<f64>,
     /// Also write `trajectory.mcap` (Foxglove: transforms and scene per sample; default false).
@@ -485,12 +553,15 @@ pub enum RawCamera {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawVideo {
     /// Frame width in pixels (default 1280; even, for H.264's yuv420p).
+    #[schemars(range(min = 16, max = MAX_FRAME_SIDE))]
     #[serde(default)]
     pub width: Option<u32>,
     /// Frame height in pixels (default 720; even).
+    #[schemars(range(min = 16, max = MAX_FRAME_SIDE))]
     #[serde(default)]
     pub height: Option<u32>,
     /// Frames per second of simulated time (default 30); a frame every 1/fps s of the run.
+    #[schemars(range(min = 1e-3, max = 1000.0))]
     #[serde(default)]
     pub fps: Option<f64>,
     /// Camera motion (default "orbit").
@@ -500,18 +571,23 @@ pub struct RawVideo {
     #[serde(default)]
     pub follow: Option<String>,
     /// Where a "fixed" camera stands, m, world frame.
+    #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
     pub eye: Option<[f64; 3]>,
     /// What a "fixed" camera looks at, m (default: the centre of the scene).
+    #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
     pub target: Option<[f64; 3]>,
     /// Vertical field of view, degrees (default 50).
+    #[schemars(range(min = 1.0, max = 169.0))]
     #[serde(default)]
     pub fov_deg: Option<f64>,
     /// Seconds of simulated time a trail shows behind each vehicle (default 30; 0: none).
+    #[schemars(range(min = 0.0, max = MAX_DURATION_S))]
     #[serde(default)]
     pub trail_s: Option<f64>,
     /// Seconds of simulated time per turn of the "orbit" camera (default 120).
+    #[schemars(range(min = 1e-3, max = MAX_DURATION_S))]
     #[serde(default)]
     pub orbit_period_s: Option<f64>,
     /// "high" (default: 4× MSAA, x264 veryfast) or "draft" (no anti-aliasing, x264
@@ -562,18 +638,25 @@ pub struct RawModel {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawRigidBody {
     /// Dry mass, kg.
+    #[schemars(range(min = 1e-3, max = 1e7))]
     pub mass_kg: f64,
     /// Principal moments of inertia about the CG (I_xx, I_yy, I_zz), kg·m².
+    #[schemars(inner(range(min = 1e-6, max = 1e10)))]
     pub inertia_kg_m2: [f64; 3],
     /// Displaced volume ∇, m³ (buoyancy = water density × g × ∇).
+    #[schemars(range(min = 1e-6, max = 1e4))]
     pub displaced_volume_m3: f64,
     /// Centre of buoyancy relative to the CG, m (z up: positive = above the CG).
+    #[schemars(inner(range(min = -MAX_BODY_M, max = MAX_BODY_M)))]
     pub centre_of_buoyancy_m: [f64; 3],
     /// Added mass (X_u̇, Y_v̇, Z_ẇ in kg; K_ṗ, M_q̇, N_ṙ in kg·m²), as positive numbers.
+    #[schemars(inner(range(min = 0.0, max = 1e10)))]
     pub added_mass: [f64; 6],
     /// Linear damping (N·s/m ×3; N·m·s ×3), positive.
+    #[schemars(inner(range(min = 0.0, max = 1e10)))]
     pub linear_damping: [f64; 6],
     /// Quadratic damping (N·s²/m² ×3; N·m·s² ×3), positive.
+    #[schemars(inner(range(min = 0.0, max = 1e10)))]
     pub quadratic_damping: [f64; 6],
 }
 
@@ -585,19 +668,25 @@ pub struct RawThruster {
     #[serde(default)]
     pub name: Option<String>,
     /// Position relative to the CG, body frame, m.
+    #[schemars(inner(range(min = -MAX_BODY_M, max = MAX_BODY_M)))]
     pub position_m: [f64; 3],
     /// Direction of positive thrust, body frame (normalised on load).
+    #[schemars(inner(range(min = -1e3, max = 1e3)))]
     pub direction: [f64; 3],
     /// Largest forward thrust, N.
+    #[schemars(range(min = 1e-3, max = 1e7))]
     pub max_forward_n: f64,
     /// Largest reverse thrust (a positive number), N.
+    #[schemars(range(min = 1e-3, max = 1e7))]
     pub max_reverse_n: f64,
     /// First-order time constant of the thrust response, s (default 0.1).
+    #[schemars(range(min = 0.0, max = 100.0))]
     #[serde(default)]
     pub time_constant_s: Option<f64>,
     /// Propeller disc diameter, m: thruster energy is estimated from it by ideal actuator-disc
     /// theory, P = |T|^1.5 / sqrt(2 ρ A) (a lower bound on shaft power). Without it the run
     /// reports no energy.
+    #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
     #[serde(default)]
     pub disc_diameter_m: Option<f64>,
 }
@@ -607,34 +696,44 @@ pub struct RawThruster {
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RawAutopilot {
     /// Velocity loop P gain, 1/s (default 2).
+    #[schemars(range(min = 1e-3, max = 1e3))]
     #[serde(default)]
     pub velocity_p: Option<f64>,
     /// Velocity loop D gain on the measured acceleration, s (default 0.05).
+    #[schemars(range(min = 0.0, max = 100.0))]
     #[serde(default)]
     pub velocity_d: Option<f64>,
     /// Attitude P gain, 1/s² (default 16).
+    #[schemars(range(min = 1e-3, max = 1e4))]
     #[serde(default)]
     pub attitude_p: Option<f64>,
     /// Attitude D gain, 1/s (default 8).
+    #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub attitude_d: Option<f64>,
     /// Velocity loop I gain, 1/s² (default 0.3; 0 turns it off).
+    #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub velocity_i: Option<f64>,
     /// Attitude I gain, 1/s³ (default 8; 0 turns it off).
+    #[schemars(range(min = 0.0, max = 1e4))]
     #[serde(default)]
     pub attitude_i: Option<f64>,
     /// Largest |integral| of the velocity loop, as a desired acceleration, m/s² (default 0.3).
+    #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub integral_limit_m_s2: Option<f64>,
     /// Largest |integral| of the attitude loop, as a desired angular acceleration, rad/s²
     /// (default 2).
+    #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub integral_limit_rad_s2: Option<f64>,
     /// Settling time (2 %) of a velocity step this model promises, s (default 3; tested).
+    #[schemars(range(min = 1e-3, max = 1e4))]
     #[serde(default)]
     pub promised_settling_s: Option<f64>,
     /// Largest overshoot of a velocity step this model promises, fraction (default 0.02; tested).
+    #[schemars(range(min = 0.0, max = 10.0))]
     #[serde(default)]
     pub promised_overshoot: Option<f64>,
     /// How the thrusters' limits are met (default "priority").
@@ -664,18 +763,22 @@ pub enum RawHull {
     /// A sphere.
     Sphere {
         /// Radius, m.
+        #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
         radius_m: f64,
     },
     /// A capsule along body x.
     Capsule {
         /// Radius, m.
+        #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
         radius_m: f64,
         /// Length of the cylindrical part, m.
+        #[schemars(range(min = 0.0, max = MAX_BODY_M))]
         length_m: f64,
     },
     /// A box.
     Cuboid {
         /// Half extents along body x, y, z, m.
+        #[schemars(inner(range(min = 1e-3, max = MAX_BODY_M)))]
         half_extents_m: [f64; 3],
     },
     /// The convex hull of a mesh's vertices (a Wavefront OBJ file; its `v x y z` lines are

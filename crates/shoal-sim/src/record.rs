@@ -43,6 +43,27 @@ pub(crate) struct Sample<'a> {
     pub saturated: &'a [bool],
 }
 
+impl Sample<'_> {
+    /// The first vehicle with a non-finite number in its row, and which quantity it is: such a
+    /// row is never written (the run ends as diverged instead).
+    pub fn non_finite(&self) -> Option<(usize, &'static str)> {
+        let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        (0..self.x.len()).find_map(|i| {
+            let q = self.q.get(i).is_none_or(|q| q.coords.iter().all(|c| c.is_finite()));
+            [
+                ("position", finite(&self.x[i])),
+                ("attitude", q),
+                ("velocity", self.v.get(i).is_none_or(finite)),
+                ("command", self.u.get(i).is_none_or(finite)),
+                ("thrust", self.thrust.get(i).is_none_or(|f| f.is_finite())),
+            ]
+            .into_iter()
+            .find(|(_, ok)| !ok)
+            .map(|(what, _)| (i, what))
+        })
+    }
+}
+
 /// A CSV file written one whole sample at a time: each sample's rows are formatted in memory and
 /// handed to the kernel in one write, so a run killed at any moment (SIGKILL) leaves whole rows
 /// only.

@@ -381,6 +381,12 @@ pub struct CommsSummary {
     pub mean_age_s: Option<f64>,
 }
 
+/// A simulated time as reports print it: to the microsecond, so that a sum of steps reads
+/// `50.105`, not `50.105000000000004` (the physics step is at least 10 µs).
+pub fn round_t(t: f64) -> f64 {
+    if t.is_finite() && t.abs() < 1e9 { (t * 1e6).round() / 1e6 } else { t }
+}
+
 /// Writes `summary` to `path` atomically (temporary file, then rename), so a reader never sees
 /// a truncated file.
 pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {

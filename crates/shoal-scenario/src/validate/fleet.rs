@@ -14,7 +14,7 @@ use crate::{VehicleModel, VehicleSpec};
 /// `[law]` weights: w-p and w-c finite and > 0 (`inflate` is checked by [`law_inflation`], once
 /// the hulls and obstacles are known).
 pub(super) fn law(c: &mut Checker<'_>, raw: &RawLaw) -> LawParams {
-    LawParams { w_p: c.positive("law.w-p", raw.w_p, None), w_c: c.positive("law.w-c", raw.w_c, None) }
+    LawParams { w_p: c.num("law.w-p", raw.w_p), w_c: c.num("law.w-c", raw.w_c) }
 }
 
 /// `law.inflate`: with "hull", every obstacle keeps a reaction zone once its collision radius
@@ -71,8 +71,7 @@ pub(super) fn vehicles<'r>(
         }
         let position = c.point(&format!("{key}.position-m"), v.position_m);
         let offset = c.point(&format!("{key}.offset-m"), v.offset_m.unwrap_or([0.0; 3]));
-        let heading_deg = v.heading_deg.unwrap_or(0.0);
-        c.finite(&format!("{key}.heading-deg"), heading_deg);
+        let heading_deg = c.num(&format!("{key}.heading-deg"), v.heading_deg.unwrap_or(0.0));
         let model = match &v.model {
             None => VehicleModel::point(),
             Some(rel) => vehicle_model(c, &key, &base.join(rel), &mut models),
@@ -137,18 +136,15 @@ fn obstacle<'r>(c: &mut Checker<'_>, j: usize, o: &'r RawObstacle, ids: &mut Has
         c.fail(format!("{key}.id"), format!("duplicate obstacle id \"{}\" (first used by obstacles[{first}])", o.id));
     }
     let centre = c.point(&format!("{key}.centre-m"), o.centre_m);
-    let r = c.positive(&format!("{key}.collision-radius-m"), o.collision_radius_m, None);
-    let big_r = c.positive(&format!("{key}.diagnostic-radius-m"), o.diagnostic_radius_m, None);
+    let r = c.num(&format!("{key}.collision-radius-m"), o.collision_radius_m);
+    let big_r = c.num(&format!("{key}.diagnostic-radius-m"), o.diagnostic_radius_m);
     if r.is_finite() && big_r.is_finite() && big_r <= r {
         c.fail(
             format!("{key}.diagnostic-radius-m"),
             format!("must be greater than collision-radius-m (r = {r} m, R = {big_r} m): the reaction zone r < d <= R would be empty"),
         );
     }
-    let appear_at = o.appear_at_s.unwrap_or(0.0);
-    if c.finite(&format!("{key}.appear-at-s"), appear_at) && appear_at < 0.0 {
-        c.fail(format!("{key}.appear-at-s"), format!("must be >= 0, got {appear_at}"));
-    }
+    let appear_at = c.num(&format!("{key}.appear-at-s"), o.appear_at_s.unwrap_or(0.0));
     let mut ob = Obstacle::new(ObstacleId::new(o.id.clone()), centre, r, big_r);
     ob.appear_at = appear_at;
     ob

@@ -31,7 +31,13 @@ pub(super) fn graph(
         },
         RawGraph::KNearest { k } => {
             let positions: Vec<Vec3> = vehicles.iter().map(|v| v.position).collect();
-            let g = if positions.iter().all(|p| p.iter().all(|c| c.is_finite())) {
+            let k_ok = c.in_range("graph.k", "graph.k", "", *k as f64);
+            if k_ok && *k >= n.max(1) {
+                c.fail("graph.k", format!("k-nearest needs 1 <= k < n (the vehicles), got k = {k}, n = {n}"));
+            }
+            let g = if !k_ok || *k >= n.max(1) {
+                Err(GraphError::Topology(String::new()))
+            } else if positions.iter().all(|p| p.iter().all(|c| c.is_finite())) {
                 Graph::k_nearest(&positions, *k)
             } else {
                 Err(GraphError::Topology(String::new()))
@@ -60,6 +66,9 @@ fn edge_list(
     }
     for (k, [a, b]) in edges.iter().enumerate() {
         let w = weights.and_then(|w| w.get(k)).copied().unwrap_or(1.0);
+        if weights.is_some() && !c.in_range(&format!("graph.weights[{k}]"), "graph.weights[]", "", w) {
+            ok = false;
+        }
         match (index_of(a), index_of(b)) {
             (Some(ia), Some(ib)) => list.push((ia, ib, w)),
             (ia, ib) => {

@@ -15,17 +15,17 @@ pub(super) fn comms(c: &mut Checker<'_>, raw: Option<&RawComms>) -> CommsSpec {
         c.fail("comms.period-s", "acoustic links need a broadcast period (the paper's sea trial: 8 s)");
         return CommsSpec::Ideal;
     };
-    let period = c.positive("comms.period-s", period, Some(3600.0));
+    let period = c.num("comms.period-s", period);
     let loss = loss_model(c, rc);
     CommsSpec::Acoustic(AcousticSpec {
         period,
-        latency: c.non_negative("comms.latency-s", rc.latency_s.unwrap_or(0.0)),
-        sound_speed: c.positive("comms.sound-speed-m-s", rc.sound_speed_m_s.unwrap_or(1500.0), Some(10_000.0)),
-        range: rc.range_m.map_or(f64::INFINITY, |r| c.positive("comms.range-m", r, None)),
+        latency: c.num("comms.latency-s", rc.latency_s.unwrap_or(0.0)),
+        sound_speed: c.num("comms.sound-speed-m-s", rc.sound_speed_m_s.unwrap_or(1500.0)),
+        range: rc.range_m.map_or(f64::INFINITY, |r| c.num("comms.range-m", r)),
         loss,
-        noise_sigma: c.non_negative("comms.noise-sigma-m", rc.noise_sigma_m.unwrap_or(0.0)),
-        noise_per_m: c.non_negative("comms.noise-per-m", rc.noise_per_m.unwrap_or(0.0)),
-        nav_sigma: c.non_negative("comms.nav-sigma-m", rc.nav_sigma_m.unwrap_or(0.0)),
+        noise_sigma: c.num("comms.noise-sigma-m", rc.noise_sigma_m.unwrap_or(0.0)),
+        noise_per_m: c.num("comms.noise-per-m", rc.noise_per_m.unwrap_or(0.0)),
+        nav_sigma: c.num("comms.nav-sigma-m", rc.nav_sigma_m.unwrap_or(0.0)),
     })
 }
 
@@ -55,12 +55,12 @@ fn loss_model(c: &mut Checker<'_>, rc: &RawComms) -> LossModel {
             LossModel::Bernoulli(0.0)
         }
         (_, Some(b)) => LossModel::GilbertElliott {
-            p_good_to_bad: c.probability("comms.burst.p-good-to-bad", b.p_good_to_bad),
-            p_bad_to_good: c.probability("comms.burst.p-bad-to-good", b.p_bad_to_good),
-            loss_good: c.probability("comms.burst.loss-good", b.loss_good.unwrap_or(0.0)),
-            loss_bad: c.probability("comms.burst.loss-bad", b.loss_bad.unwrap_or(1.0)),
+            p_good_to_bad: c.num("comms.burst.p-good-to-bad", b.p_good_to_bad),
+            p_bad_to_good: c.num("comms.burst.p-bad-to-good", b.p_bad_to_good),
+            loss_good: c.num("comms.burst.loss-good", b.loss_good.unwrap_or(0.0)),
+            loss_bad: c.num("comms.burst.loss-bad", b.loss_bad.unwrap_or(1.0)),
         },
-        (p, None) => LossModel::Bernoulli(c.probability("comms.loss", p.unwrap_or(0.0))),
+        (p, None) => LossModel::Bernoulli(c.num("comms.loss", p.unwrap_or(0.0))),
     }
 }
 
@@ -85,19 +85,15 @@ pub(super) fn bridge(c: &mut Checker<'_>, rb: RawBridge, vehicles: &[RawVehicle]
             RawBridgeMode::Lockstep => BridgeMode::Lockstep,
             RawBridgeMode::Free => BridgeMode::Free,
         },
-        timeout: c.positive("bridge.timeout-ms", rb.timeout_ms.unwrap_or(1000.0), Some(3.6e6)) / 1000.0,
-        connect_timeout: c.positive(
-            "bridge.connect-timeout-ms",
-            rb.connect_timeout_ms.unwrap_or(10_000.0),
-            Some(3.6e6),
-        ) / 1000.0,
+        timeout: c.num("bridge.timeout-ms", rb.timeout_ms.unwrap_or(1000.0)) / 1000.0,
+        connect_timeout: c.num("bridge.connect-timeout-ms", rb.connect_timeout_ms.unwrap_or(10_000.0)) / 1000.0,
         on_fault: match rb.on_fault.unwrap_or(RawFaultPolicy::Hold) {
             RawFaultPolicy::Hold => FaultPolicy::Hold,
             RawFaultPolicy::Fallback => FaultPolicy::Fallback,
             RawFaultPolicy::Abort => FaultPolicy::Abort,
         },
-        max_velocity: c.positive("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(100.0), None),
-        max_wrench: c.positive("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0), None),
+        max_velocity: c.num("bridge.max-velocity-m-s", rb.max_velocity_m_s.unwrap_or(100.0)),
+        max_wrench: c.num("bridge.max-wrench", rb.max_wrench.unwrap_or(1000.0)),
         require_controller: rb.require_controller.unwrap_or(true),
     }
 }

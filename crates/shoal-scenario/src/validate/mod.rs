@@ -11,6 +11,7 @@
 //! - `run`: `[video]`, `[assert]`, `[safety]`, `[consensus]`, `[output]`;
 //! - `model`: vehicle-model files ([`load_model`]).
 
+mod bounds;
 mod fleet;
 mod graph;
 mod links;
@@ -27,10 +28,8 @@ use shoal_core::Vec3;
 use crate::raw;
 use crate::{Problem, Scenario, ScenarioError};
 
+pub use bounds::{Bounds, Range};
 pub use model::load_model;
-
-/// Largest coordinate magnitude accepted, m.
-const MAX_COORD_M: f64 = 1.0e7;
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -69,11 +68,18 @@ pub(crate) fn parse_toml<T: DeserializeOwned>(text: &str, origin: &Path) -> Resu
 struct Checker<'a> {
     file: &'a Path,
     problems: Vec<Problem>,
+    /// The format's numeric ranges (the scenario's or the model's).
+    bounds: &'static Bounds,
+}
+
+/// `x` short: `0.001`, `1000`, `1e7`, `1e308` (Rust's `{}` writes all 309 digits of 1e308).
+fn show(x: f64) -> String {
+    if x != 0.0 && (x.abs() >= 1e6 || x.abs() < 1e-3) { format!("{x:e}") } else { format!("{x}") }
 }
 
 impl<'a> Checker<'a> {
-    fn new(file: &'a Path) -> Self {
-        Self { file, problems: Vec::new() }
+    fn new(file: &'a Path, bounds: &'static Bounds) -> Self {
+        Self { file, problems: Vec::new(), bounds }
     }
 
     fn fail(&mut self, key: impl Into<String>, reason: impl Into<String>) {
@@ -85,50 +91,45 @@ impl<'a> Checker<'a> {
         });
     }
 
-    fn finite(&mut self, key: &str, v: f64) -> bool {
-        if v.is_finite() {
-            true
-        } else {
-            self.fail(key, format!("must be a finite number, got {v}"));
-            false
+    /// Finite and within the key's range in the schema (`range_key`: the schema's path of the
+    /// number, which for an array element ends in `[]`). True when it is.
+    /// `what` names the number in the reason ("" for the key itself, "element [1] " for an
+    /// element of an array).
+    fn in_range(&mut self, key: &str, range_key: &str, what: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.fail(key, format!("{what}must be a finite number, got {v}"));
+            return false;
         }
+        let Some(Range { min, max }) = self.bounds.get(range_key) else { return true };
+        let (lo, hi) = (min.unwrap_or(f64::NEG_INFINITY), max.unwrap_or(f64::INFINITY));
+        if (lo..=hi).contains(&v) {
+            return true;
+        }
+        self.fail(key, format!("{what}must be within [{}, {}], got {}", show(lo), show(hi), show(v)));
+        false
     }
 
-    /// Finite and > 0 (and ≤ max when given).
-    fn positive(&mut self, key: &str, v: f64, max: Option<f64>) -> f64 {
-        if self.finite(key, v) {
-            if v <= 0.0 {
-                self.fail(key, format!("must be > 0, got {v}"));
-            } else if let Some(m) = max.filter(|&m| v > m) {
-                self.fail(key, format!("must be <= {m}, got {v}"));
+    /// A number of the format: finite and within its schema range.
+    fn num(&mut self, key: &str, v: f64) -> f64 {
+        self.in_range(key, key, "", v);
+        v
+    }
+
+    /// A fixed-size array of numbers, each element within the schema range of `key[]` (the
+    /// first bad element is reported).
+    fn array<const N: usize>(&mut self, key: &str, a: [f64; N]) -> [f64; N] {
+        let range_key = format!("{key}[]");
+        for (k, v) in a.iter().enumerate() {
+            if !self.in_range(key, &range_key, &format!("element [{k}] "), *v) {
+                break;
             }
         }
-        v
+        a
     }
 
-    /// Finite and >= 0.
-    fn non_negative(&mut self, key: &str, v: f64) -> f64 {
-        if self.finite(key, v) && v < 0.0 {
-            self.fail(key, format!("must be >= 0, got {v}"));
-        }
-        v
-    }
-
-    /// Finite and within [0, 1].
-    fn probability(&mut self, key: &str, v: f64) -> f64 {
-        if self.finite(key, v) && !(0.0..=1.0).contains(&v) {
-            self.fail(key, format!("must be a probability in [0, 1], got {v}"));
-        }
-        v
-    }
-
+    /// A point, m (each coordinate within its schema range).
     fn point(&mut self, key: &str, p: [f64; 3]) -> Vec3 {
-        if p.iter().any(|c| !c.is_finite()) {
-            self.fail(key, format!("every coordinate must be finite, got {p:?}"));
-        } else if p.iter().any(|c| c.abs() > MAX_COORD_M) {
-            self.fail(key, format!("coordinates must be within ±{MAX_COORD_M} m, got {p:?}"));
-        }
-        Vec3::from(p)
+        Vec3::from(self.array(key, p))
     }
 
     /// The problems found, or `ok` when there are none.
@@ -139,7 +140,7 @@ impl<'a> Checker<'a> {
 
 /// Validates a parsed scenario, section by section, in the order its problems are reported.
 pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
-    let mut c = Checker::new(origin);
+    let mut c = Checker::new(origin, Bounds::scenario());
     top::name(&mut c, &raw.name);
     let duration = top::duration(&mut c, raw.duration_s);
     let plant = top::plant(raw.plant);

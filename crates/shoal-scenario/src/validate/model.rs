@@ -49,7 +49,7 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ScenarioError::one(path, "", format!("cannot read the model file: {e}")))?;
     let raw: RawModel = parse_toml(&text, path)?;
-    let mut c = Checker::new(path);
+    let mut c = Checker::new(path, super::Bounds::model());
     if raw.name.trim().is_empty() {
         c.fail("name", "must not be empty");
     }
@@ -71,17 +71,14 @@ pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
 fn hull(c: &mut Checker<'_>, raw: &RawHull, path: &Path) -> HullShape {
     match raw {
         RawHull::Point {} => HullShape::Point,
-        RawHull::Sphere { radius_m } => HullShape::Sphere { radius: c.positive("hull.radius-m", *radius_m, None) },
+        RawHull::Sphere { radius_m } => HullShape::Sphere { radius: c.num("hull.radius-m", *radius_m) },
         RawHull::Capsule { radius_m, length_m } => {
-            let radius = c.positive("hull.radius-m", *radius_m, None);
-            if c.finite("hull.length-m", *length_m) && *length_m < 0.0 {
-                c.fail("hull.length-m", format!("must be >= 0, got {length_m}"));
-            }
-            HullShape::Capsule { radius, length: *length_m }
+            let radius = c.num("hull.radius-m", *radius_m);
+            HullShape::Capsule { radius, length: c.num("hull.length-m", *length_m) }
         }
         RawHull::Cuboid { half_extents_m } => {
             for (k, v) in half_extents_m.iter().enumerate() {
-                c.positive(&format!("hull.half-extents-m[{k}]"), *v, None);
+                c.num(&format!("hull.half-extents-m[{k}]"), *v);
             }
             HullShape::Cuboid { half_extents: *half_extents_m }
         }
@@ -168,11 +165,11 @@ fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
 /// `[rigid-body]`: positive mass, inertia and volume; a finite centre of buoyancy; coefficients
 /// >= 0.
 fn rigid_body(c: &mut Checker<'_>, rb: &RawRigidBody) -> HydroModel {
-    let mass = c.positive("rigid-body.mass-kg", rb.mass_kg, None);
+    let mass = c.num("rigid-body.mass-kg", rb.mass_kg);
     for (k, v) in rb.inertia_kg_m2.iter().enumerate() {
-        c.positive(&format!("rigid-body.inertia-kg-m2[{k}]"), *v, None);
+        c.num(&format!("rigid-body.inertia-kg-m2[{k}]"), *v);
     }
-    let volume = c.positive("rigid-body.displaced-volume-m3", rb.displaced_volume_m3, None);
+    let volume = c.num("rigid-body.displaced-volume-m3", rb.displaced_volume_m3);
     let cb = c.point("rigid-body.centre-of-buoyancy-m", rb.centre_of_buoyancy_m);
     for (name, arr) in [
         ("added-mass", &rb.added_mass),
@@ -180,7 +177,7 @@ fn rigid_body(c: &mut Checker<'_>, rb: &RawRigidBody) -> HydroModel {
         ("quadratic-damping", &rb.quadratic_damping),
     ] {
         for (k, v) in arr.iter().enumerate() {
-            c.non_negative(&format!("rigid-body.{name}[{k}]"), *v);
+            c.num(&format!("rigid-body.{name}[{k}]"), *v);
         }
     }
     HydroModel {
@@ -202,11 +199,11 @@ fn thruster(c: &mut Checker<'_>, i: usize, t: &RawThruster) -> ThrusterSpec {
     if d.norm() < 1e-9 {
         c.fail(format!("{key}.direction"), "must be a non-zero vector");
     }
-    let max_forward = c.positive(&format!("{key}.max-forward-n"), t.max_forward_n, None);
-    let max_reverse = c.positive(&format!("{key}.max-reverse-n"), t.max_reverse_n, None);
-    let time_constant = c.non_negative(&format!("{key}.time-constant-s"), t.time_constant_s.unwrap_or(0.1));
+    let max_forward = c.num(&format!("{key}.max-forward-n"), t.max_forward_n);
+    let max_reverse = c.num(&format!("{key}.max-reverse-n"), t.max_reverse_n);
+    let time_constant = c.num(&format!("{key}.time-constant-s"), t.time_constant_s.unwrap_or(0.1));
     let direction = if d.norm() > 0.0 { d.normalize() } else { d };
-    let disc_diameter = t.disc_diameter_m.map(|d| c.positive(&format!("{key}.disc-diameter-m"), d, None));
+    let disc_diameter = t.disc_diameter_m.map(|d| c.num(&format!("{key}.disc-diameter-m"), d));
     let name = t.name.clone();
     ThrusterSpec { name, position, direction, max_forward, max_reverse, time_constant, disc_diameter }
 }
@@ -238,22 +235,19 @@ fn attitude_held(c: &mut Checker<'_>, hydro: &HydroModel, thrusters: &[ThrusterS
 fn autopilot(c: &mut Checker<'_>, a: RawAutopilot) -> AutopilotGains {
     let def = AutopilotGains::default();
     AutopilotGains {
-        velocity_p: c.positive("autopilot.velocity-p", a.velocity_p.unwrap_or(def.velocity_p), None),
-        velocity_d: c.non_negative("autopilot.velocity-d", a.velocity_d.unwrap_or(def.velocity_d)),
-        attitude_p: c.positive("autopilot.attitude-p", a.attitude_p.unwrap_or(def.attitude_p), None),
-        attitude_d: c.non_negative("autopilot.attitude-d", a.attitude_d.unwrap_or(def.attitude_d)),
-        velocity_i: c.non_negative("autopilot.velocity-i", a.velocity_i.unwrap_or(def.velocity_i)),
-        attitude_i: c.non_negative("autopilot.attitude-i", a.attitude_i.unwrap_or(def.attitude_i)),
+        velocity_p: c.num("autopilot.velocity-p", a.velocity_p.unwrap_or(def.velocity_p)),
+        velocity_d: c.num("autopilot.velocity-d", a.velocity_d.unwrap_or(def.velocity_d)),
+        attitude_p: c.num("autopilot.attitude-p", a.attitude_p.unwrap_or(def.attitude_p)),
+        attitude_d: c.num("autopilot.attitude-d", a.attitude_d.unwrap_or(def.attitude_d)),
+        velocity_i: c.num("autopilot.velocity-i", a.velocity_i.unwrap_or(def.velocity_i)),
+        attitude_i: c.num("autopilot.attitude-i", a.attitude_i.unwrap_or(def.attitude_i)),
         integral_limit_lin: c
-            .non_negative("autopilot.integral-limit-m-s2", a.integral_limit_m_s2.unwrap_or(def.integral_limit_lin)),
+            .num("autopilot.integral-limit-m-s2", a.integral_limit_m_s2.unwrap_or(def.integral_limit_lin)),
         integral_limit_ang: c
-            .non_negative("autopilot.integral-limit-rad-s2", a.integral_limit_rad_s2.unwrap_or(def.integral_limit_ang)),
-        promised_settling_s: c.positive(
-            "autopilot.promised-settling-s",
-            a.promised_settling_s.unwrap_or(def.promised_settling_s),
-            None,
-        ),
+            .num("autopilot.integral-limit-rad-s2", a.integral_limit_rad_s2.unwrap_or(def.integral_limit_ang)),
+        promised_settling_s: c
+            .num("autopilot.promised-settling-s", a.promised_settling_s.unwrap_or(def.promised_settling_s)),
         promised_overshoot: c
-            .non_negative("autopilot.promised-overshoot", a.promised_overshoot.unwrap_or(def.promised_overshoot)),
+            .num("autopilot.promised-overshoot", a.promised_overshoot.unwrap_or(def.promised_overshoot)),
     }
 }

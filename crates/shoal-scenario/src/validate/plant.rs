@@ -8,8 +8,8 @@ use crate::{EnvironmentSpec, GaussMarkov, Integrator, RigidConfig};
 
 /// `[rigid]`: rates (physics a whole multiple of control), speed limit, yaw.
 pub(super) fn rigid(c: &mut Checker<'_>, rr: RawRigid) -> RigidConfig {
-    let physics_rate_hz = c.positive("rigid.physics-rate-hz", rr.physics_rate_hz.unwrap_or(200.0), Some(1.0e5));
-    let control_rate_hz = c.positive("rigid.control-rate-hz", rr.control_rate_hz.unwrap_or(10.0), None);
+    let physics_rate_hz = c.num("rigid.physics-rate-hz", rr.physics_rate_hz.unwrap_or(200.0));
+    let control_rate_hz = c.num("rigid.control-rate-hz", rr.control_rate_hz.unwrap_or(10.0));
     if physics_rate_hz.is_finite() && control_rate_hz.is_finite() && control_rate_hz > 0.0 {
         let ratio = physics_rate_hz / control_rate_hz;
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-9 * ratio {
@@ -19,7 +19,7 @@ pub(super) fn rigid(c: &mut Checker<'_>, rr: RawRigid) -> RigidConfig {
             );
         }
     }
-    let speed_limit = rr.speed_limit_m_s.map(|v| c.positive("rigid.speed-limit-m-s", v, None));
+    let speed_limit = rr.speed_limit_m_s.map(|v| c.num("rigid.speed-limit-m-s", v));
     let yaw = match rr.yaw.unwrap_or(RawYaw::Hold) {
         RawYaw::Hold => YawMode::Hold,
         RawYaw::TowardTravel => YawMode::TowardTravel,
@@ -31,12 +31,8 @@ pub(super) fn rigid(c: &mut Checker<'_>, rr: RawRigid) -> RigidConfig {
 /// no current beyond 10 m/s.
 pub(super) fn environment(c: &mut Checker<'_>, re: RawEnvironment) -> EnvironmentSpec {
     let mut environment = EnvironmentSpec {
-        water_density: c.positive(
-            "environment.water-density-kg-m3",
-            re.water_density_kg_m3.unwrap_or(1025.0),
-            Some(2000.0),
-        ),
-        gravity: c.positive("environment.gravity-m-s2", re.gravity_m_s2.unwrap_or(9.81), Some(100.0)),
+        water_density: c.num("environment.water-density-kg-m3", re.water_density_kg_m3.unwrap_or(1025.0)),
+        gravity: c.num("environment.gravity-m-s2", re.gravity_m_s2.unwrap_or(9.81)),
         current: c.point("environment.current-m-s", re.current_m_s.unwrap_or([0.0; 3])),
         current_profile: Vec::new(),
         current_gauss_markov: None,
@@ -68,7 +64,8 @@ fn current_profile(c: &mut Checker<'_>, points: &[RawCurrentPoint], uniform_too:
     let mut profile = Vec::with_capacity(points.len());
     for (k, p) in points.iter().enumerate() {
         let d = p.depth_m;
-        if c.finite(&format!("environment.current-profile[{k}].depth-m"), d) && k > 0 && d <= points[k - 1].depth_m {
+        let key = format!("environment.current-profile[{k}].depth-m");
+        if c.in_range(&key, &key, "", d) && k > 0 && d <= points[k - 1].depth_m {
             c.fail(
                 format!("environment.current-profile[{k}].depth-m"),
                 format!("depths must increase from point to point, got {} then {d}", points[k - 1].depth_m),
@@ -83,10 +80,10 @@ fn current_profile(c: &mut Checker<'_>, points: &[RawCurrentPoint], uniform_too:
 /// `[environment.current-gauss-markov]`: τ > 0, σ >= 0, a bound within 10 m/s (default 3σ).
 fn gauss_markov(c: &mut Checker<'_>, g: &RawGaussMarkov) -> GaussMarkov {
     let k = "environment.current-gauss-markov";
-    let time_constant = c.positive(&format!("{k}.time-constant-s"), g.time_constant_s, None);
-    let sigma = c.non_negative(&format!("{k}.sigma-m-s"), g.sigma_m_s);
+    let time_constant = c.num(&format!("{k}.time-constant-s"), g.time_constant_s);
+    let sigma = c.num(&format!("{k}.sigma-m-s"), g.sigma_m_s);
     let max_deviation = match g.max_deviation_m_s {
-        Some(m) => c.positive(&format!("{k}.max-deviation-m-s"), m, Some(10.0)),
+        Some(m) => c.num(&format!("{k}.max-deviation-m-s"), m),
         None => 3.0 * sigma,
     };
     GaussMarkov { time_constant, sigma, max_deviation }
@@ -106,7 +103,7 @@ pub(super) fn integrator(c: &mut Checker<'_>, ideal: RawIdeal, duration: f64) ->
                     c.fail(format!("ideal.{k}"), "applies to dopri5 only; a fixed-step integrator uses step-s");
                 }
             }
-            let step = c.positive("ideal.step-s", ideal.step_s.unwrap_or(0.01), None);
+            let step = c.num("ideal.step-s", ideal.step_s.unwrap_or(0.01));
             if step.is_finite() && duration.is_finite() && step > duration {
                 c.fail("ideal.step-s", format!("{step} s is longer than duration-s ({duration} s)"));
             }
@@ -117,17 +114,14 @@ pub(super) fn integrator(c: &mut Checker<'_>, ideal: RawIdeal, duration: f64) ->
 
 /// `[ideal]` with dopri5: tolerances f64 can honour, a positive largest step, no `step-s`.
 fn dopri5(c: &mut Checker<'_>, ideal: &RawIdeal) -> Integrator {
-    let rtol = c.positive("ideal.rtol", ideal.rtol.unwrap_or(1e-10), Some(0.1));
-    let atol = c.positive("ideal.atol", ideal.atol.unwrap_or(1e-10), None);
+    let rtol = c.num("ideal.rtol", ideal.rtol.unwrap_or(1e-10));
+    let atol = c.num("ideal.atol", ideal.atol.unwrap_or(1e-10));
     let max_step = match ideal.max_step_s {
-        Some(m) => c.positive("ideal.max-step-s", m, None),
+        Some(m) => c.num("ideal.max-step-s", m),
         None => f64::INFINITY,
     };
     if ideal.step_s.is_some() {
         c.fail("ideal.step-s", "applies to euler and rk4 only; dopri5 chooses its own steps (see max-step-s)");
-    }
-    if rtol < 1e-14 && rtol > 0.0 {
-        c.fail("ideal.rtol", format!("{rtol} is below what f64 arithmetic can honour (>= 1e-14)"));
     }
     Integrator::Dopri5 { rtol, atol, max_step }
 }

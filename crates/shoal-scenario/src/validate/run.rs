@@ -24,12 +24,9 @@ pub(super) fn video(c: &mut Checker<'_>, raw: Option<RawVideo>, vehicles: &[RawV
     if let Some(why) = crate::frame_area_problem(width, height) {
         c.fail("video.height", why);
     }
-    let fps = c.positive("video.fps", rv.fps.unwrap_or(d.fps), Some(1000.0));
-    let fov_deg = c.positive("video.fov-deg", rv.fov_deg.unwrap_or(d.fov_deg), None);
-    if fov_deg >= 170.0 {
-        c.fail("video.fov-deg", format!("must be < 170 degrees, got {fov_deg}"));
-    }
-    let trail_s = c.non_negative("video.trail-s", rv.trail_s.unwrap_or(d.trail_s));
+    let fps = c.num("video.fps", rv.fps.unwrap_or(d.fps));
+    let fov_deg = c.num("video.fov-deg", rv.fov_deg.unwrap_or(d.fov_deg));
+    let trail_s = c.num("video.trail-s", rv.trail_s.unwrap_or(d.trail_s));
     let camera = camera(c, &rv, vehicles);
     let draft = rv.quality == Some(RawQuality::Draft);
     VideoSpec { width, height, fps, camera, fov_deg, trail_s, draft }
@@ -52,7 +49,7 @@ fn camera(c: &mut Checker<'_>, rv: &RawVideo, vehicles: &[RawVehicle]) -> Camera
     }
     match kind {
         RawCamera::Orbit => {
-            CameraSpec::Orbit { period: c.positive("video.orbit-period-s", rv.orbit_period_s.unwrap_or(120.0), None) }
+            CameraSpec::Orbit { period: c.num("video.orbit-period-s", rv.orbit_period_s.unwrap_or(120.0)) }
         }
         RawCamera::Follow => {
             let vehicle = match &rv.follow {
@@ -83,24 +80,12 @@ fn camera(c: &mut Checker<'_>, rv: &RawVideo, vehicles: &[RawVehicle]) -> Camera
 
 /// `[assert]`: finite clearances, positive time and spread bounds, a saturation fraction in 0..1.
 pub(super) fn assertions(c: &mut Checker<'_>, ra: RawAssert) -> Assertions {
-    let finite_opt = |c: &mut Checker<'_>, key: &str, v: Option<f64>| {
-        if let Some(x) = v {
-            c.finite(key, x);
-        }
-        v
-    };
     Assertions {
-        min_hull_clearance: finite_opt(c, "assert.min-hull-clearance-m", ra.min_hull_clearance_m),
-        min_point_clearance: finite_opt(c, "assert.min-point-clearance-m", ra.min_point_clearance_m),
-        max_time_to_consensus: ra
-            .max_time_to_consensus_s
-            .map(|v| c.positive("assert.max-time-to-consensus-s", v, None)),
-        max_final_spread: ra.max_final_spread_m.map(|v| c.positive("assert.max-final-spread-m", v, None)),
-        max_saturation_fraction: ra.max_saturation_fraction.inspect(|&v| {
-            if c.finite("assert.max-saturation-fraction", v) && !(0.0..=1.0).contains(&v) {
-                c.fail("assert.max-saturation-fraction", format!("must be within 0..1, got {v}"));
-            }
-        }),
+        min_hull_clearance: ra.min_hull_clearance_m.map(|v| c.num("assert.min-hull-clearance-m", v)),
+        min_point_clearance: ra.min_point_clearance_m.map(|v| c.num("assert.min-point-clearance-m", v)),
+        max_time_to_consensus: ra.max_time_to_consensus_s.map(|v| c.num("assert.max-time-to-consensus-s", v)),
+        max_final_spread: ra.max_final_spread_m.map(|v| c.num("assert.max-final-spread-m", v)),
+        max_saturation_fraction: ra.max_saturation_fraction.map(|v| c.num("assert.max-saturation-fraction", v)),
         no_contacts: ra.no_contacts.unwrap_or(false),
         no_separation_violations: ra.no_separation_violations.unwrap_or(false),
     }
@@ -109,7 +94,7 @@ pub(super) fn assertions(c: &mut Checker<'_>, ra: RawAssert) -> Assertions {
 /// `[safety]`: a minimum separation >= 0, which `assert.no-separation-violations` needs.
 pub(super) fn safety(c: &mut Checker<'_>, raw: Option<&RawSafety>, assertions: &Assertions) -> Option<f64> {
     let min_separation = raw.and_then(|s| s.min_separation_m).inspect(|&v| {
-        c.non_negative("safety.min-separation-m", v);
+        c.num("safety.min-separation-m", v);
     });
     if assertions.no_separation_violations && min_separation.is_none() {
         c.fail(
@@ -123,14 +108,14 @@ pub(super) fn safety(c: &mut Checker<'_>, raw: Option<&RawSafety>, assertions: &
 /// `[consensus]`: a positive tolerance, a hold time >= 0.
 pub(super) fn consensus(c: &mut Checker<'_>, cons: RawConsensus) -> ConsensusSpec {
     ConsensusSpec {
-        tolerance: c.positive("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01), None),
+        tolerance: c.num("consensus.tolerance-m", cons.tolerance_m.unwrap_or(0.01)),
         stop: cons.stop.unwrap_or(false),
-        hold: c.non_negative("consensus.hold-s", cons.hold_s.unwrap_or(1.0)),
+        hold: c.num("consensus.hold-s", cons.hold_s.unwrap_or(1.0)),
     }
 }
 
 /// `[output]`: the trajectory rate (at most 1 MHz) and whether to write MCAP.
 pub(super) fn output(c: &mut Checker<'_>, raw: Option<&RawOutput>) -> (f64, bool, bool) {
-    let rate_hz = c.positive("output.rate-hz", raw.and_then(|o| o.rate_hz).unwrap_or(10.0), Some(1.0e6));
+    let rate_hz = c.num("output.rate-hz", raw.and_then(|o| o.rate_hz).unwrap_or(10.0));
     (rate_hz, raw.and_then(|o| o.mcap).unwrap_or(false), raw.and_then(|o| o.thrusters).unwrap_or(false))
 }

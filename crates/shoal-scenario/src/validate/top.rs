@@ -4,9 +4,6 @@ use super::Checker;
 use crate::PlantKind;
 use crate::raw::RawPlantKind;
 
-/// Longest duration accepted, s (a year of simulated time): catches unit mistakes.
-const MAX_DURATION_S: f64 = 3.2e7;
-
 /// `name`: not blank.
 pub(super) fn name(c: &mut Checker<'_>, name: &str) {
     if name.trim().is_empty() {
@@ -14,9 +11,9 @@ pub(super) fn name(c: &mut Checker<'_>, name: &str) {
     }
 }
 
-/// `duration-s`: finite, > 0, at most a year.
+/// `duration-s`: within its range (at most a year of simulated time: catches unit mistakes).
 pub(super) fn duration(c: &mut Checker<'_>, duration_s: f64) -> f64 {
-    c.positive("duration-s", duration_s, Some(MAX_DURATION_S))
+    c.num("duration-s", duration_s)
 }
 
 /// `plant` (default rigid).

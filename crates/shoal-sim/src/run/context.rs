@@ -86,6 +86,9 @@ pub(super) struct Measured {
     pub stop_reason: String,
     /// The interrupt flag ended the run.
     pub interrupted: bool,
+    /// A non-finite number reached an output (or the integrator could not advance): a
+    /// "diverged" violation is recorded and the run ends at the next tick.
+    pub diverged: bool,
 }
 
 /// Where the run writes: the run directory's files and the output grid k / rate-hz.
@@ -272,6 +275,7 @@ impl<'s, 'o> Ctx<'s, 'o> {
             bridge: None,
             stop_reason: String::new(),
             interrupted: false,
+            diverged: false,
         };
         let hooks = Hooks {
             interrupt: opts.interrupt,
@@ -292,13 +296,37 @@ impl<'s, 'o> Ctx<'s, 'o> {
     /// Rows of the ideal plant: level attitude, velocity = command, no thrust.
     pub fn write_rows(&mut self, t: f64, x: &[Vec3], u: &[Vec3]) -> Result<(), SimError> {
         let (zero, none) = (vec![0.0; x.len()], vec![false; x.len()]);
-        let r = Sample { x, q: &self.setup.headings, v: u, u, thrust: &zero, saturated: &none };
-        self.out.rows(t, &self.setup.ids, &r)
+        let headings = std::mem::take(&mut self.setup.headings);
+        let r = Sample { x, q: &headings, v: u, u, thrust: &zero, saturated: &none };
+        let written = self.write_sample(t, &r);
+        self.setup.headings = headings;
+        written
     }
 
-    /// Rows of the rigid plant.
+    /// Rows of the rigid plant. A non-finite number never reaches a file: the sample is left
+    /// out and the run ends as diverged.
     pub fn write_sample(&mut self, t: f64, r: &Sample<'_>) -> Result<(), SimError> {
+        if let Some((i, what)) = r.non_finite() {
+            self.diverged(t, Some(i), what);
+            return Ok(());
+        }
         self.out.rows(t, &self.setup.ids, r)
+    }
+
+    /// Records that the run diverged at `t`: vehicle `i`'s `what` became non-finite (or, with
+    /// no vehicle, the integrator could not advance: `what` says why). The first call counts.
+    pub fn diverged(&mut self, t: f64, i: Option<usize>, what: &str) {
+        let m = &mut self.measured;
+        if m.diverged {
+            return;
+        }
+        m.diverged = true;
+        let id = i.and_then(|i| self.setup.ids.get(i)).map_or("", String::as_str);
+        m.stop_reason = match i {
+            Some(_) => format!("diverged: the {what} of {id} is not finite at t = {} s", summary::round_t(t)),
+            None => format!("diverged: {what} at t = {} s", summary::round_t(t)),
+        };
+        m.monitor.violations.push(Violation::of_run(t, id, ViolationKind::Diverged));
     }
 
     /// The law at `x` (into `measured.u`) for the rows and h; zeros where it is undefined.
@@ -338,6 +366,9 @@ impl<'s, 'o> Ctx<'s, 'o> {
     /// physics step): progress, the observer, a checkpoint when one is due, the interrupt flag.
     /// True when the run must stop (interrupted).
     pub fn tick(&mut self) -> Result<bool, SimError> {
+        if self.measured.diverged {
+            return Ok(true);
+        }
         if let Some(p) = self.hooks.progress.as_mut() {
             p(self.measured.t);
         }

@@ -216,7 +216,7 @@ impl DopriLoop {
                         "dopri5 step underflow at a collision-zone boundary",
                         ViolationKind::Point,
                     ),
-                    None => ctx.measured.stop_reason = format!("dopri5 step size underflow at t = {tu} s"),
+                    None => ctx.diverged(tu, None, "dopri5 could not advance (step size underflow)"),
                 }
                 Break(())
             }

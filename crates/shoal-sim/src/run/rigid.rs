@@ -363,17 +363,29 @@ impl<'o> RigidLoop<'o> {
         }
     }
 
-    /// Never write a NaN: a non-finite state ends the run, saying where and when, and the last
-    /// finite rows stay the last rows.
+    /// Never write a NaN: a non-finite pose, velocity, command or thrust ends the run, saying
+    /// whose, what and when, and the last finite rows stay the last rows.
     fn check_divergence(&mut self, ctx: &mut Ctx<'_, '_>, t_next: f64) -> ControlFlow<()> {
         let st = &self.state;
-        let finite = |i: &usize| st.x[*i].iter().chain(st.v[*i].iter()).all(|c| c.is_finite());
-        let Some(i) = (0..st.x.len()).find(|i| !finite(i)) else { return Continue(()) };
-        let id = &ctx.setup.ids[i];
-        ctx.measured.stop_reason = format!(
-            "the rigid plant diverged: vehicle {id} has a non-finite state at t = {t_next} s (physics step too long for the model?)"
-        );
-        ctx.measured.monitor.violations.push(Violation::of_run(t_next, id, ViolationKind::Diverged));
+        let vec_ok = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        let bad = (0..st.x.len()).find_map(|i| {
+            let what = if !vec_ok(&st.x[i]) {
+                "position"
+            } else if !st.q[i].coords.iter().all(|c| c.is_finite()) {
+                "attitude"
+            } else if !vec_ok(&st.v[i]) {
+                "velocity"
+            } else if !vec_ok(&self.commands[i]) {
+                "command"
+            } else if !self.plant.thrust(i).iter().all(|f| f.is_finite()) {
+                "thrust"
+            } else {
+                return None;
+            };
+            Some((i, what))
+        });
+        let Some((i, what)) = bad else { return Continue(()) };
+        ctx.diverged(t_next, Some(i), what);
         Break(())
     }
 
