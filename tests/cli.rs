@@ -509,3 +509,65 @@ fn a_sweep_of_zero_seeds_is_bad_input() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--seeds"));
 }
+
+#[test]
+fn the_printout_and_the_check_table_say_why_with_hull_clearances_and_rounded_times() {
+    // On a0dfcbd: "verdict fail — consensus: …" (the stop reason, not why), "min point clearance
+    // 0.283018 m" for an obstacle a hull had entered, "worst clearance" of points in the table,
+    // and times such as 50.105000000000004.
+    let flagship = root().join("scenarios/fleet-5-bluerov2.toml");
+    let out = shoal().arg("run").arg(&flagship).arg("--out").arg(temp_dir("cli-why")).output().expect("run");
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |start: &str| {
+        text.lines().find(|l| l.starts_with(start)).unwrap_or_else(|| panic!("no `{start}` line:\n{text}"))
+    };
+    assert!(line("verdict ").ends_with("fail — 2 hull entries, first auv1 in obstacle-3 at 12.69 s"), "{text}");
+    assert!(line("stopped ").contains("consensus: spread stayed under"), "{text}");
+    for o in ["obstacle-1", "obstacle-3"] {
+        let l = line(&format!("obstacle   {o}"));
+        assert!(l.contains("hull clearance -0.000") && l.contains("point clearance 0."), "{l}");
+    }
+    assert!(line("closest ").starts_with("closest    auv1 and auv5, 0.18"), "{text}");
+    for noise in ["000000000", "999999999"] {
+        assert!(!text.contains(noise), "float noise `{noise}` in the printout:\n{text}");
+    }
+    let out = shoal().arg("check").arg(&flagship).output().expect("check");
+    let table = String::from_utf8_lossy(&out.stdout);
+    let mut rows = table.lines();
+    let header = rows.next().expect("header");
+    assert!(header.contains("hull clearance") && header.contains("point clearance") && header.contains("closest pair"));
+    let row = rows.next().expect("row");
+    assert!(row.contains("-0.0007 m") && row.contains("0.2830 m") && row.contains("2 hull entries"), "{table}");
+}
+
+#[test]
+fn a_sweep_row_names_its_violation_classes_failed_bounds_and_closest_pair() {
+    // On a0dfcbd the CSV had the first violation only, no failed bound, and an empty
+    // closest_hull_pair_m without `[safety] min-separation-m`.
+    let dir = temp_dir("cli-sweep-why");
+    let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2.toml"))
+        .expect("read")
+        .replace("[consensus]", "[assert]\nno-contacts = true\nno-vehicle-contacts = true\n\n[consensus]")
+        .replace("../models/", &format!("{}/models/", root().display()));
+    let file = write(&dir, "why.toml", &text);
+    let csv_path = dir.join("why.csv");
+    let out = shoal()
+        .arg("sweep")
+        .arg(&file)
+        .args(["--param", "duration-s=30", "--quiet", "--out"])
+        .arg(&csv_path)
+        .output()
+        .expect("sweep");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv_path).expect("csv");
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let head: Vec<String> = r.headers().expect("header").iter().map(String::from).collect();
+    let row = r.records().next().expect("a row").expect("row");
+    let cell = |name: &str| row[head.iter().position(|h| h == name).expect(name)].to_string();
+    assert_eq!(cell("verdict"), "fail");
+    assert_eq!(cell("violation_kinds"), "hull:2");
+    assert_eq!(cell("failed_asserts"), "no-contacts");
+    let closest: f64 = cell("closest_hull_pair_m").parse().expect("a closest pair");
+    assert!(closest > 0.5 && closest < 5.0, "{closest} (1.89 m by t = 30 s)");
+}

@@ -301,7 +301,7 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     // The hull-aware fleet never touches, but auv1 and auv5 pass within ~17 cm of each other.
     let near = shoal::run(&with_sep("fleet-5-bluerov2-hull-aware.toml", 0.05), RunOptions::default()).expect("run");
     assert_eq!(near.verdict, shoal::Verdict::Pass, "{:?}", near.violations);
-    let sep = near.separation.as_ref().expect("separation figures");
+    let sep = &near.separation;
     let closest = sep.closest_m.expect("pairs were near");
     assert!(closest > 0.05 && closest < 0.2, "{sep:?}");
     assert_eq!(sep.closest_pair.as_ref().map(|p| [p[0].as_str(), p[1].as_str()]), Some(["auv1", "auv5"]));
@@ -315,7 +315,7 @@ fn a_minimum_separation_is_judged_hull_to_hull_before_hulls_touch() {
     let strict = shoal::run(&strict, RunOptions::default()).expect("run");
     assert_eq!(strict.verdict, shoal::Verdict::Fail);
     assert!(strict.violations.iter().all(|v| v.kind == ViolationKind::Separation), "{:?}", strict.violations);
-    assert!(strict.separation.as_ref().expect("figures").too_close_samples > 0);
+    assert!(strict.separation.too_close_samples > 0);
     let a = &strict.assertions[0];
     assert_eq!((a.name.as_str(), a.pass), ("no-separation-violations", false));
     assert_eq!(a.measured, Some(strict.violations.len() as f64));

@@ -54,3 +54,69 @@ fn an_ideal_run_whose_integrator_cannot_advance_fails() {
     let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory.csv");
     assert!(!csv.to_lowercase().contains("nan") && !csv.contains("inf"), "{csv}");
 }
+
+/// The flagship (which fails with two hull entries on obstacles, no vehicle contact) with
+/// `[assert]` lines added.
+fn flagship_asserting(lines: &str) -> Scenario {
+    let path = crate::util::root().join("scenarios/fleet-5-bluerov2.toml");
+    let text = std::fs::read_to_string(&path)
+        .expect("read")
+        .replace("[consensus]", &format!("[assert]\n{lines}\n\n[consensus]"));
+    Scenario::from_toml_str(&text, &path).expect("validates")
+}
+
+#[test]
+fn no_contacts_counts_hulls_touching_obstacles_and_no_vehicle_contacts_counts_pairs_only() {
+    // On a0dfcbd `no-contacts = true` passed this run, which printed hull contacts: it counted
+    // vehicle–vehicle contacts only.
+    let s = flagship_asserting("no-contacts = true\nno-vehicle-contacts = true");
+    let r = shoal::run(&s, RunOptions::default()).expect("run");
+    let hull_entries = r.violations.iter().filter(|v| v.kind == ViolationKind::Hull).count();
+    assert!(hull_entries >= 2, "{:?}", r.violations);
+    let get = |name: &str| r.assertions.iter().find(|a| a.name == name).expect(name).clone();
+    let any = get("no-contacts");
+    assert_eq!((any.pass, any.measured), (false, Some(hull_entries as f64)), "{any:?}");
+    let pairs = get("no-vehicle-contacts");
+    assert_eq!((pairs.pass, pairs.measured), (true, Some(0.0)), "{pairs:?}");
+    assert!(r.verdict_reason().contains("assert no-contacts failed: measured 2, bound 0"), "{}", r.verdict_reason());
+}
+
+#[test]
+fn the_closest_pair_is_reported_without_a_minimum_separation() {
+    // On a0dfcbd `separation` was null unless `[safety] min-separation-m` was set.
+    let s = scenario("fleet-5-bluerov2-hull-aware.toml");
+    assert!(s.min_separation.is_none());
+    let r = shoal::run(&s, RunOptions::default()).expect("run");
+    let sep = &r.separation;
+    let d = sep.closest_m.expect("a closest pair");
+    // The same pass as with `min-separation-m = 0.05` (tests/rigid.rs): auv1 and auv5, ~17 cm.
+    assert!(d > 0.05 && d < 0.2, "{sep:?}");
+    assert_eq!(sep.closest_pair.as_ref().map(|p| [p[0].as_str(), p[1].as_str()]), Some(["auv1", "auv5"]));
+    assert!(sep.min_separation_m.is_none());
+}
+
+#[test]
+fn the_closest_pair_is_exact_however_far_apart_the_vehicles_stay() {
+    // Two point vehicles that never come within the judge's watch distance of each other: the
+    // closest pair is still their true distance at its smallest (here at t = 0).
+    let text = r#"
+name = "far-apart"
+plant = "ideal"
+duration-s = 1.0
+[law]
+w-p = 0.001
+w-c = 1000.0
+[graph]
+topology = "line"
+[[vehicles]]
+id = "a"
+position-m = [0.0, 0.0, 0.0]
+[[vehicles]]
+id = "b"
+position-m = [300.0, 400.0, 0.0]
+"#;
+    let s = Scenario::from_toml_str(text, "far.toml".as_ref()).expect("validates");
+    let r = shoal::run(&s, RunOptions::default()).expect("run");
+    let d = r.separation.closest_m.expect("closest pair");
+    assert!(d < 500.0 && d > 499.0, "{d}");
+}

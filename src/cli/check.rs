@@ -35,20 +35,27 @@ fn check_one(p: &Path, interrupt: &Arc<AtomicBool>) -> CheckRow {
     }
 }
 
-/// The table's line for a run: its worst point clearance and what failed first.
+/// The table's columns after the scenario and the verdict.
+const HEADER: [&str; 4] = ["hull clearance", "point clearance", "closest pair", "why"];
+
+/// The table's line for a run: its worst hull clearance (the judge's: what touches) beside its
+/// worst point clearance (the paper's), its closest vehicle pair, and why the verdict is what
+/// it is.
 fn table_line(s: &Summary) -> String {
-    let worst = s.obstacles.iter().filter_map(|o| o.min_point_clearance_m).fold(f64::INFINITY, f64::min);
-    let first = s
-        .violations
-        .first()
-        .map(|v| {
-            let gap = if v.between_samples { ", between samples" } else { "" };
-            format!("t = {:.4} s {} in {} ({}{gap})", v.t, v.vehicle, v.other, v.kind)
-        })
-        .or_else(|| s.assertions.iter().find(|a| !a.pass).map(|a| format!("assert {} failed", a.name)))
-        .unwrap_or_else(|| "-".to_string());
-    let worst = if worst.is_finite() { format!("{worst:.4} m") } else { "-".into() };
-    format!("{:<28} {:<12} {:>16}  {}", s.scenario, s.verdict.as_str(), worst, first)
+    let worst = |f: fn(&shoal::sim::summary::ObstacleSummary) -> Option<f64>| {
+        let w = s.obstacles.iter().filter_map(f).fold(f64::INFINITY, f64::min);
+        if w.is_finite() { format!("{w:.4} m") } else { "-".into() }
+    };
+    let closest = s.separation.closest_m.map_or("-".into(), |d| format!("{d:.4} m"));
+    format!(
+        "{:<30} {:<11} {:>15} {:>15} {:>13}  {}",
+        s.scenario,
+        s.verdict.as_str(),
+        worst(|o| o.min_hull_clearance_m),
+        worst(|o| o.min_point_clearance_m),
+        closest,
+        s.verdict_reason()
+    )
 }
 
 pub fn check(a: CheckArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
@@ -58,7 +65,8 @@ pub fn check(a: CheckArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let rows: Vec<CheckRow> = shoal::sweep::parallel_map(paths.len(), workers, |k| check_one(&paths[k], &interrupt));
     let mut code = EXIT_PASS;
     if !a.quiet {
-        println!("{:<28} {:<12} {:>16}  first violation", "scenario", "verdict", "worst clearance");
+        let [h, p, c, w] = HEADER;
+        println!("{:<30} {:<11} {h:>15} {p:>15} {c:>13}  {w}", "scenario", "verdict");
     }
     for r in &rows {
         match &r.outcome {
@@ -66,7 +74,14 @@ pub fn check(a: CheckArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
                 eprintln!("{e}");
                 code = EXIT_BAD_INPUT;
                 if !a.quiet {
-                    println!("{:<28} {:<12} {:>16}  -", r.name, "bad-input", "-");
+                    let text = e.to_string();
+                    let mut lines = text.lines();
+                    let first = lines.next().unwrap_or_default();
+                    let more = match lines.count() {
+                        0 => String::new(),
+                        n => format!(" (and {n} more problems)"),
+                    };
+                    println!("{:<30} {:<11} {:>15} {:>15} {:>13}  {first}{more}", r.name, "bad-input", "-", "-", "-");
                 }
             }
             Ok(s) => {

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::Context;
+use shoal::core::ViolationKind;
 use shoal::{RunOptions, Summary, Verdict};
 
 use super::args::RunArgs;
@@ -103,10 +104,24 @@ fn fmt_opt(v: Option<f64>, unit: &str) -> String {
     v.map_or("-".to_string(), |v| format!("{v:.6} {unit}"))
 }
 
+/// A time as the printout shows it (to the microsecond, no float noise).
+fn fmt_t(t: Option<f64>) -> String {
+    t.map_or("-".to_string(), |t| format!("{} s", shoal::sim::summary::round_t(t)))
+}
+
+/// "0.000020 m (auv1 at t = 12.78 s)" or "-".
+fn clearance(m: Option<f64>, who: Option<&str>, t: Option<f64>) -> String {
+    match m {
+        Some(_) => format!("{} ({} at t = {})", fmt_opt(m, "m"), who.unwrap_or("-"), fmt_t(t)),
+        None => "-".into(),
+    }
+}
+
 /// The run's figures, one topic a line.
 fn print_summary(s: &Summary, out: &Path) {
     println!("scenario   {} ({} plant, {})", s.scenario, s.plant, s.integrator);
-    println!("verdict    {}  — {}", s.verdict.as_str(), s.stop_reason);
+    println!("verdict    {} — {}", s.verdict.as_str(), s.verdict_reason());
+    println!("stopped    {}", s.stop_reason);
     println!("simulated  {:.3} s in {} steps, {:.3} s wall", s.duration_s, s.steps, s.wall_s);
     let p = s.consensus.point;
     println!(
@@ -119,24 +134,21 @@ fn print_summary(s: &Summary, out: &Path) {
     );
     for o in &s.obstacles {
         println!(
-            "obstacle   {:<12} min point clearance {} (t = {}, {}), penetrations {}",
+            "obstacle   {:<12} hull clearance {}, point clearance {}; entries: hull {}, point {}",
             o.id,
-            fmt_opt(o.min_point_clearance_m, "m"),
-            fmt_opt(o.min_point_clearance_t_s, "s"),
-            o.min_point_clearance_vehicle.as_deref().unwrap_or("-"),
+            clearance(o.min_hull_clearance_m, o.min_hull_clearance_vehicle.as_deref(), o.min_hull_clearance_t_s),
+            clearance(o.min_point_clearance_m, o.min_point_clearance_vehicle.as_deref(), o.min_point_clearance_t_s),
+            s.violations.iter().filter(|v| v.kind == ViolationKind::Hull && v.other == o.id).count(),
             o.penetrations
         );
     }
+    let sep = &s.separation;
+    if let (Some(d), Some([a, b])) = (sep.closest_m, sep.closest_pair.as_ref()) {
+        let min = sep.min_separation_m.map_or(String::new(), |m| format!(" (minimum {m} m)"));
+        println!("closest    {a} and {b}, {d:.6} m apart hull to hull at t = {}{min}", fmt_t(sep.closest_t_s));
+    }
     for v in &s.violations {
-        if v.other.is_empty() {
-            // A violation of the run (a controller that failed, a plant that diverged).
-            println!("VIOLATION  {} ({})", v.description(), v.kind);
-        } else {
-            println!(
-                "VIOLATION  t = {:.6} s: {} in {} ({}), depth {:.6} m",
-                v.t, v.vehicle, v.other, v.kind, v.depth_m
-            );
-        }
+        println!("VIOLATION  {} ({})", v.description(), v.kind);
     }
     if let Some(c) = &s.certificate {
         println!(
@@ -165,7 +177,16 @@ fn print_summary(s: &Summary, out: &Path) {
             r.thruster_energy_j.map_or("unknown".into(), |e| format!("{e:.0} J (ideal actuator disc)"))
         );
         let speeds: Vec<String> = r.max_speed.iter().map(|v| format!("{} {:.2}", v.vehicle, v.max_speed_m_s)).collect();
-        println!("max speed  {} m/s; {} hull contacts", speeds.join(", "), r.contacts.len());
+        println!("max speed  {} m/s", speeds.join(", "));
+        if !r.contacts.is_empty() {
+            use shoal::sim::summary::ContactKind;
+            let between = r.contacts.iter().filter(|c| c.kind == ContactKind::VehicleVehicle).count();
+            println!(
+                "rapier     {} contacts ({} with obstacles, {between} between vehicles): a cross-check of the judge's violations",
+                r.contacts.len(),
+                r.contacts.len() - between
+            );
+        }
         print_attitude(r);
     }
     if let Some(b) = &s.bridge {
@@ -176,9 +197,9 @@ fn print_summary(s: &Summary, out: &Path) {
         for f in &b.faults {
             let who = f.vehicle.as_deref().map_or(String::new(), |v| format!(" {v}"));
             println!(
-                "FAULT      tick {} (t = {} s){who}: {} — {} ({})",
+                "FAULT      tick {} (t = {}){who}: {} — {} ({})",
                 f.tick,
-                f.t,
+                fmt_t(Some(f.t)),
                 f.kind.as_str(),
                 f.detail,
                 f.policy

@@ -28,16 +28,13 @@ pub fn sweep_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<
     let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
-    let min_sep = rows
-        .iter()
-        .find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.as_ref()).map(|p| p.min_separation_m));
+    let min_sep = rows.iter().find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.min_separation_m));
     let mut panels: Vec<Panel<'_>> = vec![
         ("time to consensus (s)", Box::new(|p: &Band| p.1), None),
         ("min hull clearance to an obstacle (m)", Box::new(|p: &Band| p.2), Some(0.0)),
     ];
-    if min_sep.is_some() {
-        panels.push(("closest hull pair (m)", Box::new(|p: &Band| p.3), min_sep));
-    }
+    // The closest pair is always measured; the minimum separation is drawn when it is set.
+    panels.push(("closest hull pair (m)", Box::new(|p: &Band| p.3), min_sep));
     let areas = root.split_evenly((panels.len(), 1));
     for (panel, area) in panels.iter().zip(&areas) {
         draw_panel(area, axis, &b, panel, (x0, x1))?;

@@ -24,7 +24,8 @@ pub enum ViolationKind {
     Separation,
     /// The rigid plant's state became non-finite.
     Diverged,
-    /// The external controller faulted under the `abort` policy.
+    /// The external controller never came, died or stopped answering (unless `[bridge]
+    /// require-controller = false`), or faulted under the `abort` policy.
     Controller,
 }
 
@@ -41,6 +42,12 @@ impl ViolationKind {
             ViolationKind::Diverged => "diverged",
             ViolationKind::Controller => "controller",
         }
+    }
+
+    /// Whether it has a depth (how far inside, or how much too close): not a plant that
+    /// diverged nor a controller that failed.
+    pub fn has_depth(self) -> bool {
+        !matches!(self, ViolationKind::Diverged | ViolationKind::Controller)
     }
 
     /// Whether the other party is a vehicle (contact, separation) rather than an obstacle.

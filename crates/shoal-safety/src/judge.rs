@@ -276,6 +276,8 @@ pub struct Judge {
     deeper: Vec<(u64, f64)>,
     crossings: Vec<ZoneCrossing>,
     scratch: Vec<u32>,
+    /// Vehicle indices by x, for the closest-pair sweep.
+    by_x: Vec<u32>,
 }
 
 /// Lowers a running minimum.
@@ -332,6 +334,7 @@ impl Judge {
             deeper: Vec::new(),
             crossings: Vec::new(),
             scratch: Vec::new(),
+            by_x: Vec::new(),
             cfg,
         }
     }
@@ -448,6 +451,7 @@ impl Judge {
             self.judge_vehicle_pair(t, x, q, p);
         }
         self.vehicle_pairs = vpairs;
+        self.closest_pair_sweep(t, x, q);
         self.prev = Some(match prev {
             Some(mut p) => {
                 p.t = t;
@@ -729,6 +733,43 @@ impl Judge {
         let inside = z == Zone::Collision;
         self.counters.inside_collision_samples += u64::from(inside);
         inside
+    }
+
+    /// The run's closest pair of hulls over the whole fleet, exact, however far apart the
+    /// vehicles stay: a sweep along x over the reference points, pruned by the closest distance
+    /// so far (bounding spheres give the lower bound), parry only for the pairs that could beat
+    /// it. A few comparisons per vehicle per sample once a close pair is known.
+    fn closest_pair_sweep(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+        if x.len() < 2 {
+            return;
+        }
+        let mut order = std::mem::take(&mut self.by_x);
+        order.clear();
+        order.extend(0..x.len() as u32);
+        order.sort_by(|&a, &b| x[a as usize].x.total_cmp(&x[b as usize].x));
+        let mut best = self.closest_pair.map_or(f64::INFINITY, |c| c.0);
+        for (k, &a) in order.iter().enumerate() {
+            let a = a as usize;
+            for &b in &order[k + 1..] {
+                let b = b as usize;
+                if x[b].x - x[a].x - self.radius[a] - self.max_radius >= best {
+                    break;
+                }
+                let bound = (x[a] - x[b]).norm() - self.radius[a] - self.radius[b];
+                if bound >= best {
+                    continue;
+                }
+                let d = match (&self.hulls[a], &self.hulls[b]) {
+                    (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
+                    _ => bound,
+                };
+                if d < best {
+                    best = d;
+                    self.closest_pair = Some((d, t, a.min(b), a.max(b)));
+                }
+            }
+        }
+        self.by_x = order;
     }
 
     fn judge_vehicle_pair(&mut self, t: f64, x: &[Vec3], q: &[Quat], p: &mut VehiclePair) {

@@ -145,8 +145,11 @@ pub struct Assertions {
     pub max_final_spread: Option<f64>,
     /// Largest thruster saturation fraction.
     pub max_saturation_fraction: Option<f64>,
-    /// No hull–hull contact.
+    /// No contact of any kind: no hull touching another or an obstacle's collision sphere, no
+    /// reference point inside a collision zone.
     pub no_contacts: bool,
+    /// No hull touching another hull (obstacles not counted).
+    pub no_vehicle_contacts: bool,
     /// No separation violation.
     pub no_separation_violations: bool,
 }

@@ -510,9 +510,15 @@ pub struct RawAssert {
     #[schemars(range(min = 0.0, max = 1.0))]
     #[serde(default)]
     pub max_saturation_fraction: Option<f64>,
-    /// No two hulls may touch, on either plant (default false: not asserted).
+    /// Nothing may touch anything, on either plant: no hull may touch another hull or an
+    /// obstacle's collision sphere, and no reference point may enter a collision zone (the
+    /// judge's "contact", "hull" and "point" violations; default false: not asserted).
     #[serde(default)]
     pub no_contacts: Option<bool>,
+    /// No two hulls may touch (the judge's "contact" violations only; obstacles are
+    /// `no-contacts`' business; default false: not asserted).
+    #[serde(default)]
+    pub no_vehicle_contacts: Option<bool>,
     /// No two hulls may come closer than `[safety] min-separation-m` (which it needs; default
     /// false: not asserted).
     #[serde(default)]

@@ -126,11 +126,81 @@ impl Violation {
             ViolationKind::Margin => format!("{a} came inside the hull-aware barrier of {b}"),
             ViolationKind::Contact => format!("the hulls of {a} and {b} touched"),
             ViolationKind::Separation => format!("{a} and {b} came closer than the minimum separation"),
-            ViolationKind::Diverged => format!("the plant's state of {a} became non-finite"),
+            ViolationKind::Diverged if a.is_empty() => "the integrator could not advance".into(),
+            ViolationKind::Diverged => format!("the state of {a} became non-finite"),
             ViolationKind::Controller => "the external controller failed (see bridge.gone and bridge.faults)".into(),
         };
         let when = if self.between_samples { " between two samples" } else { "" };
-        format!("t = {} s: {what}{when}, depth {} m", self.t, self.depth_m)
+        let depth = if self.kind.has_depth() { format!(", depth {:.6} m", self.depth_m) } else { String::new() };
+        format!("t = {} s: {what}{when}{depth}", round_t(self.t))
+    }
+
+    /// Who and where, short: "auv1 in obstacle-3", "auv3 and auv4", "auv2", "".
+    pub fn short(&self) -> String {
+        match (self.vehicle.is_empty(), self.other.is_empty()) {
+            (true, _) => String::new(),
+            (false, true) => self.vehicle.clone(),
+            (false, false) if self.kind.between_vehicles() => format!("{} and {}", self.vehicle, self.other),
+            (false, false) => format!("{} in {}", self.vehicle, self.other),
+        }
+    }
+}
+
+/// "1 hull entry" / "2 hull entries": the words for `n` violations of `kind`.
+fn counted(kind: ViolationKind, n: usize) -> String {
+    let (one, many) = match kind {
+        ViolationKind::Point => ("point entry", "point entries"),
+        ViolationKind::Stage => ("RK4 stage inside a zone", "RK4 stages inside a zone"),
+        ViolationKind::Hull => ("hull entry", "hull entries"),
+        ViolationKind::Margin => ("hull-aware barrier entry", "hull-aware barrier entries"),
+        ViolationKind::Contact => ("vehicle contact", "vehicle contacts"),
+        ViolationKind::Separation => ("separation violation", "separation violations"),
+        ViolationKind::Diverged => ("diverged plant", "diverged plants"),
+        ViolationKind::Controller => ("controller failure", "controller failures"),
+    };
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+impl Summary {
+    /// Why the verdict is what it is, in one line: for a failure each class of violation with
+    /// its count and first occurrence, then each failed `[assert]` bound ("2 hull entries, first
+    /// auv1 in obstacle-3 at 12.78 s; assert no-contacts failed: measured 2, bound 0"); for an
+    /// interrupted run the stop reason; for a pass "every check held".
+    pub fn verdict_reason(&self) -> String {
+        match self.verdict {
+            Verdict::Pass => return "every check held".into(),
+            Verdict::Interrupted => return self.stop_reason.clone(),
+            Verdict::Fail => {}
+        }
+        let mut kinds: Vec<ViolationKind> = Vec::new();
+        for v in &self.violations {
+            if !kinds.contains(&v.kind) {
+                kinds.push(v.kind);
+            }
+        }
+        let mut parts: Vec<String> = kinds
+            .iter()
+            .map(|&k| {
+                let of_kind: Vec<&Violation> = self.violations.iter().filter(|v| v.kind == k).collect();
+                let first = of_kind[0];
+                let who = first.short();
+                let at = format!("{} s", round_t(first.t));
+                let first = match (of_kind.len(), who.is_empty()) {
+                    (1, true) => format!("at {at}"),
+                    (1, false) => format!("{who} at {at}"),
+                    (_, true) => format!("first at {at}"),
+                    (_, false) => format!("first {who} at {at}"),
+                };
+                format!("{}, {first}", counted(k, of_kind.len()))
+            })
+            .collect();
+        for a in self.assertions.iter().filter(|a| !a.pass) {
+            let never =
+                if a.name == "max-time-to-consensus-s" { "the fleet never gathered" } else { "nothing measured" };
+            let measured = a.measured.map_or(never.to_string(), |m| format!("measured {}", round_t(m)));
+            parts.push(format!("assert {} failed: {measured}, bound {}", a.name, a.bound));
+        }
+        if parts.is_empty() { self.stop_reason.clone() } else { parts.join("; ") }
     }
 }
 
@@ -266,8 +336,9 @@ pub struct Summary {
     pub rigid: Option<RigidSummary>,
     /// The scenario's `[assert]` bounds, each beside the measured value.
     pub assertions: Vec<AssertionResult>,
-    /// Vehicle–vehicle separation (null unless `[safety] min-separation-m` is set).
-    pub separation: Option<SeparationSummary>,
+    /// Vehicle–vehicle separation: the closest pair of hulls, always; the minimum and its
+    /// counter with `[safety] min-separation-m`.
+    pub separation: SeparationSummary,
     /// Safety counters.
     pub counters: SafetyCounters,
     /// Acoustic link figures (null with ideal links).
@@ -405,15 +476,16 @@ pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
 /// Vehicle–vehicle separation against `[safety] min-separation-m`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SeparationSummary {
-    /// The minimum allowed hull-to-hull distance, m.
-    pub min_separation_m: f64,
-    /// The smallest hull-to-hull distance seen among pairs the broad phase considered, m.
+    /// The minimum allowed hull-to-hull distance, m (null: not set, only touching counts).
+    pub min_separation_m: Option<f64>,
+    /// The smallest hull-to-hull distance of any two vehicles over the run, m (exact; hull to
+    /// hull, point to point for point vehicles; null with fewer than two vehicles).
     pub closest_m: Option<f64>,
     /// When, s.
     pub closest_t_s: Option<f64>,
     /// Which two vehicles.
     pub closest_pair: Option<[String; 2]>,
-    /// Vehicle-pair samples closer than the minimum (a "vehicles too close" counter).
+    /// Vehicle-pair samples closer than the minimum (touching, without one).
     pub too_close_samples: u64,
 }
 

@@ -5,7 +5,7 @@ use shoal_sim::{Summary, Verdict};
 use crate::{Axis, Row, min_over};
 
 /// The CSV columns after the axis keys.
-pub const COLUMNS: [&str; 17] = [
+pub const COLUMNS: [&str; 19] = [
     "seed",
     "verdict",
     "time_to_consensus_s",
@@ -16,6 +16,8 @@ pub const COLUMNS: [&str; 17] = [
     "violations",
     "first_violation_kind",
     "first_violation_t_s",
+    "violation_kinds",
+    "failed_asserts",
     "saturation_fraction",
     "law_saturation_fraction",
     "comms_loss_fraction",
@@ -26,19 +28,31 @@ pub const COLUMNS: [&str; 17] = [
 ];
 
 /// The cells after the seed of a run that has a summary.
-fn summary_cells(s: &Summary) -> [String; 16] {
+fn summary_cells(s: &Summary) -> [String; 18] {
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let first = s.violations.first();
+    // "hull:2;contact:1": each class of violation with its count, in the order first seen.
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for v in &s.violations {
+        match kinds.iter_mut().find(|(k, _)| *k == v.kind.as_str()) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((v.kind.as_str(), 1)),
+        }
+    }
+    let kinds: Vec<String> = kinds.iter().map(|(k, n)| format!("{k}:{n}")).collect();
+    let failed: Vec<&str> = s.assertions.iter().filter(|a| !a.pass).map(|a| a.name.as_str()).collect();
     [
         s.verdict.as_str().to_string(),
         opt(s.consensus.time_to_consensus_s),
         s.consensus.spread_m.to_string(),
         opt(min_over(s, |o| o.min_point_clearance_m)),
         opt(min_over(s, |o| o.min_hull_clearance_m)),
-        opt(s.separation.as_ref().and_then(|p| p.closest_m)),
+        opt(s.separation.closest_m),
         s.violations.len().to_string(),
         first.map_or(String::new(), |v| v.kind.as_str().to_string()),
         opt(first.map(|v| v.t)),
+        kinds.join(";"),
+        failed.join(";"),
         s.saturation_fraction.to_string(),
         opt(s.rigid.as_ref().map(|r| r.law_saturation_fraction)),
         opt(s.comms.as_ref().map(|c| c.loss_fraction)),
@@ -136,7 +150,7 @@ pub fn bands(rows: &[Row]) -> Result<Vec<Band>, NotNumeric> {
             x,
             band(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect()),
             band(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect()),
-            band(ok.iter().filter_map(|s| s.separation.as_ref().map(|p| p.closest_m)).collect()),
+            band(ok.iter().map(|s| s.separation.closest_m).collect()),
         ));
     }
     Ok(out)

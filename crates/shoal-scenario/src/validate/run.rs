@@ -87,6 +87,7 @@ pub(super) fn assertions(c: &mut Checker<'_>, ra: RawAssert) -> Assertions {
         max_final_spread: ra.max_final_spread_m.map(|v| c.num("assert.max-final-spread-m", v)),
         max_saturation_fraction: ra.max_saturation_fraction.map(|v| c.num("assert.max-saturation-fraction", v)),
         no_contacts: ra.no_contacts.unwrap_or(false),
+        no_vehicle_contacts: ra.no_vehicle_contacts.unwrap_or(false),
         no_separation_violations: ra.no_separation_violations.unwrap_or(false),
     }
 }

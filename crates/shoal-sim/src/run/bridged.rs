@@ -121,7 +121,7 @@ impl<'o> Bridged<'o> {
         let what = if f.tick == 0 && self.summary.ticks == 0 {
             format!("no controller connected within {} s", s.bridge.connect_timeout)
         } else {
-            format!("the controller went at tick {} (t = {} s): {}", f.tick, f.t, f.detail)
+            format!("the controller went at tick {} (t = {} s): {}", f.tick, crate::summary::round_t(f.t), f.detail)
         };
         Some((f.t, format!("{what}; {then}")))
     }
@@ -148,7 +148,8 @@ impl<'o> Bridged<'o> {
         }
         if policy == FaultPolicy::Abort && self.abort.is_none() {
             self.abort = Some(format!(
-                "external controller fault at tick {tick} (t = {t} s): {}{}: {detail}; policy abort",
+                "external controller fault at tick {tick} (t = {} s): {}{}: {detail}; policy abort",
+                crate::summary::round_t(t),
                 kind.as_str(),
                 vehicle.map_or(String::new(), |v| format!(" ({v})"))
             ));

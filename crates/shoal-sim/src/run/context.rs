@@ -391,7 +391,7 @@ impl<'s, 'o> Ctx<'s, 'o> {
         self.out.flush()?;
         if self.out.summary_path.is_some() {
             let mut s = self.summary(Verdict::Interrupted);
-            s.stop_reason = format!("still running at t = {} s (or killed there)", self.measured.t);
+            s.stop_reason = format!("still running at t = {} s (or killed there)", summary::round_t(self.measured.t));
             self.out.write_summary(&s)?;
         }
         Ok(())
@@ -411,7 +411,8 @@ impl<'s, 'o> Ctx<'s, 'o> {
         let terms = self.law_at(&x, &new);
         let inside = self.measured.monitor.observe(t, &x, terms.as_ref());
         if inside {
-            self.measured.stop_reason = format!("an obstacle appeared at t = {t} s over a vehicle (see violations)");
+            self.measured.stop_reason =
+                format!("an obstacle appeared at t = {} s over a vehicle (see violations)", summary::round_t(t));
         }
         (new, !inside)
     }
@@ -443,7 +444,9 @@ impl<'s, 'o> Ctx<'s, 'o> {
             depth_m: depth,
             between_samples: false,
         });
-        self.measured.stop_reason =
-            format!("{at}: vehicle {vid} inside the collision zone of {oid} at t = {t} s; the law is undefined there");
+        self.measured.stop_reason = format!(
+            "{at}: vehicle {vid} inside the collision zone of {oid} at t = {} s; the law is undefined there",
+            summary::round_t(t)
+        );
     }
 }

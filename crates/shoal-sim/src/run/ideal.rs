@@ -65,8 +65,10 @@ fn unpack(y: &[f64], x: &mut [Vec3]) {
 /// The consensus stop rule's reason.
 fn consensus_reason(s: &Scenario, since: f64) -> String {
     format!(
-        "consensus: spread stayed under {} m for {} s (from t = {since} s)",
-        s.consensus.tolerance, s.consensus.hold
+        "consensus: spread stayed under {} m for {} s (from t = {} s)",
+        s.consensus.tolerance,
+        s.consensus.hold,
+        crate::summary::round_t(since)
     )
 }
 
@@ -324,9 +326,9 @@ impl DopriLoop {
         }
         // A step ends exactly at each appear time, where the new obstacle already counts.
         ctx.measured.stop_reason = if self.appear.peek().is_some_and(|&ta| end >= ta - self.eps_t) {
-            format!("an obstacle appeared at t = {end} s over a vehicle (see violations)")
+            format!("an obstacle appeared at t = {} s over a vehicle (see violations)", crate::summary::round_t(end))
         } else {
-            format!("a vehicle entered a collision zone at t = {end} s (see violations)")
+            format!("a vehicle entered a collision zone at t = {} s (see violations)", crate::summary::round_t(end))
         };
         Break(())
     }
@@ -487,9 +489,10 @@ impl FixedLoop {
             return Continue(());
         }
         ctx.measured.stop_reason = format!(
-            "a {} step of {} s landed inside a collision zone at t = {t_next} s (see violations); the law is undefined there",
+            "a {} step of {} s landed inside a collision zone at t = {} s (see violations); the law is undefined there",
             if self.rk4 { "rk4" } else { "euler" },
-            self.h
+            self.h,
+            crate::summary::round_t(t_next)
         );
         Break(())
     }

@@ -74,12 +74,17 @@ impl Ctx<'_, '_> {
         push("max-final-spread-m", a.max_final_spread, Some(spread), false);
         let sat = m.rigid.as_ref().map_or(0.0, |r| r.thruster_saturation_fraction);
         push("max-saturation-fraction", a.max_saturation_fraction, Some(sat), false);
-        let count = |kind: ViolationKind| m.monitor.violations.iter().filter(|v| v.kind == kind).count() as f64;
+        let count =
+            |kinds: &[ViolationKind]| m.monitor.violations.iter().filter(|v| kinds.contains(&v.kind)).count() as f64;
         if a.no_contacts {
-            push("no-contacts", Some(0.0), Some(count(ViolationKind::Contact)), false);
+            let touches = [ViolationKind::Contact, ViolationKind::Hull, ViolationKind::Point];
+            push("no-contacts", Some(0.0), Some(count(&touches)), false);
+        }
+        if a.no_vehicle_contacts {
+            push("no-vehicle-contacts", Some(0.0), Some(count(&[ViolationKind::Contact])), false);
         }
         if a.no_separation_violations {
-            push("no-separation-violations", Some(0.0), Some(count(ViolationKind::Separation)), false);
+            push("no-separation-violations", Some(0.0), Some(count(&[ViolationKind::Separation])), false);
         }
         out
     }
@@ -113,19 +118,17 @@ impl Ctx<'_, '_> {
         })
     }
 
-    /// Vehicle–vehicle separation (only with `[safety] min-separation-m`).
-    fn separation(&self) -> Option<SeparationSummary> {
+    /// Vehicle–vehicle separation: the closest pair always, the minimum when set.
+    fn separation(&self) -> SeparationSummary {
         let monitor = &self.measured.monitor;
-        self.setup.s.min_separation.map(|min| {
-            let c = monitor.closest_pair();
-            SeparationSummary {
-                min_separation_m: min,
-                closest_m: c.map(|c| c.0),
-                closest_t_s: c.map(|c| c.1),
-                closest_pair: c.map(|c| [self.setup.ids[c.2].clone(), self.setup.ids[c.3].clone()]),
-                too_close_samples: monitor.counters().too_close_samples,
-            }
-        })
+        let c = monitor.closest_pair();
+        SeparationSummary {
+            min_separation_m: self.setup.s.min_separation,
+            closest_m: c.map(|c| c.0),
+            closest_t_s: c.map(|c| c.1),
+            closest_pair: c.map(|c| [self.setup.ids[c.2].clone(), self.setup.ids[c.3].clone()]),
+            too_close_samples: monitor.counters().too_close_samples,
+        }
     }
 
     /// The summary as of now: `verdict` unless an `[assert]` bound failed (then fail).

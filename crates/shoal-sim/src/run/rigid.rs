@@ -428,7 +428,8 @@ impl<'o> RigidLoop<'o> {
         if !m.monitor.observe(t_next, &self.state.x, None) {
             return Ok(Continue(()));
         }
-        m.stop_reason = format!("a vehicle entered a collision zone at t = {t_next} s (see violations)");
+        m.stop_reason =
+            format!("a vehicle entered a collision zone at t = {} s (see violations)", crate::summary::round_t(t_next));
         if ctx.out.last_sample_t != t_next {
             self.write_rows(ctx, t_next)?;
         }
@@ -454,8 +455,10 @@ impl<'o> RigidLoop<'o> {
         let held = |g: &f64| s.consensus.stop && t_next - g >= s.consensus.hold - 1e-9;
         if let Some(g) = ctx.measured.monitor.gathered_since.filter(held) {
             ctx.measured.stop_reason = format!(
-                "consensus: spread stayed under {} m for {} s (from t = {g} s)",
-                s.consensus.tolerance, s.consensus.hold
+                "consensus: spread stayed under {} m for {} s (from t = {} s)",
+                s.consensus.tolerance,
+                s.consensus.hold,
+                crate::summary::round_t(g)
             );
             return Ok(Break(()));
         }
