@@ -78,6 +78,21 @@ fn the_paper_scenario_on_the_rigid_plant_is_refused_naming_the_models() {
     assert!(err.contains("vehicles[0].model") && err.contains("rigid-body"), "{err}");
 }
 
+/// `tests/junit/read_report.py` on `report`: the XSD's verdict, then junitparser's reading.
+fn read_junit(report: &std::path::Path) -> Result<serde_json::Value, String> {
+    let out = std::process::Command::new(std::env::var("SHOAL_PYTHON").unwrap_or_else(|_| "python3".into()))
+        .arg(root().join("tests/junit/read_report.py"))
+        .arg(report)
+        .output()
+        .expect("python3 (pip install -r tests/requirements.txt; .ci/run does it)");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!err.contains("ModuleNotFoundError"), "pip install -r tests/requirements.txt: {err}");
+    if !out.status.success() {
+        return Err(err);
+    }
+    Ok(serde_json::from_slice(&out.stdout).expect("JSON"))
+}
+
 #[test]
 fn check_exits_0_1_2_and_writes_junit() {
     let dir = temp_dir("cli-check");
@@ -88,46 +103,95 @@ fn check_exits_0_1_2_and_writes_junit() {
         .replace("integrator = \"dopri5\"\nrtol = 1e-10\natol = 1e-10", "integrator = \"euler\"\nstep-s = 0.1");
     let failing = write(&dir, "coarse.toml", &coarse);
     let bad = write(&dir, "bad.toml", &text.replace("w-p = 0.8", "w-p = -0.8"));
+    // The point-protecting flagship: two hull entries, and a bound on them.
+    let fleet = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2.toml")).expect("read");
+    let fleet = write(
+        &dir,
+        "fleet.toml",
+        &(fleet
+            .replace("\"../models/bluerov2-heavy.toml\"", &format!("{:?}", root().join("models/bluerov2-heavy.toml")))
+            + "\n[assert]\nno-contacts = true\nmax-saturation-fraction = 0.05\n"),
+    );
 
     let pass = shoal().args(["check", "--quiet"]).arg(&paper).output().expect("run");
     assert_eq!(pass.status.code(), Some(0));
 
     let junit = dir.join("report.xml");
-    let out = shoal().arg("check").arg(&paper).arg(&failing).arg("--junit").arg(&junit).output().expect("run");
+    let out =
+        shoal().arg("check").arg(&paper).arg(&failing).arg(&fleet).arg("--junit").arg(&junit).output().expect("run");
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stdout));
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("coarse-euler") && table.contains("fail"), "{table}");
-    let xml = std::fs::read_to_string(&junit).expect("junit");
-    let doc = roxmltree::Document::parse(&xml).expect("the JUnit file is well-formed XML");
-    let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).expect("a testsuite");
-    assert_eq!(
-        (suite.attribute("tests"), suite.attribute("failures"), suite.attribute("errors")),
-        (Some("2"), Some("1"), Some("0"))
-    );
-    let cases: Vec<_> = suite.children().filter(|n| n.has_tag_name("testcase")).collect();
-    assert_eq!(
-        cases.iter().map(|c| c.attribute("name").unwrap_or("")).collect::<Vec<_>>(),
-        ["paper-5-2", "coarse-euler"]
-    );
-    assert_eq!(cases[0].children().filter(|n| n.is_element()).count(), 0, "the passing case has no failure");
-    assert!(cases.iter().all(|c| c.attribute("time").and_then(|t| t.parse::<f64>().ok()).is_some()));
-    // The coarse Euler step jumps auv1 into obstacle 3's zone at its 6th step (as in
-    // must-fail-coarse-euler.toml): the failure says who, where, when and what.
-    let failures: Vec<_> = cases[1].children().filter(|n| n.has_tag_name("failure")).collect();
-    assert!(!failures.is_empty());
-    let f = failures[0];
-    assert_eq!(f.attribute("type"), Some("point"));
-    let msg = f.attribute("message").expect("message");
-    assert!(msg.starts_with("auv1 in obstacle-3 at t = "), "{msg}");
-    let t: f64 =
-        msg["auv1 in obstacle-3 at t = ".len()..].split(' ').next().and_then(|t| t.parse().ok()).expect("a time");
-    assert!((t - 0.6).abs() <= 0.1 + 1e-9, "{t}");
-    let text = f.text().expect("text");
-    assert!(text.contains("the reference point of auv1 entered the collision zone of obstacle-3"), "{text}");
+    let r = read_junit(&junit).expect("the report matches tests/junit/junit.xsd");
+    let names: Vec<&String> = r.as_object().expect("suites").keys().collect();
+    assert_eq!(names.len(), 3, "one testsuite per scenario: {names:?}");
+    let checks = ["violations.point", "violations.hull", "violations.contact", "violations.diverged", "run"];
 
-    let out = shoal().arg("check").arg(&paper).arg(&bad).output().expect("run");
+    // The pass: one testcase per check, none failed, the measured clearance as a property.
+    let p = &r["paper-5-2"];
+    assert_eq!((p["tests"].as_u64(), p["failures"].as_u64(), p["errors"].as_u64()), (Some(5), Some(0), Some(0)), "{p}");
+    for c in checks {
+        assert_eq!(p["cases"][c]["result"], "pass", "{c}: {p}");
+        assert_eq!(p["cases"][c]["classname"], "paper-5-2");
+    }
+    assert_eq!(p["file"], paper.display().to_string());
+    assert_eq!(p["properties"]["verdict"], "pass");
+    let clearance: f64 =
+        p["properties"]["min_point_clearance_m"].as_str().and_then(|v| v.parse().ok()).expect("a number");
+    assert!((clearance - 0.2497).abs() < 1e-3, "{clearance}");
+
+    // The coarse Euler step jumps auv1 into obstacle 3's zone at its 6th step (as in
+    // must-fail-coarse-euler.toml): the point check fails saying who, where, when and what.
+    let c = &r["coarse-euler"];
+    assert_eq!(c["failures"].as_u64(), Some(1), "{c}");
+    let point = &c["cases"]["violations.point"];
+    assert_eq!((&point["result"], &point["type"]), (&serde_json::json!("failure"), &serde_json::json!("point")));
+    let msg = point["message"].as_str().expect("message");
+    assert!(msg.starts_with("1 point entry, auv1 in obstacle-3 at "), "{msg}");
+    let t: f64 = c["properties"]["violations.point.first_t_s"].as_str().and_then(|t| t.parse().ok()).expect("a time");
+    assert!((t - 0.6).abs() <= 0.1 + 1e-9, "{t}");
+    assert_eq!(c["properties"]["violations.point.count"], "1");
+    let text = point["text"].as_str().expect("text");
+    assert!(text.contains("the reference point of auv1 entered the collision zone of obstacle-3"), "{text}");
+    assert_eq!(c["cases"]["violations.hull"]["result"], "pass");
+
+    // Two hull entries are one failed testcase (today's reports put each in its own <failure> of
+    // one testcase), each bound its own testcase with the measured value beside the bound.
+    let f = &r["fleet-5-bluerov2"];
+    let hull = &f["cases"]["violations.hull"];
+    assert_eq!(hull["message"], "2 hull entries, first auv1 in obstacle-3 at 12.69 s", "{f}");
+    assert_eq!(hull["text"].as_str().map(|t| t.lines().count()), Some(2), "{hull}");
+    let bound = &f["cases"]["assert.no-contacts"];
+    assert_eq!(bound["result"], "failure");
+    assert!(bound["message"].as_str().is_some_and(|m| m.contains("measured 2, bound 0")), "{bound}");
+    assert_eq!(f["properties"]["assert.no-contacts.measured"], "2");
+    assert_eq!(f["cases"]["assert.max-saturation-fraction"]["result"], "pass", "{f}");
+    assert_eq!((f["tests"].as_u64(), f["failures"].as_u64()), (Some(7), Some(2)), "{f}");
+
+    // Bad input is an error, in the report too; the others still run.
+    let out = shoal().arg("check").arg(&paper).arg(&bad).arg("--junit").arg(&junit).output().expect("run");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("law.w-p"));
+    let r = read_junit(&junit).expect("the report matches tests/junit/junit.xsd");
+    let e = &r[bad.display().to_string()];
+    assert_eq!((e["errors"].as_u64(), &e["cases"]["run"]["result"]), (Some(1), &serde_json::json!("error")), "{e}");
+    assert!(e["cases"]["run"]["message"].as_str().is_some_and(|m| m.contains("law.w-p")), "{e}");
+    assert_eq!(r["paper-5-2"]["failures"].as_u64(), Some(0));
+
+    // The schema is a real check: a testcase with two failures, as shoal wrote them before,
+    // is rejected.
+    let old = write(
+        &dir,
+        "old.xml",
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<testsuites><testsuite name="shoal check" tests="1" failures="1" errors="0">
+<testcase classname="shoal" name="x" file="x.toml" time="0.1">
+<failure message="a" type="hull">a</failure><failure message="b" type="hull">b</failure>
+</testcase></testsuite></testsuites>
+"#,
+    );
+    let why = read_junit(&old).expect_err("two failures in one testcase are not JUnit");
+    assert!(why.contains("junit.xsd"), "{why}");
 }
 
 #[test]
@@ -190,7 +254,12 @@ fn assertions_are_evaluated_beside_their_measurements_and_reach_junit() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("assert max-time-to-consensus-s failed"));
     let xml = std::fs::read_to_string(&junit).expect("junit");
     assert_eq!(xml.matches("type=\"assertion\"").count(), 1, "{xml}");
-    assert!(xml.contains("max-time-to-consensus-s: measured 24.26"), "{xml}");
+    assert!(xml.contains("assert max-time-to-consensus-s failed: measured 24.26"), "{xml}");
+    assert_eq!(
+        xml.matches("classname=\"asserted\" name=\"assert.").count(),
+        3,
+        "a testcase per bound, the held ones too: {xml}"
+    );
     // The summary carries every bound with its measured value.
     let run_dir = dir.join("run");
     let status = shoal().args(["run", "--quiet"]).arg(&file).arg("--out").arg(&run_dir).status().expect("run");
@@ -356,22 +425,39 @@ fn the_mcap_log_reads_back_with_one_transform_per_vehicle_per_recorded_tick() {
 }
 
 #[test]
-fn sweep_plot_draws_an_svg_that_parses() {
+fn sweep_plot_draws_an_svg_or_a_png_by_its_extension() {
     let dir = temp_dir("cli-sweep-plot");
-    let (csv, svg) = (dir.join("w.csv"), dir.join("w.svg"));
-    let out = shoal()
-        .arg("sweep")
-        .arg(root().join("scenarios/paper-5-2.toml"))
-        .args(["--param", "law.w-p=0.8,1.0", "--quiet", "--out"])
-        .arg(&csv)
-        .arg("--plot")
-        .arg(&svg)
-        .output()
-        .expect("run");
+    let sweep = |csv: &str, plot: &str| {
+        shoal()
+            .arg("sweep")
+            .arg(root().join("scenarios/paper-5-2.toml"))
+            .args(["--param", "law.w-p=0.8,1.0", "--quiet", "--out"])
+            .arg(dir.join(csv))
+            .arg("--plot")
+            .arg(dir.join(plot))
+            .output()
+            .expect("run")
+    };
+    let out = sweep("w.csv", "w.svg");
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-    let text = std::fs::read_to_string(&svg).expect("svg");
+    let text = std::fs::read_to_string(dir.join("w.svg")).expect("svg");
     let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
     assert!(doc.descendants().any(|n| n.has_tag_name("text")), "the figure has its labels");
+    // A .png is a PNG (it was SVG text in a file named .png), and decodes at the figure's size.
+    let out = sweep("p.csv", "w.png");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let file = std::fs::File::open(dir.join("w.png")).expect("png");
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().expect("a PNG");
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).expect("its pixels");
+    assert_eq!((info.width, info.height), (900, 700));
+    assert!(pixels.iter().any(|&b| b < 128), "something is drawn on the white");
+    // Any other extension is bad input, before anything runs.
+    let out = sweep("x.csv", "w.pdf");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--plot") && err.contains(".svg or .png"), "{err}");
+    assert!(!dir.join("x.csv").exists(), "nothing ran");
 }
 
 #[test]

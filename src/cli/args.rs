@@ -180,8 +180,8 @@ pub struct SweepArgs {
     /// Parallel runs (default: the cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Also draw the time to consensus and the smallest hull clearance against the (single,
-    /// numeric) axis into this SVG file.
+    /// Also draw the time to consensus, the smallest hull clearance and the closest hull pair
+    /// against the (single, numeric) axis into this file: SVG or PNG, by its extension.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// No progress bar and no table.

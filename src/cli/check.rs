@@ -22,15 +22,23 @@ enum CheckFailure {
 struct CheckRow {
     file: PathBuf,
     name: String,
+    /// The violation classes its judge checks (none when it did not load).
+    checks: Vec<shoal::core::ViolationKind>,
     outcome: Result<Summary, CheckFailure>,
 }
 
 fn check_one(p: &Path, interrupt: &Arc<AtomicBool>) -> CheckRow {
     match Scenario::from_file(p) {
-        Err(e) => CheckRow { file: p.to_path_buf(), name: p.display().to_string(), outcome: Err(e.into()) },
+        Err(e) => CheckRow {
+            file: p.to_path_buf(),
+            name: p.display().to_string(),
+            checks: Vec::new(),
+            outcome: Err(e.into()),
+        },
         Ok(s) => {
             let r = shoal::run(&s, RunOptions { interrupt: Some(interrupt.clone()), ..Default::default() });
-            CheckRow { file: p.to_path_buf(), name: s.name.clone(), outcome: r.map_err(CheckFailure::from) }
+            let checks = shoal::junit::checks(&s);
+            CheckRow { file: p.to_path_buf(), name: s.name.clone(), checks, outcome: r.map_err(CheckFailure::from) }
         }
     }
 }
@@ -100,6 +108,7 @@ pub fn check(a: CheckArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
             .map(|r| shoal::junit::Case {
                 name: &r.name,
                 file: &r.file,
+                checks: &r.checks,
                 outcome: r.outcome.as_ref().map_err(|e| e as &dyn std::error::Error),
             })
             .collect();

@@ -30,6 +30,11 @@ fn setup(a: &SweepArgs) -> Result<Sweep, SweepError> {
             reason: format!("a plot needs exactly one --param axis, got {}", sw.axes.len()),
         });
     }
+    if let Some(p) = &a.plot
+        && let Err(e) = shoal::plot::sweep_format(p)
+    {
+        return Err(SweepError::Argument { arg: "--plot".into(), reason: e.to_string() });
+    }
     sw.check()?;
     Ok(sw)
 }
@@ -77,7 +82,8 @@ pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
             if fixed.is_empty() { "" } else { "; " },
             fixed.join(", ")
         );
-        shoal::plot::sweep_svg(p, &sw.axes[0], &rows, &title).with_context(|| format!("plotting {}", p.display()))?;
+        shoal::plot::sweep_figure(p, &sw.axes[0], &rows, &title)
+            .with_context(|| format!("plotting {}", p.display()))?;
     }
     if !a.quiet {
         print_table(&sw, &rows, &out);

@@ -15,7 +15,7 @@ use shoal_sim::{TrajectoryError, TrajectoryReader};
 use crate::{RunDirError, Scenario};
 
 mod sweep;
-pub use sweep::sweep_svg;
+pub use sweep::{Format, sweep_figure, sweep_format};
 
 /// Why the figures could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -46,6 +46,9 @@ pub enum PlotError {
     /// Nothing to draw.
     #[error("nothing to plot")]
     Empty,
+    /// A figure format shoal does not write.
+    #[error("{0}: a sweep figure is .svg or .png")]
+    Format(String),
     /// plotters could not draw or write a figure.
     #[error("{0}")]
     Draw(#[source] Box<dyn std::error::Error + Send + Sync>),

@@ -11,12 +11,44 @@ use super::{PlotError, e, fonts};
 /// touches, or the minimum separation).
 type Panel<'a> = (&'a str, Box<dyn Fn(&Band) -> Option<(f64, f64, f64)>>, Option<f64>);
 
-/// An SVG figure of a one-axis sweep: the time to consensus, the smallest hull clearance to an
+/// The figure of a one-axis sweep, as SVG or PNG by `path`'s extension (anything else is
+/// [`PlotError::Format`]): the time to consensus, the smallest hull clearance to an
 /// obstacle and (with `[safety] min-separation-m`) the closest hull pair against the axis
 /// (median over seeds, with the seeds' range as a bar; the clearance panels mark zero, where a
 /// hull touches, and the minimum separation). A log x axis when the values span more than a
 /// decade.
-pub fn sweep_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(), PlotError> {
+pub fn sweep_figure(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(), PlotError> {
+    const SIZE: (u32, u32) = (900, 700);
+    match sweep_format(path)? {
+        Format::Svg => draw(SVGBackend::new(path, SIZE).into_drawing_area(), axis, rows, title),
+        Format::Png => draw(BitMapBackend::new(path, SIZE).into_drawing_area(), axis, rows, title),
+    }
+}
+
+/// A sweep figure's format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// `.svg`.
+    Svg,
+    /// `.png`.
+    Png,
+}
+
+/// The format `path` asks for by its extension (case-insensitive), or why it cannot be drawn.
+pub fn sweep_format(path: &Path) -> Result<Format, PlotError> {
+    match path.extension().and_then(|x| x.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("svg") => Ok(Format::Svg),
+        Some("png") => Ok(Format::Png),
+        _ => Err(PlotError::Format(path.display().to_string())),
+    }
+}
+
+fn draw<DB: DrawingBackend<ErrorType: 'static>>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    axis: &Axis,
+    rows: &[Row],
+    title: &str,
+) -> Result<(), PlotError> {
     fonts()?;
     let b = bands(rows)?;
     let xs: Vec<f64> = b.iter().map(|p| p.0).collect();
@@ -25,7 +57,6 @@ pub fn sweep_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<
     if !(x0.is_finite() && x1.is_finite()) {
         return Err(PlotError::Empty);
     }
-    let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
     let min_sep = rows.iter().find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.min_separation_m));
@@ -44,8 +75,8 @@ pub fn sweep_svg(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<
 }
 
 /// One panel of the sweep figure on `area`.
-fn draw_panel(
-    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+fn draw_panel<DB: DrawingBackend<ErrorType: 'static>>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
     axis: &Axis,
     b: &[Band],
     (label, get, mark): &Panel<'_>,

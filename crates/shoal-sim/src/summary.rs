@@ -178,29 +178,39 @@ impl Summary {
                 kinds.push(v.kind);
             }
         }
-        let mut parts: Vec<String> = kinds
-            .iter()
-            .map(|&k| {
-                let of_kind: Vec<&Violation> = self.violations.iter().filter(|v| v.kind == k).collect();
-                let first = of_kind[0];
-                let who = first.short();
-                let at = format!("{} s", round_t(first.t));
-                let first = match (of_kind.len(), who.is_empty()) {
-                    (1, true) => format!("at {at}"),
-                    (1, false) => format!("{who} at {at}"),
-                    (_, true) => format!("first at {at}"),
-                    (_, false) => format!("first {who} at {at}"),
-                };
-                format!("{}, {first}", counted(k, of_kind.len()))
-            })
-            .collect();
-        for a in self.assertions.iter().filter(|a| !a.pass) {
-            let never =
-                if a.name == "max-time-to-consensus-s" { "the fleet never gathered" } else { "nothing measured" };
-            let measured = a.measured.map_or(never.to_string(), |m| format!("measured {}", round_t(m)));
-            parts.push(format!("assert {} failed: {measured}, bound {}", a.name, a.bound));
-        }
+        let mut parts: Vec<String> = kinds.iter().filter_map(|&k| self.kind_reason(k)).collect();
+        parts.extend(self.assertions.iter().filter(|a| !a.pass).map(AssertionResult::reason));
         if parts.is_empty() { self.stop_reason.clone() } else { parts.join("; ") }
+    }
+}
+
+impl Summary {
+    /// The violations of kind `k` in a few words: how many, and the first ("2 hull entries,
+    /// first auv1 in obstacle-3 at 12.78 s"); None when there are none.
+    pub fn kind_reason(&self, k: ViolationKind) -> Option<String> {
+        let of_kind: Vec<&Violation> = self.violations.iter().filter(|v| v.kind == k).collect();
+        let first = of_kind.first()?;
+        let who = first.short();
+        let at = format!("{} s", round_t(first.t));
+        let first = match (of_kind.len(), who.is_empty()) {
+            (1, true) => format!("at {at}"),
+            (1, false) => format!("{who} at {at}"),
+            (_, true) => format!("first at {at}"),
+            (_, false) => format!("first {who} at {at}"),
+        };
+        Some(format!("{}, {first}", counted(k, of_kind.len())))
+    }
+}
+
+impl AssertionResult {
+    /// What a bound measured against what it allows ("assert no-contacts failed: measured 2,
+    /// bound 0"; "held" in place of "failed" when it held).
+    pub fn reason(&self) -> String {
+        let never =
+            if self.name == "max-time-to-consensus-s" { "the fleet never gathered" } else { "nothing measured" };
+        let measured = self.measured.map_or(never.to_string(), |m| format!("measured {}", round_t(m)));
+        let how = if self.pass { "held" } else { "failed" };
+        format!("assert {} {how}: {measured}, bound {}", self.name, self.bound)
     }
 }
 
