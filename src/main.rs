@@ -16,9 +16,13 @@ fn main() -> ExitCode {
     let interrupt = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupt.clone();
-        // A second Ctrl-C ends the process at once; the last summary checkpoint remains.
+        // The commands that watch the flag stop at their next step and still write what they
+        // have; a second signal ends the process at once (the last summary checkpoint
+        // remains). The others (validate, model, plot, compare, schema) end at the first.
+        let watches =
+            matches!(args.command, Command::Run(_) | Command::Render(_) | Command::Check(_) | Command::Sweep(_));
         let _ = ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
+            if !watches || flag.swap(true, Ordering::SeqCst) {
                 std::process::exit(i32::from(cli::EXIT_INTERRUPTED));
             }
         });

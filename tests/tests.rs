@@ -6,6 +6,7 @@ mod bridge;
 mod cli;
 mod comms;
 mod determinism;
+mod input;
 mod paper;
 #[cfg(feature = "render")]
 mod render;

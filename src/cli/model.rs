@@ -12,7 +12,7 @@ use super::{EXIT_BAD_INPUT, EXIT_PASS, bad_input};
 /// Whether `path` holds a vehicle model rather than a scenario: a TOML table with a `hull`,
 /// `rigid-body` or `thrusters` and no `vehicles`.
 pub fn is_model_file(path: &Path) -> bool {
-    let Ok(text) = std::fs::read_to_string(path) else { return false };
+    let Ok(text) = shoal::scenario::read::read_text(path, shoal::scenario::read::MAX_TEXT_BYTES) else { return false };
     let Ok(table) = text.parse::<toml::Table>() else { return false };
     !table.contains_key("vehicles") && ["hull", "rigid-body", "thrusters"].iter().any(|k| table.contains_key(*k))
 }

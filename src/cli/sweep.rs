@@ -13,7 +13,7 @@ use super::progress::runs_bar;
 use super::{EXIT_FAIL, EXIT_INTERRUPTED, EXIT_PASS, bad_input};
 
 /// The sweep the flags describe, every variant validated.
-fn setup(a: &SweepArgs) -> Result<Sweep, SweepError> {
+fn setup(a: &SweepArgs, interrupt: &AtomicBool) -> Result<Sweep, SweepError> {
     let mut sw = Sweep::new(&a.scenario)?;
     sw.axes = a.params.iter().map(|p| p.parse::<Axis>()).collect::<Result<_, _>>()?;
     for s in &a.sets {
@@ -35,7 +35,7 @@ fn setup(a: &SweepArgs) -> Result<Sweep, SweepError> {
     {
         return Err(SweepError::Argument { arg: "--plot".into(), reason: e.to_string() });
     }
-    sw.check()?;
+    sw.check(Some(interrupt))?;
     Ok(sw)
 }
 
@@ -63,7 +63,7 @@ fn print_table(sw: &Sweep, rows: &[Row], out: &Path) {
 }
 
 pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
-    let sw = match setup(&a) {
+    let sw = match setup(&a, &interrupt) {
         Ok(sw) => sw,
         Err(e) => return Ok(bad_input(e)),
     };

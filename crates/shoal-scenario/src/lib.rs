@@ -24,6 +24,7 @@
 
 mod overrides;
 pub mod raw;
+pub mod read;
 mod validate;
 
 use std::fmt;
@@ -33,6 +34,20 @@ use shoal_core::{HullShape, Obstacle, RigidModel, Vec3, VehicleId, YawMode};
 use shoal_law::{Graph, LawParams};
 
 pub use overrides::{BridgeOverrides, OverrideError};
+
+/// Most vehicles in one scenario (checked before anything is built for them).
+pub const MAX_VEHICLES: usize = 10_000;
+/// Most obstacles in one scenario.
+pub const MAX_OBSTACLES: usize = 10_000;
+/// Most edges of the communication graph (a complete graph reaches it at 1 415 vehicles).
+pub const MAX_EDGES: usize = 1_000_000;
+/// Most integration or physics steps of one run: beyond it the step is too small for the
+/// duration (a run that cannot finish), not a trial.
+pub const MAX_STEPS: f64 = 1e9;
+/// Most trajectory.csv rows of one run (about 10 GB).
+pub const MAX_ROWS: f64 = 1e8;
+/// Most acoustic broadcasts of one run (vehicles × duration / period).
+pub const MAX_BROADCASTS: f64 = 1e10;
 pub use validate::{Bounds, Range, load_model};
 
 /// One thing wrong with an input file.
@@ -505,8 +520,8 @@ pub struct BridgeSpec {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::one(path, "", format!("cannot read the file: {e}")))?;
+        let text = read::read_text(path, read::MAX_TEXT_BYTES)
+            .map_err(|e| ScenarioError::one(path, "", format!("cannot read the scenario: {e}")))?;
         Self::from_toml_str(&text, path)
     }
 
@@ -521,6 +536,10 @@ impl Scenario {
     /// Checks that the scenario can run on `plant` (the rigid plant needs a rigid-body model or
     /// an anchored one for every vehicle), naming each vehicle that cannot.
     pub fn check_plant(&self, plant: PlantKind) -> Result<(), ScenarioError> {
+        let size = self.size_problems(plant);
+        if !size.is_empty() {
+            return Err(ScenarioError { problems: size });
+        }
         if plant == PlantKind::Ideal {
             if matches!(self.comms, CommsSpec::Acoustic(_)) {
                 return Err(ScenarioError {
@@ -585,6 +604,56 @@ impl Scenario {
             }
         }
         if problems.is_empty() { Ok(()) } else { Err(ScenarioError { problems }) }
+    }
+
+    /// Whether a run on `plant` can finish: at most [`MAX_STEPS`] steps, [`MAX_ROWS`] rows of
+    /// trajectory.csv and [`MAX_BROADCASTS`] acoustic broadcasts (each key in range can still
+    /// multiply into a run of years, e.g. `step-s = 1e-6` for `duration-s = 3e7`).
+    fn size_problems(&self, plant: PlantKind) -> Vec<Problem> {
+        let n = self.vehicles.len() as f64;
+        let mut checks = vec![(
+            "output.rate-hz",
+            n * self.duration * self.output_rate_hz,
+            MAX_ROWS,
+            "trajectory.csv rows (vehicles × duration-s × rate-hz)",
+        )];
+        match (plant, &self.integrator) {
+            (PlantKind::Ideal, Integrator::Euler { step } | Integrator::Rk4 { step }) => {
+                checks.push(("ideal.step-s", self.duration / step, MAX_STEPS, "steps (duration-s / step-s)"));
+            }
+            (PlantKind::Ideal, Integrator::Dopri5 { max_step, .. }) => checks.push((
+                "ideal.max-step-s",
+                self.duration / max_step,
+                MAX_STEPS,
+                "steps at least (duration-s / max-step-s)",
+            )),
+            (PlantKind::Rigid, _) => checks.push((
+                "rigid.physics-rate-hz",
+                self.duration * self.rigid.physics_rate_hz,
+                MAX_STEPS,
+                "physics steps (duration-s × physics-rate-hz)",
+            )),
+        }
+        if let CommsSpec::Acoustic(a) = &self.comms {
+            checks.push((
+                "comms.period-s",
+                n * self.duration / a.period,
+                MAX_BROADCASTS,
+                "acoustic broadcasts (vehicles × duration-s / period-s)",
+            ));
+        }
+        checks
+            .into_iter()
+            .filter(|(_, count, max, _)| count > max)
+            .map(|(key, count, max, what)| Problem {
+                file: self.source.clone(),
+                key: key.into(),
+                line_col: None,
+                reason: format!(
+                    "the run would take {count:.3e} {what}, more than the {max:e} one run may: shorten duration-s or coarsen {key}"
+                ),
+            })
+            .collect()
     }
 
     /// The same scenario on another plant, checked.

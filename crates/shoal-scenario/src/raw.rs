@@ -17,7 +17,7 @@ pub(crate) const MAX_RADIUS_M: f64 = 1.0e5;
 /// Largest dimension within a vehicle's body (hull, thruster arm, centre of buoyancy), m.
 pub(crate) const MAX_BODY_M: f64 = 100.0;
 /// Most vehicles in one scenario.
-pub(crate) const MAX_VEHICLES: usize = 10_000;
+pub(crate) const MAX_VEHICLES: usize = crate::MAX_VEHICLES;
 
 /// A shoal scenario: one trial of a fleet running the consensus law (SI units throughout).
 #[derive(Debug, Clone, Deserialize, JsonSchema)]

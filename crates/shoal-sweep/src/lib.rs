@@ -81,9 +81,20 @@ pub enum SweepError {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: std::io::Error,
+        source: shoal_scenario::read::ReadError,
+    },
+    /// More runs than one sweep may hold.
+    #[error(
+        "the grid × seeds is {runs} runs, more than the {MAX_RUNS} one sweep may hold: fewer values or seeds, or several sweeps"
+    )]
+    TooLarge {
+        /// Runs asked for (saturating).
+        runs: usize,
     },
 }
+
+/// Most runs of one sweep (grid points × seeds): refused before the grid is built.
+pub const MAX_RUNS: usize = 1_000_000;
 
 /// A text that is not one TOML value.
 #[derive(Debug, thiserror::Error)]
@@ -289,7 +300,8 @@ pub struct Sweep {
 impl Sweep {
     /// Reads the scenario at `path`.
     pub fn new(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SweepError::Read { path: path.into(), source })?;
+        let text = shoal_scenario::read::read_text(path, shoal_scenario::read::MAX_TEXT_BYTES)
+            .map_err(|source| SweepError::Read { path: path.into(), source })?;
         Ok(Self { text, origin: path.into(), fixed: Vec::new(), axes: Vec::new(), seeds: 1, seed0: 0 })
     }
 
@@ -311,9 +323,9 @@ impl Sweep {
         points
     }
 
-    /// Runs in the sweep: grid points × seeds.
+    /// Runs in the sweep: grid points × seeds (saturating; nothing is allocated).
     pub fn len(&self) -> usize {
-        self.points().len() * self.seeds.max(1) as usize
+        self.axes.iter().fold(self.seeds.max(1) as usize, |n, a| n.saturating_mul(a.values.len()))
     }
 
     /// Whether the sweep has no run (never: a grid has at least one point).
@@ -322,8 +334,16 @@ impl Sweep {
     }
 
     /// Validates every variant without running it (so a bad value stops the sweep up front).
-    pub fn check(&self) -> Result<(), SweepError> {
+    /// Refused before anything is built when it holds more than [`MAX_RUNS`] runs; stops
+    /// early (Ok) once `interrupt` is raised, for the run that follows to notice.
+    pub fn check(&self, interrupt: Option<&AtomicBool>) -> Result<(), SweepError> {
+        if self.len() > MAX_RUNS {
+            return Err(SweepError::TooLarge { runs: self.len() });
+        }
         for p in self.points() {
+            if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                break;
+            }
             self.scenario(&p)?;
         }
         Ok(())

@@ -61,7 +61,7 @@ pub(super) fn vehicles<'r>(
     let base = origin.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut ids: HashMap<&str, usize> = HashMap::new();
     let mut vehicles = Vec::with_capacity(raw.len());
-    let mut models: HashMap<PathBuf, VehicleModel> = HashMap::new();
+    let mut models: HashMap<PathBuf, Option<VehicleModel>> = HashMap::new();
     for (i, v) in raw.iter().enumerate() {
         let key = format!("vehicles[{i}]");
         if v.id.trim().is_empty() {
@@ -88,30 +88,37 @@ pub(super) fn vehicles<'r>(
 }
 
 /// `vehicles[i].model`: the model file at `path`, read once however many vehicles use it (a
-/// point where it is missing or invalid, its problems reported).
+/// point where it is missing or invalid). An invalid model's problems are reported once, under
+/// its own file, with one line here naming the first vehicle that uses it.
 fn vehicle_model(
     c: &mut Checker<'_>,
     key: &str,
     path: &Path,
-    models: &mut HashMap<PathBuf, VehicleModel>,
+    models: &mut HashMap<PathBuf, Option<VehicleModel>>,
 ) -> VehicleModel {
     if let Some(m) = models.get(path) {
-        m.clone()
-    } else if !path.is_file() {
+        return m.clone().unwrap_or_else(VehicleModel::point);
+    }
+    let model = if !path.exists() {
         c.fail(format!("{key}.model"), format!("model file not found: {}", path.display()));
-        VehicleModel::point()
+        None
     } else {
         match load_model(path) {
-            Ok(m) => {
-                models.insert(path.to_path_buf(), m.clone());
-                m
-            }
+            Ok(m) => Some(m),
             Err(e) => {
+                let n = e.problems.len();
+                let problems = if n == 1 { "1 problem".to_string() } else { format!("{n} problems") };
+                c.fail(
+                    format!("{key}.model"),
+                    format!("{} is not a valid model ({problems}, below; every vehicle using it)", path.display()),
+                );
                 c.problems.extend(e.problems);
-                VehicleModel::point()
+                None
             }
         }
-    }
+    };
+    models.insert(path.to_path_buf(), model.clone());
+    model.unwrap_or_else(VehicleModel::point)
 }
 
 /// `[[obstacles]]`: unique non-blank ids, r < R, a start time >= 0; diagnostic zones pairwise

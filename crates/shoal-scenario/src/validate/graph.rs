@@ -18,6 +18,20 @@ pub(super) fn graph(
     vehicles: &[VehicleSpec],
 ) -> Option<(Graph, String)> {
     let n = vehicles.len();
+    let edges = match raw {
+        RawGraph::Ring {} => n,
+        RawGraph::Line {} | RawGraph::Star { .. } => n.saturating_sub(1),
+        RawGraph::Complete {} => n * n.saturating_sub(1) / 2,
+        RawGraph::KNearest { k } => n.saturating_mul(*k),
+        RawGraph::Edges { edges, .. } => edges.len(),
+    };
+    if edges > crate::MAX_EDGES {
+        c.fail(
+            "graph",
+            format!("{edges} edges over {n} vehicles, more than the {} a graph may have", crate::MAX_EDGES),
+        );
+        return None;
+    }
     let (graph, topology) = match raw {
         RawGraph::Ring {} => (Graph::ring(n), "ring".to_string()),
         RawGraph::Line {} => (Graph::line(n), "line".to_string()),

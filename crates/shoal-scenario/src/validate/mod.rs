@@ -141,6 +141,18 @@ impl<'a> Checker<'a> {
 /// Validates a parsed scenario, section by section, in the order its problems are reported.
 pub(crate) fn scenario(raw: raw::RawScenario, origin: &Path) -> Result<Scenario, ScenarioError> {
     let mut c = Checker::new(origin, Bounds::scenario());
+    // Sizes first: nothing is built for a fleet or a field of obstacles beyond them.
+    for (key, n, max) in [
+        ("vehicles", raw.vehicles.len(), crate::MAX_VEHICLES),
+        ("obstacles", raw.obstacles.len(), crate::MAX_OBSTACLES),
+    ] {
+        if n > max {
+            c.fail(key, format!("{n} {key}, more than the {max} a scenario may have"));
+        }
+    }
+    if !c.problems.is_empty() {
+        return Err(ScenarioError { problems: c.problems });
+    }
     top::name(&mut c, &raw.name);
     let duration = top::duration(&mut c, raw.duration_s);
     let plant = top::plant(raw.plant);

@@ -15,7 +15,7 @@ use crate::{ScenarioError, VehicleModel};
 enum ObjError {
     /// The file could not be read.
     #[error("cannot read the mesh: {0}")]
-    Read(#[source] std::io::Error),
+    Read(#[source] crate::read::ReadError),
     /// A coordinate of a `v` line is not a number.
     #[error("line {line}: {source}")]
     Number {
@@ -46,7 +46,7 @@ enum NoVolume {
 
 /// Reads and validates a vehicle model file.
 pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::read::read_text(path, crate::read::MAX_TEXT_BYTES)
         .map_err(|e| ScenarioError::one(path, "", format!("cannot read the model file: {e}")))?;
     let raw: RawModel = parse_toml(&text, path)?;
     let mut c = Checker::new(path, super::Bounds::model());
@@ -102,7 +102,7 @@ fn hull(c: &mut Checker<'_>, raw: &RawHull, path: &Path) -> HullShape {
 
 /// The vertices of a Wavefront OBJ file (`v x y z` lines; everything else is ignored).
 fn read_obj_vertices(path: &Path) -> Result<Vec<[f64; 3]>, ObjError> {
-    let text = std::fs::read_to_string(path).map_err(ObjError::Read)?;
+    let text = crate::read::read_text(path, crate::read::MAX_MESH_BYTES).map_err(ObjError::Read)?;
     let mut points = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let mut it = line.split_whitespace();
