@@ -7,7 +7,9 @@ use crate::util::{root, shoal, temp_dir, write};
 
 /// A scenario of `n` point vehicles on a line, with `topology`.
 fn fleet(n: usize, topology: &str) -> String {
-    let mut s = format!("name = \"n{n}\"\nplant = \"ideal\"\nduration-s = 10.0\n\n[law]\nw-p = 0.8\nw-c = 4.0\n\n[graph]\n{topology}\n");
+    let mut s = format!(
+        "name = \"n{n}\"\nplant = \"ideal\"\nduration-s = 10.0\n\n[law]\nw-p = 0.8\nw-c = 4.0\n\n[graph]\n{topology}\n"
+    );
     for i in 0..n {
         s += &format!("\n[[vehicles]]\nid = \"a{i}\"\nposition-m = [{i}.0, 0.0, 0.0]\n");
     }
@@ -114,4 +116,63 @@ fn a_sweep_grid_beyond_its_bound_is_refused_before_it_is_built() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("the grid × seeds is 9261000 runs, more than the 1000000 one sweep may hold"), "{err}");
     assert!(!dir.join("s.csv").exists());
+}
+
+#[test]
+fn a_scenario_name_never_makes_a_directory_outside_runs() {
+    let dir = temp_dir("input-name");
+    let base = std::fs::read_to_string(root().join("tests/bad/bad-model-file.toml")).expect("base");
+    let base = base.replace("model = \"models/negative-radius.toml\"\n", "");
+    let outside = dir.join("outside");
+    for (i, name) in ["../../escape", &outside.display().to_string(), "..", "a/b\\c d"].iter().enumerate() {
+        let text = base.replace("name = \"bad-bad-model-file\"", &format!("name = {name:?}"));
+        let work = dir.join(format!("w{i}"));
+        std::fs::create_dir_all(&work).expect("dir");
+        let f = write(&work, "s.toml", &text);
+        let out = shoal().args(["run", "--quiet"]).arg(&f).current_dir(&work).output().expect("run");
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let made: Vec<_> = std::fs::read_dir(work.join("runs")).expect("runs/").flatten().collect();
+        assert_eq!(made.len(), 1, "{name}");
+        let d = made[0].path();
+        assert!(d.is_dir() && d.join("summary.json").is_file(), "{name}: {}", d.display());
+        let entries: Vec<_> = std::fs::read_dir(&work).expect("work").flatten().map(|e| e.file_name()).collect();
+        assert_eq!(entries.len(), 2, "{name}: only s.toml and runs/ in {}: {entries:?}", work.display());
+    }
+    assert!(!outside.exists() && !dir.join("escape").exists() && !dir.parent().expect("tmp").join("escape").exists());
+}
+
+#[test]
+fn a_shipped_model_is_found_by_name_wherever_the_scenario_is() {
+    let dir = temp_dir("input-model-name");
+    let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2-hull-aware.toml")).expect("flagship");
+    let by_name = write(&dir, "by-name.toml", &text.replace("\"../models/bluerov2-heavy.toml\"", "\"bluerov2-heavy\""));
+    let s = shoal::Scenario::from_file(&by_name).expect("bluerov2-heavy by name");
+    let file = crate::util::scenario("fleet-5-bluerov2-hull-aware.toml");
+    let (mut a, mut b) = (s.vehicles[0].model.clone(), file.vehicles[0].model.clone());
+    assert_eq!(a.source.as_deref(), Some(std::path::Path::new("<built-in>/models/bluerov2-heavy.toml")));
+    (a.source, b.source) = (None, None);
+    assert_eq!(a, b, "the built-in copy is models/bluerov2-heavy.toml");
+    // A name that is no shipped model says which are.
+    let unknown = write(&dir, "unknown.toml", &text.replace("\"../models/bluerov2-heavy.toml\"", "\"bluerov2-lite\""));
+    let (code, err) = validate(&unknown);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("vehicles[0].model: model file not found") && err.contains("\"bluerov2-heavy\""), "{err}");
+    assert_eq!(err.matches("model file not found").count(), 1, "once, not once per vehicle: {err}");
+}
+
+#[test]
+fn shoal_model_characterises_a_vehicle_without_thrusters_without_panicking() {
+    // (nalgebra's SVD panicked on the 6×0 thruster matrix.)
+    let out = shoal()
+        .args(["model", "tests/bad/valid-models/no-thrusters.toml"])
+        .current_dir(root())
+        .output()
+        .expect("model");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("thrusters  0 (thruster matrix rank 0)"), "the report is printed: {text}");
+    // It is still a model the rigid plant cannot move: bad input, saying why.
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("without thrusters (not anchored) cannot move"), "{err}");
 }

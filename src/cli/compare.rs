@@ -10,7 +10,7 @@ pub fn compare(a: CompareArgs) -> anyhow::Result<u8> {
         Ok(s) => s,
         Err(e) => return Ok(bad_input(e)),
     };
-    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-compare", s.name)));
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-compare", s.dir_name())));
     let c = match shoal::sim::compare(&s, &out, a.seed) {
         Ok(c) => c,
         Err(shoal::sim::CompareError::Scenario(e)) => return Ok(bad_input(e)),

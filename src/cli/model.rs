@@ -7,7 +7,7 @@ use shoal::plant::characterise::{ModelReport, characterise};
 use shoal::scenario::VehicleModel;
 
 use super::args::ModelArgs;
-use super::{EXIT_BAD_INPUT, EXIT_PASS, bad_input};
+use super::{EXIT_PASS, bad_input};
 
 /// Whether `path` holds a vehicle model rather than a scenario: a TOML table with a `hull`,
 /// `rigid-body` or `thrusters` and no `vehicles`.
@@ -91,5 +91,11 @@ pub fn model(a: ModelArgs) -> u8 {
     } else {
         print(&m, &report);
     }
-    if rigid.thrusters.is_empty() { EXIT_BAD_INPUT } else { EXIT_PASS }
+    if rigid.thrusters.is_empty() && !m.anchored {
+        return bad_input(format!(
+            "{}: a rigid body without thrusters (not anchored) cannot move on the rigid plant: give it thrusters or set anchored = true",
+            a.file.display()
+        ));
+    }
+    EXIT_PASS
 }

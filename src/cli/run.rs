@@ -28,7 +28,7 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         Ok(x) => x,
         Err(e) => return Ok(bad_input(e)),
     };
-    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&s.name));
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(s.dir_name()));
     let mut live = match Live::start(&s, &out, a.video, a.frames, &a.look) {
         Ok(v) => v,
         Err(e) => return Ok(bad_input(e)),

@@ -67,8 +67,9 @@ pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         Ok(sw) => sw,
         Err(e) => return Ok(bad_input(e)),
     };
-    let name = sw.points().first().and_then(|p| sw.scenario(p).ok()).map(|s| s.name).unwrap_or_default();
-    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{name}-sweep.csv")));
+    let first = sw.points().first().and_then(|p| sw.scenario(p).ok());
+    let (name, dir) = first.map(|s| (s.name.clone(), s.dir_name())).unwrap_or_default();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{dir}-sweep.csv")));
     let bar = runs_bar(sw.len(), a.quiet);
     let workers = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let rows = sw.run(workers, Some(interrupt.clone()), &|| bar.inc(1));

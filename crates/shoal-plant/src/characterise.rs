@@ -137,7 +137,8 @@ pub fn characterise(model: &RigidModel, hull: &HullShape, env: &Environment) -> 
     let steps = (0..6).filter_map(|k| step_response(model, hull, env, k, &terminal_speeds)).collect();
     ModelReport {
         thrusters: model.thrusters.len(),
-        rank: shoal_core::thruster_matrix(&model.thrusters).rank(1e-9),
+        // (nalgebra's SVD panics on a 6×0 matrix: no thrusters, rank 0.)
+        rank: if model.thrusters.is_empty() { 0 } else { shoal_core::thruster_matrix(&model.thrusters).rank(1e-9) },
         limits,
         net_buoyancy_n: net,
         roll_restoring_rad_s: h.restoring_frequency(3, env.water_density, env.gravity),

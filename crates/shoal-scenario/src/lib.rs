@@ -22,6 +22,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod exact;
 mod overrides;
 pub mod raw;
 pub mod read;
@@ -48,7 +49,7 @@ pub const MAX_STEPS: f64 = 1e9;
 pub const MAX_ROWS: f64 = 1e8;
 /// Most acoustic broadcasts of one run (vehicles × duration / period).
 pub const MAX_BROADCASTS: f64 = 1e10;
-pub use validate::{Bounds, Range, load_model};
+pub use validate::{Bounds, Range, SHIPPED_MODELS, SHIPPED_ORIGIN, load_model, model_from_str};
 
 /// One thing wrong with an input file.
 #[derive(Debug, Clone, PartialEq)]
@@ -569,6 +570,7 @@ impl Scenario {
             })
             .collect();
         let mut problems = problems;
+        problems.extend(self.unmovable());
         let steps = self.duration * self.rigid.physics_rate_hz;
         if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) {
             problems.push(Problem {
@@ -654,6 +656,58 @@ impl Scenario {
                 ),
             })
             .collect()
+    }
+
+    /// The rigid vehicles (not anchored) whose thrusters cannot produce a force or moment the
+    /// law's commands need: surge, heave and yaw always, and sway while `rigid.yaw = "hold"`
+    /// keeps the heading (a vehicle that turns toward its travel reaches sideways by turning).
+    fn unmovable(&self) -> Vec<Problem> {
+        let hold = self.rigid.yaw == YawMode::Hold;
+        let need: Vec<usize> = [0, 1, 2, 5].into_iter().filter(|&k| k != 1 || hold).collect();
+        let listed = |axes: &[&str], conj: &str| match axes {
+            [] => String::new(),
+            [one] => one.to_string(),
+            [rest @ .., last] => format!("{} {conj} {last}", rest.join(", ")),
+        };
+        let mut problems = Vec::new();
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let Some(r) = v.model.rigid.as_ref().filter(|_| !v.model.anchored) else { continue };
+            let actuated = shoal_core::actuated_axes(&r.thrusters);
+            let missing: Vec<&str> = need.iter().filter(|&&k| !actuated[k]).map(|&k| shoal_core::AXES[k]).collect();
+            if missing.is_empty() {
+                continue;
+            }
+            let what = if r.thrusters.is_empty() {
+                "has no thrusters".to_string()
+            } else {
+                format!("has {} thrusters that produce no {}", r.thrusters.len(), listed(&missing, "or"))
+            };
+            problems.push(Problem {
+                file: self.source.clone(),
+                key: format!("vehicles[{i}].model"),
+                line_col: None,
+                reason: format!(
+                    "vehicle \"{}\" (model \"{}\") {what}, which the law's velocity commands need on the rigid plant (rigid.yaw = \"{}\"): give it thrusters for {}, set anchored = true, or run with --plant ideal",
+                    v.id,
+                    v.model.name,
+                    if hold { "hold" } else { "toward-travel" },
+                    listed(&missing, "and")
+                ),
+            });
+        }
+        problems
+    }
+
+    /// The name as one safe path component, for the default run directory (`runs/<this>`):
+    /// every character but ASCII letters, digits, `-`, `_` and `.` becomes `_`, and a leading
+    /// `.` too, so `../../etc` or `/tmp/x` never leaves `runs/`.
+    pub fn dir_name(&self) -> String {
+        let mut d: String =
+            self.name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+        if d.starts_with('.') {
+            d.replace_range(..1, "_");
+        }
+        if d.is_empty() { "_".into() } else { d }
     }
 
     /// The same scenario on another plant, checked.

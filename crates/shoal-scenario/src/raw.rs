@@ -138,6 +138,7 @@ pub struct RawEnvironment {
     /// Uniform current, world frame, m/s (default zero). Not with `current-profile`.
     #[schemars(inner(range(min = -MAX_CURRENT_M_S, max = MAX_CURRENT_M_S)))]
     #[serde(default)]
+    #[serde(deserialize_with = "crate::exact::option")]
     pub current_m_s: Option<[f64; 3]>,
     /// A current that varies with depth (depth = −z, z up): points (depth, velocity), piecewise
     /// linear between them and constant beyond the first and the last. Not with `current-m-s`.
@@ -158,6 +159,7 @@ pub struct RawCurrentPoint {
     pub depth_m: f64,
     /// Current there, world frame, m/s.
     #[schemars(inner(range(min = -MAX_CURRENT_M_S, max = MAX_CURRENT_M_S)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub velocity_m_s: [f64; 3],
 }
 
@@ -343,6 +345,7 @@ pub enum RawGraph {
     /// An explicit list of undirected edges.
     Edges {
         /// Pairs of vehicle ids.
+        #[serde(deserialize_with = "crate::exact::vec")]
         edges: Vec<[String; 2]>,
         /// Optional positive weight a_ij per edge (default 1).
         #[schemars(inner(range(min = 1e-6, max = 1e6)))]
@@ -359,10 +362,12 @@ pub struct RawVehicle {
     pub id: String,
     /// Initial position of the reference point, m, world frame (z up).
     #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub position_m: [f64; 3],
     /// Formation offset δ_i, m: consensus is reached on x_i − δ_i (default zero).
     #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
+    #[serde(deserialize_with = "crate::exact::option")]
     pub offset_m: Option<[f64; 3]>,
     /// Initial heading, degrees from +x toward +y (default 0; the vehicle starts level).
     #[schemars(range(min = -360.0, max = 360.0))]
@@ -381,6 +386,7 @@ pub struct RawObstacle {
     pub id: String,
     /// Centre O_j, m, world frame.
     #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub centre_m: [f64; 3],
     /// Collision-zone radius r_j, m (> 0).
     #[schemars(range(min = 1e-3, max = MAX_RADIUS_M))]
@@ -579,10 +585,12 @@ pub struct RawVideo {
     /// Where a "fixed" camera stands, m, world frame.
     #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
+    #[serde(deserialize_with = "crate::exact::option")]
     pub eye: Option<[f64; 3]>,
     /// What a "fixed" camera looks at, m (default: the centre of the scene).
     #[schemars(inner(range(min = -MAX_COORD_M, max = MAX_COORD_M)))]
     #[serde(default)]
+    #[serde(deserialize_with = "crate::exact::option")]
     pub target: Option<[f64; 3]>,
     /// Vertical field of view, degrees (default 50).
     #[schemars(range(min = 1.0, max = 169.0))]
@@ -648,21 +656,26 @@ pub struct RawRigidBody {
     pub mass_kg: f64,
     /// Principal moments of inertia about the CG (I_xx, I_yy, I_zz), kg·m².
     #[schemars(inner(range(min = 1e-6, max = 1e10)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub inertia_kg_m2: [f64; 3],
     /// Displaced volume ∇, m³ (buoyancy = water density × g × ∇).
     #[schemars(range(min = 1e-6, max = 1e4))]
     pub displaced_volume_m3: f64,
     /// Centre of buoyancy relative to the CG, m (z up: positive = above the CG).
     #[schemars(inner(range(min = -MAX_BODY_M, max = MAX_BODY_M)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub centre_of_buoyancy_m: [f64; 3],
     /// Added mass (X_u̇, Y_v̇, Z_ẇ in kg; K_ṗ, M_q̇, N_ṙ in kg·m²), as positive numbers.
     #[schemars(inner(range(min = 0.0, max = 1e10)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub added_mass: [f64; 6],
     /// Linear damping (N·s/m ×3; N·m·s ×3), positive.
     #[schemars(inner(range(min = 0.0, max = 1e10)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub linear_damping: [f64; 6],
     /// Quadratic damping (N·s²/m² ×3; N·m·s² ×3), positive.
     #[schemars(inner(range(min = 0.0, max = 1e10)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub quadratic_damping: [f64; 6],
 }
 
@@ -675,9 +688,11 @@ pub struct RawThruster {
     pub name: Option<String>,
     /// Position relative to the CG, body frame, m.
     #[schemars(inner(range(min = -MAX_BODY_M, max = MAX_BODY_M)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub position_m: [f64; 3],
     /// Direction of positive thrust, body frame (normalised on load).
     #[schemars(inner(range(min = -1e3, max = 1e3)))]
+    #[serde(deserialize_with = "crate::exact::array")]
     pub direction: [f64; 3],
     /// Largest forward thrust, N.
     #[schemars(range(min = 1e-3, max = 1e7))]
@@ -785,6 +800,7 @@ pub enum RawHull {
     Cuboid {
         /// Half extents along body x, y, z, m.
         #[schemars(inner(range(min = 1e-3, max = MAX_BODY_M)))]
+        #[serde(deserialize_with = "crate::exact::array")]
         half_extents_m: [f64; 3],
     },
     /// The convex hull of a mesh's vertices (a Wavefront OBJ file; its `v x y z` lines are

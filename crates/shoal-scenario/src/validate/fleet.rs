@@ -4,9 +4,11 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use shoal_core::{Obstacle, ObstacleId, VehicleId};
+use shoal_core::{Obstacle, ObstacleId, Quat, Vec3, VehicleId};
 use shoal_law::LawParams;
+use shoal_safety::{Hull, close_pairs, hull_clearance, hull_separation};
 
+use super::model::{SHIPPED_MODELS, SHIPPED_ORIGIN, model_from_str};
 use super::{Checker, load_model};
 use crate::raw::{RawInflate, RawLaw, RawObstacle, RawVehicle};
 use crate::{VehicleModel, VehicleSpec};
@@ -74,7 +76,7 @@ pub(super) fn vehicles<'r>(
         let heading_deg = c.num(&format!("{key}.heading-deg"), v.heading_deg.unwrap_or(0.0));
         let model = match &v.model {
             None => VehicleModel::point(),
-            Some(rel) => vehicle_model(c, &key, &base.join(rel), &mut models),
+            Some(rel) => vehicle_model(c, &key, &model_path(&base, rel), &mut models),
         };
         vehicles.push(VehicleSpec {
             id: VehicleId::new(v.id.clone()),
@@ -85,6 +87,27 @@ pub(super) fn vehicles<'r>(
         });
     }
     (ids, vehicles)
+}
+
+/// Where `vehicles[i].model = rel` points: the file relative to the scenario; or, for a bare
+/// name (no folder, no extension) that is no file there, `<name>.toml` beside the scenario or
+/// in a `models/` folder beside it or one level up, else the shipped model of that name (built
+/// in, under [`SHIPPED_ORIGIN`]).
+fn model_path(base: &Path, rel: &str) -> PathBuf {
+    let direct = base.join(rel);
+    let bare = !rel.contains(['/', '\\']) && Path::new(rel).extension().is_none();
+    if direct.exists() || !bare || rel.is_empty() {
+        return direct;
+    }
+    let file = format!("{rel}.toml");
+    let near = [base.join(&file), base.join("models").join(&file), base.join("..").join("models").join(&file)];
+    if let Some(p) = near.into_iter().find(|p| p.is_file()) {
+        return p;
+    }
+    if SHIPPED_MODELS.iter().any(|(name, _)| *name == rel) {
+        return Path::new(SHIPPED_ORIGIN).join(file);
+    }
+    direct
 }
 
 /// `vehicles[i].model`: the model file at `path`, read once however many vehicles use it (a
@@ -99,11 +122,19 @@ fn vehicle_model(
     if let Some(m) = models.get(path) {
         return m.clone().unwrap_or_else(VehicleModel::point);
     }
-    let model = if !path.exists() {
-        c.fail(format!("{key}.model"), format!("model file not found: {}", path.display()));
+    let shipped = path.strip_prefix(SHIPPED_ORIGIN).ok().and_then(|f| {
+        let name = f.file_stem()?.to_str()?;
+        SHIPPED_MODELS.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
+    });
+    let model = if shipped.is_none() && !path.exists() {
+        let hint = SHIPPED_MODELS.iter().map(|(n, _)| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+        c.fail(
+            format!("{key}.model"),
+            format!("model file not found: {} (shipped models, by name: {hint})", path.display()),
+        );
         None
     } else {
-        match load_model(path) {
+        match shipped.map_or_else(|| load_model(path), |text| model_from_str(text, path)) {
             Ok(m) => Some(m),
             Err(e) => {
                 let n = e.problems.len();
@@ -178,20 +209,52 @@ fn disjoint_zones(c: &mut Checker<'_>, obstacles: &[Obstacle]) {
 
 /// No vehicle may start inside a collision zone of an obstacle present at t = 0.
 fn clear_starts(c: &mut Checker<'_>, vehicles: &[VehicleSpec], obstacles: &[Obstacle]) {
+    let touch = shoal_safety::TOUCH_TOLERANCE_M;
+    let hulls: Vec<Option<Hull>> = vehicles.iter().map(|v| Hull::new(&v.model.hull)).collect();
+    let q: Vec<Quat> = vehicles.iter().map(|v| Quat::from_euler_angles(0.0, 0.0, v.heading)).collect();
     for (i, v) in vehicles.iter().enumerate() {
-        for (j, o) in obstacles.iter().enumerate() {
-            if o.is_present(0.0) && (v.position - o.centre).norm() <= o.collision_radius {
+        for (j, o) in obstacles.iter().enumerate().filter(|(_, o)| o.is_present(0.0)) {
+            let d = (v.position - o.centre).norm();
+            if d <= o.collision_radius {
                 c.fail(
                     format!("vehicles[{i}].position-m"),
                     format!(
-                        "vehicle \"{}\" starts inside the collision zone of obstacle \"{}\" (obstacles[{j}]): distance {:.6} m <= r = {} m",
-                        v.id,
-                        o.id,
-                        (v.position - o.centre).norm(),
-                        o.collision_radius
+                        "vehicle \"{}\" starts inside the collision zone of obstacle \"{}\" (obstacles[{j}]): distance {d:.6} m <= r = {} m",
+                        v.id, o.id, o.collision_radius
+                    ),
+                );
+                continue;
+            }
+            let Some(h) = &hulls[i] else { continue };
+            if d - h.bounding_radius() > o.collision_radius + touch {
+                continue;
+            }
+            let clearance = hull_clearance(h, &v.position, &q[i], o);
+            if clearance <= touch {
+                c.fail(
+                    format!("vehicles[{i}].position-m"),
+                    format!(
+                        "the hull of vehicle \"{}\" starts touching the collision zone of obstacle \"{}\" (obstacles[{j}]): hull clearance {clearance:.6} m (a touch is within {touch} m), so the run would fail at t = 0",
+                        v.id, o.id
                     ),
                 );
             }
+        }
+    }
+    // Hulls touching each other at the start (a broad phase first: fleets reach 10 000).
+    let points: Vec<Vec3> = vehicles.iter().map(|v| v.position).collect();
+    let reach = 2.0 * hulls.iter().flatten().map(Hull::bounding_radius).fold(0.0, f64::max) + touch;
+    for (i, k) in close_pairs(&points, reach) {
+        let (Some(a), Some(b)) = (&hulls[i], &hulls[k]) else { continue };
+        let d = hull_separation(a, &points[i], &q[i], b, &points[k], &q[k]);
+        if d <= touch {
+            c.fail(
+                format!("vehicles[{k}].position-m"),
+                format!(
+                    "the hulls of vehicles \"{}\" and \"{}\" (vehicles[{i}]) start touching: {d:.6} m apart (a touch is within {touch} m), so the run would fail at t = 0",
+                    vehicles[k].id, vehicles[i].id
+                ),
+            );
         }
     }
 }

@@ -29,7 +29,7 @@ use crate::raw;
 use crate::{Problem, Scenario, ScenarioError};
 
 pub use bounds::{Bounds, Range};
-pub use model::load_model;
+pub use model::{SHIPPED_MODELS, SHIPPED_ORIGIN, load_model, model_from_str};
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -51,7 +51,48 @@ fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) ->
             }
         }
     }
+    // The parser names no key for a duplicate: find it in the text (`graph.k`, `vehicles[2].id`).
+    if key.is_empty()
+        && message.starts_with("duplicate key")
+        && let Some(span) = err.span()
+    {
+        key = key_at(text, span.start);
+    }
     Problem { file: origin.to_path_buf(), key, line_col: err.span().map(|s| line_col(text, s.start)), reason: message }
+}
+
+/// The dotted path of the key (or table header) on the line of `offset`: the tables opened
+/// above it (`[graph]`, the n-th `[[vehicles]]` as `vehicles[n]`) and the key before its `=`.
+/// A reading of the common layout for messages, not a TOML parser: "" when it cannot tell.
+fn key_at(text: &str, offset: usize) -> String {
+    let line_start = text[..offset.min(text.len())].rfind('\n').map_or(0, |p| p + 1);
+    let this = text[line_start..].lines().next().unwrap_or_default().trim();
+    let header = |l: &str| -> Option<(bool, String)> {
+        let l = l.split('#').next().unwrap_or_default().trim();
+        if let Some(name) = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
+            return Some((true, name.trim().to_string()));
+        }
+        l.strip_prefix('[').and_then(|r| r.strip_suffix(']')).map(|name| (false, name.trim().to_string()))
+    };
+    let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    let mut table = String::new();
+    for l in text[..line_start].lines() {
+        if let Some((array, name)) = header(l) {
+            table = if array {
+                let n = counts.entry(name.clone()).or_insert(0);
+                *n += 1;
+                format!("{name}[{}]", *n - 1)
+            } else {
+                name
+            };
+        }
+    }
+    if let Some((_, name)) = header(this) {
+        return name;
+    }
+    let Some((k, _)) = this.split_once('=') else { return String::new() };
+    let k = k.trim().trim_matches('"');
+    if table.is_empty() { k.to_string() } else { format!("{table}.{k}") }
 }
 
 /// Parses TOML into a raw type, reporting the key path and position of the first error.

@@ -44,11 +44,27 @@ enum NoVolume {
     Coplanar,
 }
 
+/// The vehicle models shipped in `models/`, built in (name, text): `model = "bluerov2-heavy"`
+/// finds one by name wherever the scenario is.
+pub const SHIPPED_MODELS: [(&str, &str); 3] = [
+    ("bluerov2-heavy", include_str!("../../../../models/bluerov2-heavy.toml")),
+    ("sphere-0.3m", include_str!("../../../../models/sphere-0.3m.toml")),
+    ("station", include_str!("../../../../models/station.toml")),
+];
+
+/// Where a built-in model says it came from.
+pub const SHIPPED_ORIGIN: &str = "<built-in>/models";
+
 /// Reads and validates a vehicle model file.
 pub fn load_model(path: &Path) -> Result<VehicleModel, ScenarioError> {
     let text = crate::read::read_text(path, crate::read::MAX_TEXT_BYTES)
         .map_err(|e| ScenarioError::one(path, "", format!("cannot read the model file: {e}")))?;
-    let raw: RawModel = parse_toml(&text, path)?;
+    model_from_str(&text, path)
+}
+
+/// Validates model text; `path` names it in messages and anchors a relative mesh path.
+pub fn model_from_str(text: &str, path: &Path) -> Result<VehicleModel, ScenarioError> {
+    let raw: RawModel = parse_toml(text, path)?;
     let mut c = Checker::new(path, super::Bounds::model());
     if raw.name.trim().is_empty() {
         c.fail("name", "must not be empty");
