@@ -6,6 +6,7 @@ mod bridge;
 mod cli;
 mod comms;
 mod determinism;
+mod files;
 mod input;
 mod paper;
 #[cfg(feature = "render")]

@@ -29,6 +29,9 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         Err(e) => return Ok(bad_input(e)),
     };
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(s.dir_name()));
+    if let Err(e) = remove_stale_video(&out, a.video, a.frames) {
+        return Ok(bad_input(e));
+    }
     let mut live = match Live::start(&s, &out, a.video, a.frames, &a.look) {
         Ok(v) => v,
         Err(e) => return Ok(bad_input(e)),
@@ -226,4 +229,30 @@ fn print_summary(s: &Summary, out: &Path) {
         println!("WARNING    {w}");
     }
     println!("run dir    {}", out.display());
+}
+
+/// Removes from the run directory the video an earlier run left there that this run does not
+/// make (it would pass for this run's): video.mp4 (and a `.part`) without --video, the frames'
+/// PNGs (`frames/frame_*.png`, then the folder if empty) without --frames.
+fn remove_stale_video(out: &Path, mp4: bool, frames: bool) -> Result<(), String> {
+    let gone = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("{}: cannot remove it: {e}", p.display())),
+        _ => Ok(()),
+    };
+    if !mp4 {
+        gone(&out.join("video.mp4"))?;
+        gone(&out.join("video.mp4.part"))?;
+    }
+    let dir = out.join("frames");
+    if !frames && dir.is_dir() {
+        let pngs = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for entry in pngs.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with("frame_") && name.ends_with(".png") {
+                gone(&entry.path())?;
+            }
+        }
+        let _ = std::fs::remove_dir(&dir);
+    }
+    Ok(())
 }

@@ -39,15 +39,42 @@ fn setup(a: &SweepArgs, interrupt: &AtomicBool) -> Result<Sweep, SweepError> {
     Ok(sw)
 }
 
-/// Writes the CSV to a temporary file beside `out`, then renames it.
+/// Whether the CSV can be written at `out`: its folder made, its temporary file created (and
+/// removed again), and `out` not a directory.
+fn writable(out: &Path) -> Result<(), String> {
+    if out.is_dir() {
+        return Err(format!("--out {}: is a directory; name the CSV file", out.display()));
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("--out {}: cannot create {}: {e}", out.display(), dir.display()))?;
+    }
+    let tmp = out.with_extension("csv.tmp");
+    std::fs::File::create(&tmp).map_err(|e| format!("--out {}: cannot write there: {e}", out.display()))?;
+    let _ = std::fs::remove_file(&tmp);
+    Ok(())
+}
+
+/// Writes the CSV to a temporary file beside `out`, then renames it (a failed write leaves no
+/// temporary file).
 fn write_rows(out: &Path, sw: &Sweep, rows: &[Row]) -> anyhow::Result<()> {
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let tmp = out.with_extension("csv.tmp");
-    let file = std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
-    shoal::sweep::write_csv(file, &sw.axes, rows).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
+    let written = (|| {
+        let mut file =
+            std::io::BufWriter::new(std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?);
+        shoal::sweep::write_csv(&mut file, &sw.axes, rows).with_context(|| format!("writing {}", tmp.display()))?;
+        let file =
+            file.into_inner().map_err(|e| e.into_error()).with_context(|| format!("writing {}", tmp.display()))?;
+        file.sync_all().with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// One line per grid point: passes, median time to consensus, median smallest hull clearance.
@@ -70,6 +97,10 @@ pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let first = sw.points().first().and_then(|p| sw.scenario(p).ok());
     let (name, dir) = first.map(|s| (s.name.clone(), s.dir_name())).unwrap_or_default();
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{dir}-sweep.csv")));
+    // Where the CSV goes must be writable before anything runs (it was found out after).
+    if let Err(e) = writable(&out) {
+        return Ok(bad_input(e));
+    }
     let bar = runs_bar(sw.len(), a.quiet);
     let workers = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let rows = sw.run(workers, Some(interrupt.clone()), &|| bar.inc(1));

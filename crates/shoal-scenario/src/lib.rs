@@ -49,7 +49,7 @@ pub const MAX_STEPS: f64 = 1e9;
 pub const MAX_ROWS: f64 = 1e8;
 /// Most acoustic broadcasts of one run (vehicles × duration / period).
 pub const MAX_BROADCASTS: f64 = 1e10;
-pub use validate::{Bounds, Range, SHIPPED_MODELS, SHIPPED_ORIGIN, load_model, model_from_str};
+pub use validate::{Bounds, Range, SHIPPED_MODELS, SHIPPED_ORIGIN, key_positions, load_model, model_from_str};
 
 /// One thing wrong with an input file.
 #[derive(Debug, Clone, PartialEq)]

@@ -473,14 +473,19 @@ pub fn round_t(t: f64) -> f64 {
 pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
     let mut tmp = PathBuf::from(path);
     tmp.set_extension("json.tmp");
-    {
+    let written = (|| {
         // Buffered: a large fleet's summary is many small writes.
         let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
         serde_json::to_writer_pretty(&mut f, summary).map_err(std::io::Error::other)?;
         f.write_all(b"\n")?;
         f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    // A write that failed (a full disk) leaves no half-written temporary behind.
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path)
+    written
 }
 
 /// Vehicle–vehicle separation against `[safety] min-separation-m`.

@@ -237,8 +237,35 @@ pub fn variant(text: &str, origin: &Path, sets: &[(String, toml::Value)]) -> Res
     for (k, v) in sets {
         set_key(&mut table, k, v.clone()).map_err(|source| SweepError::Key { arg: format!("{k}={v}"), source })?;
     }
-    let text = toml::to_string(&table).map_err(SweepError::Write)?;
-    Ok(Scenario::from_toml_str(&text, origin)?)
+    let edited = toml::to_string(&table).map_err(SweepError::Write)?;
+    Scenario::from_toml_str(&edited, origin).map_err(|e| SweepError::Scenario(in_users_file(e, text, origin, sets)))
+}
+
+/// A variant's problems as the user's file and flags say them: the validated text is the
+/// table written back (its own layout), so a position is looked up again by key in the user's
+/// text, and a problem with a key the sweep set says so.
+fn in_users_file(mut e: ScenarioError, text: &str, origin: &Path, sets: &[(String, toml::Value)]) -> ScenarioError {
+    let positions = shoal_scenario::key_positions(text);
+    for p in e.problems.iter_mut().filter(|p| p.file == origin) {
+        // The key's own line, or the nearest enclosing key that has one (`current-m-s[4]`).
+        let mut key = p.key.as_str();
+        p.line_col = loop {
+            if let Some(k) = positions.iter().find(|k| k.0 == key) {
+                break Some((k.1, k.2));
+            }
+            match key.rfind(['.', '[']) {
+                Some(i) if i > 0 => key = &key[..i],
+                _ => break None,
+            }
+        };
+        let set = sets
+            .iter()
+            .find(|(k, _)| p.key == *k || p.key.starts_with(&format!("{k}.")) || p.key.starts_with(&format!("{k}[")));
+        if let Some((k, v)) = set {
+            p.reason = format!("{} (the sweep sets {k} = {v})", p.reason);
+        }
+    }
+    e
 }
 
 /// One run of the grid.

@@ -61,12 +61,18 @@ fn toml_problem(err: &toml::de::Error, path: &str, text: &str, origin: &Path) ->
     Problem { file: origin.to_path_buf(), key, line_col: err.span().map(|s| line_col(text, s.start)), reason: message }
 }
 
-/// The dotted path of the key (or table header) on the line of `offset`: the tables opened
-/// above it (`[graph]`, the n-th `[[vehicles]]` as `vehicles[n]`) and the key before its `=`.
-/// A reading of the common layout for messages, not a TOML parser: "" when it cannot tell.
+/// The dotted path of the key (or table header) on the line of `offset` ("" when it cannot
+/// tell).
 fn key_at(text: &str, offset: usize) -> String {
-    let line_start = text[..offset.min(text.len())].rfind('\n').map_or(0, |p| p + 1);
-    let this = text[line_start..].lines().next().unwrap_or_default().trim();
+    let (line, _) = line_col(text, offset);
+    key_positions(text).into_iter().find(|k| k.1 == line).map(|k| k.0).unwrap_or_default()
+}
+
+/// Every key and table header of `text` with its line and column (1-based): the tables opened
+/// above it (`[graph]`, the n-th `[[vehicles]]` as `vehicles[n]`) and the key before its `=`
+/// (`graph.k`, `vehicles[2].id`). A reading of the common layout, for messages — not a TOML
+/// parser (a key inside a multi-line string or an inline table is not found).
+pub fn key_positions(text: &str) -> Vec<(String, usize, usize)> {
     let header = |l: &str| -> Option<(bool, String)> {
         let l = l.split('#').next().unwrap_or_default().trim();
         if let Some(name) = l.strip_prefix("[[").and_then(|r| r.strip_suffix("]]")) {
@@ -76,23 +82,29 @@ fn key_at(text: &str, offset: usize) -> String {
     };
     let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     let mut table = String::new();
-    for l in text[..line_start].lines() {
+    let mut out = Vec::new();
+    for (n, raw) in text.lines().enumerate() {
+        let col = raw.len() - raw.trim_start().len() + 1;
+        let l = raw.trim();
+        if l.starts_with('#') || l.is_empty() {
+            continue;
+        }
         if let Some((array, name)) = header(l) {
             table = if array {
-                let n = counts.entry(name.clone()).or_insert(0);
-                *n += 1;
-                format!("{name}[{}]", *n - 1)
+                let k = counts.entry(name.clone()).or_insert(0);
+                *k += 1;
+                format!("{name}[{}]", *k - 1)
             } else {
-                name
+                name.clone()
             };
+            out.push((name, n + 1, col));
+            continue;
         }
+        let Some((k, _)) = l.split_once('=') else { continue };
+        let k = k.trim().trim_matches('"');
+        out.push((if table.is_empty() { k.to_string() } else { format!("{table}.{k}") }, n + 1, col));
     }
-    if let Some((_, name)) = header(this) {
-        return name;
-    }
-    let Some((k, _)) = this.split_once('=') else { return String::new() };
-    let k = k.trim().trim_matches('"');
-    if table.is_empty() { k.to_string() } else { format!("{table}.{k}") }
+    out
 }
 
 /// Parses TOML into a raw type, reporting the key path and position of the first error.

@@ -128,6 +128,14 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T, SimError> {
     r.map_err(|source| SimError::Output { path: path.to_path_buf(), source })
 }
 
+/// Removes the file at `path` if there is one.
+fn remove_if_there(path: &Path) -> Result<(), SimError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => io(path, Err(e)),
+        _ => Ok(()),
+    }
+}
+
 impl Sink {
     /// Opens the run directory's files (none without a directory).
     fn open(s: &Scenario, dir: Option<&Path>) -> Result<Self, SimError> {
@@ -144,6 +152,12 @@ impl Sink {
         };
         let Some(dir) = dir else { return Ok(sink) };
         io(dir, std::fs::create_dir_all(dir))?;
+        // What an earlier run left here would pass for this run's where this one does not
+        // write it (trajectory.mcap without [output] mcap): the optional outputs go first, and
+        // are made again below when asked for.
+        for name in ["summary.json.tmp", "trajectory.mcap", "thrusters.csv"] {
+            remove_if_there(&dir.join(name))?;
+        }
         sink.traj_path = dir.join("trajectory.csv");
         sink.traj = Some(io(&sink.traj_path, Trajectory::create(&sink.traj_path))?);
         if s.output_mcap {
@@ -383,6 +397,22 @@ impl<'s, 'o> Ctx<'s, 'o> {
             return Ok(true);
         }
         Ok(false)
+    }
+
+    /// After an error that ends the run (a file that cannot be written: a full disk): the
+    /// summary on disk must not say "still running". It is rewritten, marked interrupted, with
+    /// the error as its stop reason; where even that cannot be written, it is removed (no
+    /// summary rather than a wrong one).
+    pub fn abandon(&mut self, e: &SimError) {
+        let Some(path) = self.out.summary_path.clone() else { return };
+        let mut s = self.summary(Verdict::Interrupted);
+        s.stop_reason = format!(
+            "stopped at t = {} s by an error; the run's files are incomplete: {e}",
+            summary::round_t(self.measured.t)
+        );
+        if self.out.write_summary(&s).is_err() {
+            let _ = std::fs::remove_file(&path);
+        }
     }
 
     /// Flushes trajectory.csv and rewrites summary.json, marked interrupted, with the figures

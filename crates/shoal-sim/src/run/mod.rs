@@ -73,9 +73,13 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     let field0 = ObstacleField::active_at(&ctx.setup.law_obstacles, 0.0);
     // The observer sees the start, then every step, then the end.
     ctx.observe();
-    match s.plant {
-        PlantKind::Ideal => ideal::run_ideal(&mut ctx, field0)?,
-        PlantKind::Rigid => rigid::run_rigid(&mut ctx, field0)?,
+    let ran = match s.plant {
+        PlantKind::Ideal => ideal::run_ideal(&mut ctx, field0),
+        PlantKind::Rigid => rigid::run_rigid(&mut ctx, field0),
+    };
+    if let Err(e) = ran {
+        ctx.abandon(&e);
+        return Err(e);
     }
     ctx.observe();
     let verdict = if ctx.measured.interrupted {
@@ -89,8 +93,10 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     if m.stop_reason.is_empty() || m.stop_reason == "started" {
         m.stop_reason = format!("reached duration-s = {} s", s.duration);
     }
-    ctx.out.close()?;
     let summary = ctx.summary(verdict);
-    ctx.out.write_summary(&summary)?;
+    if let Err(e) = ctx.out.close().and_then(|()| ctx.out.write_summary(&summary)) {
+        ctx.abandon(&e);
+        return Err(e);
+    }
     Ok(summary)
 }
