@@ -442,3 +442,69 @@ fn shoal_run_says_on_stderr_that_no_controller_came_and_fails() {
     assert!(err.contains("controller: no controller connected within 0.3 s; auv1, auv2 held their positions"), "{err}");
     no_leftovers(&id);
 }
+
+/// Files of run `id` in /dev/shm and /tmp/iceoryx2 (the node counter included) with their modes.
+fn files_of(id: &str) -> Vec<(PathBuf, u32)> {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = shoal_bridge::prefix_of(id);
+    let mut out = Vec::new();
+    let mut walk = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(dir) = walk.pop() {
+        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk.push(p);
+            } else if e.file_name().to_string_lossy().starts_with(&prefix)
+                && let Ok(m) = e.metadata()
+            {
+                out.push((p, m.permissions().mode() & 0o777));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_run_killed_by_sigkill_is_cleaned_up_by_the_next_run_and_no_file_is_world_writable() {
+    let dir = temp_dir("bridge-stale");
+    let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
+    let (dead, next) = (run_id("stale"), run_id("next"));
+    // A run waiting for its controller, killed: nobody is left to remove its shared memory.
+    let mut victim = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(&flagship)
+        .args(["--controller", "external", "--run-id", &dead, "--quiet", "--out"])
+        .arg(dir.join("dead"))
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("shoal run");
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while files_of(&dead).len() < 10 && std::time::Instant::now() < until {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let files = files_of(&dead);
+    assert!(!files.is_empty(), "the run made its services");
+    // Not one of them may be written by another user (iceoryx2 makes its node counter 0666).
+    let open: Vec<_> = files.iter().filter(|(_, mode)| mode & 0o022 != 0).collect();
+    assert!(open.is_empty(), "group- or world-writable: {open:?}");
+    victim.kill().expect("SIGKILL");
+    victim.wait().expect("wait");
+    assert!(!shoal_bridge::leftover_files(&dead).is_empty(), "SIGKILL leaves the run's shared memory behind");
+    // The next run, under another id, removes it, and says so.
+    let bridge = std::fs::read_to_string(&flagship).expect("flagship")
+        + "\n[bridge]\nconnect-timeout-ms = 200\nrequire-controller = false\n";
+    let models = format!("\"{}/", root().join("models").display());
+    let scenario = crate::util::write(&dir, "next.toml", &bridge.replace("\"../models/", &models));
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(&scenario)
+        .args(["--controller", "external", "--run-id", &next, "--quiet", "--out"])
+        .arg(dir.join("next"))
+        .output()
+        .expect("the next run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("of earlier runs") && err.contains(&dead), "{err}");
+    assert!(files_of(&dead).is_empty(), "left: {:?}", files_of(&dead));
+    no_leftovers(&next);
+}

@@ -65,6 +65,15 @@ impl Controller {
 
     #[cfg(feature = "bridge")]
     fn serve(s: Scenario, a: &BridgeArgs, interrupt: Arc<AtomicBool>) -> Result<(Scenario, Self), String> {
+        // What runs killed before left in shared memory goes first (their ids, any of them).
+        let cleaned = shoal_bridge::cleanup_dead_runs();
+        if cleaned.nodes > 0 {
+            eprintln!(
+                "removed the shared memory of {} dead node(s) of earlier runs ({})",
+                cleaned.nodes,
+                cleaned.runs.join(", ")
+            );
+        }
         let run_id = a.run_id.clone().unwrap_or_else(shoal_bridge::fresh_run_id);
         let server =
             shoal_bridge::Server::new(&run_id, &s).map_err(|e| format!("--controller: {e}"))?.with_interrupt(interrupt);

@@ -94,17 +94,107 @@ fn check_run_id(run_id: &str) -> Result<(), BridgeError> {
     if ok { Ok(()) } else { Err(BridgeError::BadRunId(run_id.into())) }
 }
 
-/// A node of run `run_id` (its own prefix; iceoryx2's signal handling off — shoal has its own).
-fn node_of(run_id: &str, name: &str) -> Result<Node<ipc::Service>, BridgeError> {
+/// The iceoryx2 configuration of run `run_id`: its own prefix.
+fn config_of(run_id: &str) -> Result<Config, BridgeError> {
     check_run_id(run_id)?;
     let mut config = Config::default();
     config.global.prefix = FileName::new(prefix_of(run_id).as_bytes()).map_err(ipc)?;
-    NodeBuilder::new()
+    Ok(config)
+}
+
+/// A node of run `run_id` (its own prefix; iceoryx2's signal handling off — shoal has its own).
+/// iceoryx2 creates the prefix's node counter (`/dev/shm/<prefix>…global_mgmt`) readable and
+/// writable by everyone, for processes of any user to share a prefix; a run's controllers are
+/// its own user's, so it is made owner-only (0600), as every other file of the run already is.
+fn node_of(run_id: &str, name: &str) -> Result<Node<ipc::Service>, BridgeError> {
+    let config = config_of(run_id)?;
+    let node = NodeBuilder::new()
         .name(&NodeName::new(name).map_err(ipc)?)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(ipc)
+        .map_err(ipc)?;
+    owner_only_counter(run_id);
+    Ok(node)
+}
+
+/// Makes run `run_id`'s node counters in /dev/shm owner-only (see [`node_of`]).
+fn owner_only_counter(run_id: &str) {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = prefix_of(run_id);
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
+            let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
+        }
+    }
+}
+
+/// The ids of the shoal runs with iceoryx2 nodes on this machine, dead or alive (from the
+/// node records iceoryx2 keeps under /tmp/iceoryx2/nodes: `shoal_<id>_node.details`).
+pub fn runs_on_machine() -> Vec<String> {
+    let mut ids = std::collections::BTreeSet::new();
+    let Ok(nodes) = std::fs::read_dir("/tmp/iceoryx2/nodes") else { return Vec::new() };
+    for dir in nodes.flatten() {
+        let Ok(files) = std::fs::read_dir(dir.path()) else { continue };
+        for f in files.flatten() {
+            let name = f.file_name().to_string_lossy().into_owned();
+            if let Some(id) = name.strip_prefix("shoal_").and_then(|r| r.strip_suffix("_node.details"))
+                && check_run_id(id).is_ok()
+            {
+                ids.insert(id.to_string());
+            }
+        }
+    }
+    ids.into_iter().collect()
+}
+
+/// What [`cleanup_dead_runs`] removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Cleaned {
+    /// The runs of which a dead node was cleaned.
+    pub runs: Vec<String>,
+    /// How many dead nodes.
+    pub nodes: usize,
+}
+
+/// Removes what dead shoal runs left in shared memory (a run killed by SIGKILL with its
+/// controllers): for every run on this machine none of whose nodes is alive, the stale
+/// resources of its dead nodes (iceoryx2's dead-node cleanup) and its node counter. A run with
+/// a live node is left alone, dead nodes included: its own sim notices a dead controller and
+/// reports it.
+pub fn cleanup_dead_runs() -> Cleaned {
+    let mut cleaned = Cleaned::default();
+    for id in runs_on_machine() {
+        let Ok(config) = config_of(&id) else { continue };
+        let (mut dead, mut other) = (0, 0);
+        let _ = Node::<ipc::Service>::list(&config, |st| {
+            match st {
+                NodeState::Dead(_) => dead += 1,
+                _ => other += 1,
+            }
+            CallbackProgression::Continue
+        });
+        if other > 0 || dead == 0 {
+            continue;
+        }
+        let mut removed = 0;
+        let _ = Node::<ipc::Service>::list(&config, |st| {
+            if let NodeState::Dead(v) = st
+                && v.try_remove_stale_resources().is_ok()
+            {
+                removed += 1;
+            }
+            CallbackProgression::Continue
+        });
+        remove_run_counter(&id);
+        if removed > 0 {
+            cleaned.nodes += removed;
+            cleaned.runs.push(id);
+        }
+    }
+    cleaned
 }
 
 fn service_name(s: &str) -> Result<ServiceName, BridgeError> {
