@@ -276,8 +276,46 @@ pub struct Judge {
     deeper: Vec<(u64, f64)>,
     crossings: Vec<ZoneCrossing>,
     scratch: Vec<u32>,
-    /// Vehicle indices by x, for the closest-pair sweep.
-    by_x: Vec<u32>,
+    /// The candidates for the fleet's closest pair of hulls (see [`PairCache`]).
+    pair_cache: PairCache,
+}
+
+/// The pairs of vehicles that could become the fleet's closest pair before the cache is rebuilt
+/// (every skin of fleet travel), each with its hull distance when last computed and the
+/// relative pose then. A pair is asked of parry again only when its motion since could have
+/// brought it below the closest distance so far: the distance can have fallen by at most the
+/// change of the relative position plus the farthest any point of each hull moved by its
+/// rotation (the chord at its bounding radius).
+#[derive(Debug, Clone, Default)]
+struct PairCache {
+    built_at: Option<f64>,
+    pairs: Vec<CachedPair>,
+}
+
+#[derive(Debug, Clone)]
+struct CachedPair {
+    a: u32,
+    b: u32,
+    /// Hull distance at the last computation, m (−∞ before the first).
+    d: f64,
+    /// x_a − x_b then.
+    rel: Vec3,
+    qa: Quat,
+    qb: Quat,
+}
+
+/// How much the fleet's closest pair may be overestimated, m: a pair is recomputed once it
+/// could be more than this below the closest distance so far (the figure is exact to it).
+pub const CLOSEST_PAIR_TOLERANCE_M: f64 = 1e-4;
+
+/// How far a rotation from `q0` to `q1` moves a point `r` from the centre, at most: the chord
+/// 2 r sin(θ/2), with sin²(θ/2) = 1 − (q0·q1)² (no trigonometry).
+fn chord(q0: &Quat, q1: &Quat, r: f64) -> f64 {
+    if r == 0.0 || q0 == q1 {
+        return 0.0;
+    }
+    let dot = q0.coords.dot(&q1.coords);
+    2.0 * r * (1.0 - dot * dot).max(0.0).sqrt()
 }
 
 /// Lowers a running minimum.
@@ -334,7 +372,7 @@ impl Judge {
             deeper: Vec::new(),
             crossings: Vec::new(),
             scratch: Vec::new(),
-            by_x: Vec::new(),
+            pair_cache: PairCache::default(),
             cfg,
         }
     }
@@ -451,7 +489,7 @@ impl Judge {
             self.judge_vehicle_pair(t, x, q, p);
         }
         self.vehicle_pairs = vpairs;
-        self.closest_pair_sweep(t, x, q);
+        self.closest_pair_far(t, x, q);
         self.prev = Some(match prev {
             Some(mut p) => {
                 p.t = t;
@@ -735,41 +773,81 @@ impl Judge {
         inside
     }
 
-    /// The run's closest pair of hulls over the whole fleet, exact, however far apart the
-    /// vehicles stay: a sweep along x over the reference points, pruned by the closest distance
-    /// so far (bounding spheres give the lower bound), parry only for the pairs that could beat
-    /// it. A few comparisons per vehicle per sample once a close pair is known.
-    fn closest_pair_sweep(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+    /// The run's closest pair of hulls over the whole fleet, however far apart the vehicles
+    /// stay, to [`CLOSEST_PAIR_TOLERANCE_M`]: the cached candidates ([`PairCache`]), each asked
+    /// of parry only when it may have come closer than the closest so far.
+    fn closest_pair_far(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
         if x.len() < 2 {
             return;
         }
-        let mut order = std::mem::take(&mut self.by_x);
-        order.clear();
-        order.extend(0..x.len() as u32);
-        order.sort_by(|&a, &b| x[a as usize].x.total_cmp(&x[b as usize].x));
+        let span = self.cfg.skin;
+        if self.pair_cache.built_at.is_none_or(|b| self.travel - b > span) {
+            self.rebuild_pair_cache(x, q, span);
+        }
         let mut best = self.closest_pair.map_or(f64::INFINITY, |c| c.0);
-        for (k, &a) in order.iter().enumerate() {
-            let a = a as usize;
-            for &b in &order[k + 1..] {
-                let b = b as usize;
-                if x[b].x - x[a].x - self.radius[a] - self.max_radius >= best {
-                    break;
-                }
-                let bound = (x[a] - x[b]).norm() - self.radius[a] - self.radius[b];
-                if bound >= best {
+        let mut cache = std::mem::take(&mut self.pair_cache);
+        for p in &mut cache.pairs {
+            let (a, b) = (p.a as usize, p.b as usize);
+            // How far it may have closed in and still not beat the closest so far.
+            let margin = p.d - best + CLOSEST_PAIR_TOLERANCE_M;
+            let shift = ((x[a] - x[b]) - p.rel).norm_squared();
+            if margin >= 0.0 && shift <= margin * margin {
+                let turned = chord(&p.qa, &q[a], self.radius[a]) + chord(&p.qb, &q[b], self.radius[b]);
+                if shift.sqrt() + turned <= margin {
                     continue;
                 }
-                let d = match (&self.hulls[a], &self.hulls[b]) {
-                    (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
-                    _ => bound,
-                };
-                if d < best {
-                    best = d;
-                    self.closest_pair = Some((d, t, a.min(b), a.max(b)));
-                }
+            }
+            p.d = self.pair_distance(a, b, x, q);
+            (p.rel, p.qa, p.qb) = (x[a] - x[b], q[a], q[b]);
+            if p.d < best {
+                best = p.d;
+                self.closest_pair = Some((p.d, t, a, b));
             }
         }
-        self.by_x = order;
+        self.pair_cache = cache;
+    }
+
+    /// Hull distance of vehicles `a` and `b` (point distance less the radii for points).
+    fn pair_distance(&self, a: usize, b: usize, x: &[Vec3], q: &[Quat]) -> f64 {
+        match (&self.hulls[a], &self.hulls[b]) {
+            (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
+            _ => (x[a] - x[b]).norm() - self.radius[a] - self.radius[b],
+        }
+    }
+
+    /// The candidates: every pair whose reference points are within the closest hull distance
+    /// known (found first if none is) plus both bounding radii plus twice `span` (each vehicle
+    /// moves at most `span` before the next rebuild), from a grid — so no pair left out can come
+    /// closer than the closest so far before then.
+    fn rebuild_pair_cache(&mut self, x: &[Vec3], q: &[Quat], span: f64) {
+        let mut best = self.closest_pair.map_or(f64::INFINITY, |c| c.0);
+        if !best.is_finite() {
+            // Some pair's distance bounds the closest: the nearest points within a reach that
+            // doubles until it holds a pair.
+            let mut reach = 2.0 * self.max_radius + span;
+            let pairs = loop {
+                let pairs = close_pairs(x, reach);
+                if !pairs.is_empty() || !reach.is_finite() {
+                    break pairs;
+                }
+                reach *= 2.0;
+            };
+            best = pairs.iter().map(|&(a, b)| self.pair_distance(a, b, x, q)).fold(f64::INFINITY, f64::min);
+        }
+        let reach = best + 2.0 * self.max_radius + 2.0 * span;
+        self.pair_cache.pairs = close_pairs(x, reach)
+            .into_iter()
+            .map(|(a, b)| CachedPair {
+                a: a as u32,
+                b: b as u32,
+                // Not computed yet: asked of parry at the first look.
+                d: f64::NEG_INFINITY,
+                rel: x[a] - x[b],
+                qa: q[a],
+                qb: q[b],
+            })
+            .collect();
+        self.pair_cache.built_at = Some(self.travel);
     }
 
     fn judge_vehicle_pair(&mut self, t: f64, x: &[Vec3], q: &[Quat], p: &mut VehiclePair) {
@@ -934,6 +1012,44 @@ mod tests {
             judge.observe(k as f64 * 0.05, &x, &q);
         }
         (judge.take_findings(), judge.take_crossings(), judge.figures().to_vec(), judge.counters())
+    }
+
+    #[test]
+    fn the_closest_pair_is_the_brute_force_minimum_over_every_observation() {
+        for seed in [1, 2, 3, 4] {
+            let (obstacles, hulls, frames) = world(seed);
+            // Spread out (×4): most of the time no two hulls are near, the far cache's case.
+            let frames: Frames = frames.iter().map(|f| f.iter().map(|(p, q)| (p * 4.0, *q)).collect()).collect();
+            let mut judge =
+                Judge::new(&obstacles, &hulls, JudgeConfig { min_separation: None, continuous: true, skin: 1.0 });
+            let shapes: Vec<Option<Hull>> = hulls.iter().map(Hull::new).collect();
+            let mut brute = (f64::INFINITY, 0.0, 0, 0);
+            for (k, f) in frames.iter().enumerate() {
+                let t = k as f64 * 0.05;
+                let (x, q): (Vec<Vec3>, Vec<Quat>) = f.iter().copied().unzip();
+                judge.observe(t, &x, &q);
+                for a in 0..x.len() {
+                    for b in a + 1..x.len() {
+                        let d = match (&shapes[a], &shapes[b]) {
+                            (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
+                            _ => (x[a] - x[b]).norm() - hulls[a].bounding_radius() - hulls[b].bounding_radius(),
+                        };
+                        if d < brute.0 {
+                            brute = (d, t, a, b);
+                        }
+                    }
+                }
+            }
+            let (d, t, a, b) = judge.closest_pair().expect("a closest pair");
+            assert!(
+                d >= brute.0 - 1e-12 && d <= brute.0 + CLOSEST_PAIR_TOLERANCE_M,
+                "seed {seed}: judge {d} at {t} s ({a}, {b}), every pair {} at {} s ({}, {})",
+                brute.0,
+                brute.1,
+                brute.2,
+                brute.3
+            );
+        }
     }
 
     #[test]
