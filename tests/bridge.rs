@@ -13,6 +13,15 @@ use shoal_bridge::Server;
 
 use crate::util::{root, scenario, temp_dir};
 
+/// Held by the tests that start `shoal run --controller` (a CLI bridged run first cleans up the
+/// shared memory of dead runs, which must not take the killed run of the cleanup test before
+/// that test's own next run sees it).
+static CLI_BRIDGED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn cli_bridged() -> std::sync::MutexGuard<'static, ()> {
+    CLI_BRIDGED.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A run id no other test (or test run) shares.
 fn run_id(name: &str) -> String {
     format!("t{}{name}", std::process::id())
@@ -378,6 +387,7 @@ fn the_python_controller_drives_the_flagship_to_consensus_in_lockstep() {
 
 #[test]
 fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
+    let _serial = cli_bridged();
     let dir = temp_dir("bridge-cli");
     let id = run_id("cli");
     let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
@@ -424,6 +434,7 @@ fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
 
 #[test]
 fn shoal_run_says_on_stderr_that_no_controller_came_and_fails() {
+    let _serial = cli_bridged();
     let dir = temp_dir("bridge-nobody-cli");
     let text = std::fs::read_to_string(root().join("scenarios/fleet-5-bluerov2-hull-aware.toml")).expect("flagship");
     let text = text.replace("../models/", &format!("{}/models/", root().display()))
@@ -466,6 +477,7 @@ fn files_of(id: &str) -> Vec<(PathBuf, u32)> {
 
 #[test]
 fn a_run_killed_by_sigkill_is_cleaned_up_by_the_next_run_and_no_file_is_world_writable() {
+    let _serial = cli_bridged();
     let dir = temp_dir("bridge-stale");
     let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
     let (dead, next) = (run_id("stale"), run_id("next"));
