@@ -11,7 +11,22 @@ mod cli;
 
 use cli::args::{Cli, Command};
 
+/// Exit code of a process whose stdout was closed (`shoal check … | head`): 128 + SIGPIPE, what
+/// a shell reports for a tool that SIGPIPE ended.
+const EXIT_BROKEN_PIPE: i32 = 141;
+
 fn main() -> ExitCode {
+    // println! panics when its reader has gone; end quietly as a Unix tool does instead (what
+    // the command wrote to files is complete by then: the printout comes last).
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload.downcast_ref::<String>().map(String::as_str).or(payload.downcast_ref::<&str>().copied());
+        if msg.is_some_and(|m| m.starts_with("failed printing to stdout") && m.contains("Broken pipe")) {
+            std::process::exit(EXIT_BROKEN_PIPE);
+        }
+        default_hook(info);
+    }));
     let args = Cli::parse();
     let interrupt = Arc::new(AtomicBool::new(false));
     {

@@ -657,3 +657,27 @@ fn a_sweep_row_names_its_violation_classes_failed_bounds_and_closest_pair() {
     let closest: f64 = cell("closest_hull_pair_m").parse().expect("a closest pair");
     assert!(closest > 0.5 && closest < 5.0, "{closest} (1.89 m by t = 30 s)");
 }
+
+#[test]
+fn a_closed_stdout_ends_the_printout_quietly_not_with_a_panic() {
+    // `shoal run … | head -1`: the reader goes before the printout ends (println! panicked).
+    let dir = temp_dir("cli-pipe");
+    let mut child = shoal()
+        .arg("run")
+        .arg(root().join("scenarios/paper-5-2.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(141), "128 + SIGPIPE: {err}");
+    // The run's files are complete: the printout comes last.
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("JSON");
+    assert_eq!(s["verdict"], "pass");
+}
