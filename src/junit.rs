@@ -74,10 +74,8 @@ fn tests_of(s: &Summary, checks: &[ViolationKind]) -> (Vec<Test>, Vec<(String, S
             props.push((name.into(), v.to_string()));
         }
     };
-    let worst =
-        |f: fn(&crate::sim::summary::ObstacleSummary) -> Option<f64>| s.obstacles.iter().filter_map(f).reduce(f64::min);
-    opt("min_hull_clearance_m", worst(|o| o.min_hull_clearance_m));
-    opt("min_point_clearance_m", worst(|o| o.min_point_clearance_m));
+    opt("min_hull_clearance_m", s.min_hull_clearance());
+    opt("min_point_clearance_m", s.min_point_clearance());
     opt("closest_pair_m", s.separation.closest_m);
     opt("time_to_consensus_s", s.consensus.time_to_consensus_s);
     opt("final_spread_m", Some(s.consensus.spread_m));

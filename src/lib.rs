@@ -33,33 +33,14 @@ pub use shoal_sim::{RunOptions, Summary, Verdict, run};
 pub const BUILTIN_SCENARIO_TOML: &str = include_str!("../scenarios/fleet-5-bluerov2-hull-aware.toml");
 /// The name the built-in scenario is reported under.
 pub const BUILTIN_SCENARIO_ORIGIN: &str = "<built-in>/scenarios/fleet-5-bluerov2-hull-aware.toml";
-/// The model file the built-in scenario uses, embedded so the binary needs no files beside it.
-pub const BUILTIN_MODEL_TOML: &str = include_str!("../models/bluerov2-heavy.toml");
 /// The paper's section 5.2 (ideal plant), embedded.
 pub const PAPER_5_2_TOML: &str = include_str!("../scenarios/paper-5-2.toml");
 
-/// The built-in scenario, validated. Its model file is written to a private temporary folder
-/// first, so that the embedded copy is what runs wherever the binary is.
+/// The built-in scenario, validated. Its model is shoal-scenario's built-in copy of
+/// `models/bluerov2-heavy.toml` (found by name), so it runs wherever the binary is.
 pub fn builtin_scenario() -> Result<Scenario, ScenarioError> {
-    let dir = std::env::temp_dir().join(format!("shoal-builtin-{}", std::process::id()));
-    let models = dir.join("models");
-    let scenarios = dir.join("scenarios");
-    let written = std::fs::create_dir_all(&models)
-        .and_then(|_| std::fs::create_dir_all(&scenarios))
-        .and_then(|_| std::fs::write(models.join("bluerov2-heavy.toml"), BUILTIN_MODEL_TOML));
-    if let Err(e) = written {
-        return Err(ScenarioError {
-            problems: vec![shoal_scenario::Problem {
-                file: models.join("bluerov2-heavy.toml"),
-                key: String::new(),
-                line_col: None,
-                reason: format!("cannot write the built-in model to a temporary folder: {e}"),
-            }],
-        });
-    }
-    let mut s = Scenario::from_toml_str(BUILTIN_SCENARIO_TOML, &scenarios.join("fleet-5-bluerov2-hull-aware.toml"))?;
-    s.source = BUILTIN_SCENARIO_ORIGIN.into();
-    Ok(s)
+    let text = BUILTIN_SCENARIO_TOML.replace("\"../models/bluerov2-heavy.toml\"", "\"bluerov2-heavy\"");
+    Scenario::from_toml_str(&text, BUILTIN_SCENARIO_ORIGIN.as_ref())
 }
 
 /// The paper's section 5.2 on the ideal plant, validated.

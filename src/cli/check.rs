@@ -50,18 +50,14 @@ const HEADER: [&str; 4] = ["hull clearance", "point clearance", "closest pair", 
 /// worst point clearance (the paper's), its closest vehicle pair, and why the verdict is what
 /// it is.
 fn table_line(s: &Summary) -> String {
-    let worst = |f: fn(&shoal::sim::summary::ObstacleSummary) -> Option<f64>| {
-        let w = s.obstacles.iter().filter_map(f).fold(f64::INFINITY, f64::min);
-        if w.is_finite() { format!("{w:.4} m") } else { "-".into() }
-    };
-    let closest = s.separation.closest_m.map_or("-".into(), |d| format!("{d:.4} m"));
+    let metres = |m: Option<f64>| m.map_or("-".into(), |d| format!("{d:.4} m"));
     format!(
         "{:<30} {:<11} {:>15} {:>15} {:>13}  {}",
         s.scenario,
         s.verdict.as_str(),
-        worst(|o| o.min_hull_clearance_m),
-        worst(|o| o.min_point_clearance_m),
-        closest,
+        metres(s.min_hull_clearance()),
+        metres(s.min_point_clearance()),
+        metres(s.separation.closest_m),
         s.verdict_reason()
     )
 }

@@ -235,10 +235,7 @@ fn print_summary(s: &Summary, out: &Path) {
 /// make (it would pass for this run's): video.mp4 (and a `.part`) without --video, the frames'
 /// PNGs (`frames/frame_*.png`, then the folder if empty) without --frames.
 fn remove_stale_video(out: &Path, mp4: bool, frames: bool) -> Result<(), String> {
-    let gone = |p: &Path| match std::fs::remove_file(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("{}: cannot remove it: {e}", p.display())),
-        _ => Ok(()),
-    };
+    let gone = |p: &Path| shoal::sim::remove_if_there(p).map_err(|e| format!("{}: cannot remove it: {e}", p.display()));
     if !mp4 {
         gone(&out.join("video.mp4"))?;
         gone(&out.join("video.mp4.part"))?;

@@ -62,19 +62,10 @@ fn write_rows(out: &Path, sw: &Sweep, rows: &[Row]) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let tmp = out.with_extension("csv.tmp");
-    let written = (|| {
-        let mut file =
-            std::io::BufWriter::new(std::fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?);
-        shoal::sweep::write_csv(&mut file, &sw.axes, rows).with_context(|| format!("writing {}", tmp.display()))?;
-        let file =
-            file.into_inner().map_err(|e| e.into_error()).with_context(|| format!("writing {}", tmp.display()))?;
-        file.sync_all().with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, out).with_context(|| format!("writing {}", out.display()))
-    })();
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    shoal::sim::summary::replace_atomically(out, &tmp, |f| {
+        shoal::sweep::write_csv(f, &sw.axes, rows).map_err(std::io::Error::from)
+    })
+    .with_context(|| format!("writing {}", out.display()))
 }
 
 /// One line per grid point: passes, median time to consensus, median smallest hull clearance.

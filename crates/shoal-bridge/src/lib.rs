@@ -121,13 +121,8 @@ fn node_of(run_id: &str, name: &str) -> Result<Node<ipc::Service>, BridgeError> 
 /// Makes run `run_id`'s node counters in /dev/shm owner-only (see [`node_of`]).
 fn owner_only_counter(run_id: &str) {
     use std::os::unix::fs::PermissionsExt;
-    let prefix = prefix_of(run_id);
-    let Ok(entries) = std::fs::read_dir("/dev/shm") else { return };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
-            let _ = std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600));
-        }
+    for p in run_counters(run_id) {
+        let _ = std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o600));
     }
 }
 
@@ -861,13 +856,21 @@ pub fn cleanup_run(run_id: &str) -> Result<usize, BridgeError> {
 
 /// Removes iceoryx2's per-prefix node counter of run `run_id` (it outlives every node by design).
 pub fn remove_run_counter(run_id: &str) {
-    let prefix = prefix_of(run_id);
-    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with(&prefix) && name.ends_with("global_mgmt") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
+    for p in run_counters(run_id) {
+        let _ = std::fs::remove_file(p);
     }
+}
+
+/// iceoryx2's node counters of run `run_id` in /dev/shm (`<prefix>…global_mgmt`).
+fn run_counters(run_id: &str) -> Vec<std::path::PathBuf> {
+    let prefix = prefix_of(run_id);
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else { return Vec::new() };
+    entries
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.starts_with(&prefix) && name.ends_with("global_mgmt")
+        })
+        .map(|e| e.path())
+        .collect()
 }

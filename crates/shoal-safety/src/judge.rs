@@ -859,10 +859,7 @@ impl Judge {
         if apart > 2.0 * self.max_radius + threshold && !p.too_close && !p.touching {
             return;
         }
-        let d = match (&self.hulls[a], &self.hulls[b]) {
-            (Some(ha), Some(hb)) => hull_separation(ha, &x[a], &q[a], hb, &x[b], &q[b]),
-            _ => apart - self.radius[a] - self.radius[b],
-        };
+        let d = self.pair_distance(a, b, x, q);
         if self.closest_pair.is_none_or(|c| d < c.0) {
             self.closest_pair = Some((d, t, a, b));
         }

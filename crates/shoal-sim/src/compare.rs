@@ -70,16 +70,13 @@ pub struct Comparison {
 }
 
 fn figures(s: &Summary) -> PlantFigures {
-    let min = |f: fn(&crate::summary::ObstacleSummary) -> Option<f64>| {
-        s.obstacles.iter().filter_map(f).fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.min(b))))
-    };
     PlantFigures {
         plant: s.plant.clone(),
         verdict: s.verdict.as_str().to_string(),
         consensus_point: s.consensus.point,
         time_to_consensus_s: s.consensus.time_to_consensus_s,
-        min_point_clearance_m: min(|o| o.min_point_clearance_m),
-        min_hull_clearance_m: min(|o| o.min_hull_clearance_m),
+        min_point_clearance_m: s.min_point_clearance(),
+        min_hull_clearance_m: s.min_hull_clearance(),
         saturation_fraction: s.saturation_fraction,
         thruster_energy_j: s.rigid.as_ref().and_then(|r| r.thruster_energy_j),
         duration_s: s.duration_s,

@@ -28,6 +28,8 @@ pub mod summary;
 
 pub use compare::{CompareError, Comparison, PlantFigures, compare};
 pub use monitor::spread;
-pub use record::{THRUSTER_COLUMNS, TRAJECTORY_COLUMNS, TrajectoryError, TrajectoryReader, TrajectoryRow};
+pub use record::{
+    THRUSTER_COLUMNS, TRAJECTORY_COLUMNS, TrajectoryError, TrajectoryReader, TrajectoryRow, remove_if_there,
+};
 pub use run::{RunOptions, SimError, run};
 pub use summary::{Summary, Verdict};

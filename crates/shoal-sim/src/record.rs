@@ -378,6 +378,14 @@ impl Iterator for TrajectoryReader {
     }
 }
 
+/// Removes the file at `path` if there is one (no file there is not an error).
+pub fn remove_if_there(path: &Path) -> std::io::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

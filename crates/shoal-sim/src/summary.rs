@@ -182,9 +182,17 @@ impl Summary {
         parts.extend(self.assertions.iter().filter(|a| !a.pass).map(AssertionResult::reason));
         if parts.is_empty() { self.stop_reason.clone() } else { parts.join("; ") }
     }
-}
 
-impl Summary {
+    /// The smallest hull clearance to any obstacle over the run, m (None without obstacles).
+    pub fn min_hull_clearance(&self) -> Option<f64> {
+        self.obstacles.iter().filter_map(|o| o.min_hull_clearance_m).reduce(f64::min)
+    }
+
+    /// The smallest point clearance to any obstacle over the run, m (None without obstacles).
+    pub fn min_point_clearance(&self) -> Option<f64> {
+        self.obstacles.iter().filter_map(|o| o.min_point_clearance_m).reduce(f64::min)
+    }
+
     /// The violations of kind `k` in a few words: how many, and the first ("2 hull entries,
     /// first auv1 in obstacle-3 at 12.78 s"); None when there are none.
     pub fn kind_reason(&self, k: ViolationKind) -> Option<String> {
@@ -473,17 +481,28 @@ pub fn round_t(t: f64) -> f64 {
 pub fn write_atomic(path: &Path, summary: &Summary) -> std::io::Result<()> {
     let mut tmp = PathBuf::from(path);
     tmp.set_extension("json.tmp");
+    replace_atomically(path, &tmp, |f| {
+        serde_json::to_writer_pretty(&mut *f, summary).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")
+    })
+}
+
+/// Writes `path` whole or not at all: `write` fills the temporary file `tmp` (buffered), which
+/// is synced and renamed over `path`; a write that fails (a full disk) leaves no temporary
+/// behind.
+pub fn replace_atomically(
+    path: &Path,
+    tmp: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let written = (|| {
-        // Buffered: a large fleet's summary is many small writes.
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        serde_json::to_writer_pretty(&mut f, summary).map_err(std::io::Error::other)?;
-        f.write_all(b"\n")?;
+        let mut f = std::io::BufWriter::new(std::fs::File::create(tmp)?);
+        write(&mut f)?;
         f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(tmp, path)
     })();
-    // A write that failed (a full disk) leaves no half-written temporary behind.
     if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
     written
 }

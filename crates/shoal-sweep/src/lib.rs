@@ -20,7 +20,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use shoal_scenario::{Scenario, ScenarioError};
-use shoal_sim::summary::ObstacleSummary;
 use shoal_sim::{RunOptions, SimError, Summary};
 
 mod rows;
@@ -399,10 +398,6 @@ impl Sweep {
             Row { values: p.clone(), seed, outcome }
         })
     }
-}
-
-fn min_over(s: &Summary, f: impl Fn(&ObstacleSummary) -> Option<f64>) -> Option<f64> {
-    s.obstacles.iter().filter_map(f).reduce(f64::min)
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 
 use shoal_sim::{Summary, Verdict};
 
-use crate::{Axis, Row, min_over};
+use crate::{Axis, Row};
 
 /// The CSV columns after the axis keys.
 pub const COLUMNS: [&str; 19] = [
@@ -45,8 +45,8 @@ fn summary_cells(s: &Summary) -> [String; 18] {
         s.verdict.as_str().to_string(),
         opt(s.consensus.time_to_consensus_s),
         s.consensus.spread_m.to_string(),
-        opt(min_over(s, |o| o.min_point_clearance_m)),
-        opt(min_over(s, |o| o.min_hull_clearance_m)),
+        opt(s.min_point_clearance()),
+        opt(s.min_hull_clearance()),
         opt(s.separation.closest_m),
         s.violations.len().to_string(),
         first.map_or(String::new(), |v| v.kind.as_str().to_string()),
@@ -112,7 +112,7 @@ pub fn by_point(rows: &[Row]) -> Vec<PointSummary> {
             let ok = ran(group);
             let passes = ok.iter().filter(|s| s.verdict == Verdict::Pass).count();
             let ttc = median(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect());
-            let hull = median(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect());
+            let hull = median(ok.iter().map(|s| s.min_hull_clearance()).collect());
             (group[0].values.clone(), group.len(), passes, ttc, hull)
         })
         .collect()
@@ -149,7 +149,7 @@ pub fn bands(rows: &[Row]) -> Result<Vec<Band>, NotNumeric> {
         out.push((
             x,
             band(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect()),
-            band(ok.iter().map(|s| min_over(s, |o| o.min_hull_clearance_m)).collect()),
+            band(ok.iter().map(|s| s.min_hull_clearance()).collect()),
             band(ok.iter().map(|s| s.separation.closest_m).collect()),
         ));
     }

@@ -76,7 +76,7 @@ pub(super) fn vehicles<'r>(
         let heading_deg = c.num(&format!("{key}.heading-deg"), v.heading_deg.unwrap_or(0.0));
         let model = match &v.model {
             None => VehicleModel::point(),
-            Some(rel) => vehicle_model(c, &key, &model_path(&base, rel), &mut models),
+            Some(rel) => vehicle_model(c, &key, model_path(&base, rel), &mut models),
         };
         vehicles.push(VehicleSpec {
             id: VehicleId::new(v.id.clone()),
@@ -92,22 +92,22 @@ pub(super) fn vehicles<'r>(
 /// Where `vehicles[i].model = rel` points: the file relative to the scenario; or, for a bare
 /// name (no folder, no extension) that is no file there, `<name>.toml` beside the scenario or
 /// in a `models/` folder beside it or one level up, else the shipped model of that name (built
-/// in, under [`SHIPPED_ORIGIN`]).
-fn model_path(base: &Path, rel: &str) -> PathBuf {
+/// in, under [`SHIPPED_ORIGIN`], with its text).
+fn model_path(base: &Path, rel: &str) -> (PathBuf, Option<&'static str>) {
     let direct = base.join(rel);
     let bare = !rel.contains(['/', '\\']) && Path::new(rel).extension().is_none();
     if direct.exists() || !bare || rel.is_empty() {
-        return direct;
+        return (direct, None);
     }
     let file = format!("{rel}.toml");
     let near = [base.join(&file), base.join("models").join(&file), base.join("..").join("models").join(&file)];
     if let Some(p) = near.into_iter().find(|p| p.is_file()) {
-        return p;
+        return (p, None);
     }
-    if SHIPPED_MODELS.iter().any(|(name, _)| *name == rel) {
-        return Path::new(SHIPPED_ORIGIN).join(file);
+    match SHIPPED_MODELS.iter().find(|(name, _)| *name == rel) {
+        Some((_, text)) => (Path::new(SHIPPED_ORIGIN).join(file), Some(*text)),
+        None => (direct, None),
     }
-    direct
 }
 
 /// `vehicles[i].model`: the model file at `path`, read once however many vehicles use it (a
@@ -116,16 +116,12 @@ fn model_path(base: &Path, rel: &str) -> PathBuf {
 fn vehicle_model(
     c: &mut Checker<'_>,
     key: &str,
-    path: &Path,
+    (path, shipped): (PathBuf, Option<&str>),
     models: &mut HashMap<PathBuf, Option<VehicleModel>>,
 ) -> VehicleModel {
-    if let Some(m) = models.get(path) {
+    if let Some(m) = models.get(&path) {
         return m.clone().unwrap_or_else(VehicleModel::point);
     }
-    let shipped = path.strip_prefix(SHIPPED_ORIGIN).ok().and_then(|f| {
-        let name = f.file_stem()?.to_str()?;
-        SHIPPED_MODELS.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
-    });
     let model = if shipped.is_none() && !path.exists() {
         let hint = SHIPPED_MODELS.iter().map(|(n, _)| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
         c.fail(
@@ -134,7 +130,7 @@ fn vehicle_model(
         );
         None
     } else {
-        match shipped.map_or_else(|| load_model(path), |text| model_from_str(text, path)) {
+        match shipped.map_or_else(|| load_model(&path), |text| model_from_str(text, &path)) {
             Ok(m) => Some(m),
             Err(e) => {
                 let n = e.problems.len();
@@ -148,7 +144,7 @@ fn vehicle_model(
             }
         }
     };
-    models.insert(path.to_path_buf(), model.clone());
+    models.insert(path, model.clone());
     model.unwrap_or_else(VehicleModel::point)
 }
 

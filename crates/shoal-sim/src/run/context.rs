@@ -128,14 +128,6 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T, SimError> {
     r.map_err(|source| SimError::Output { path: path.to_path_buf(), source })
 }
 
-/// Removes the file at `path` if there is one.
-fn remove_if_there(path: &Path) -> Result<(), SimError> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => io(path, Err(e)),
-        _ => Ok(()),
-    }
-}
-
 impl Sink {
     /// Opens the run directory's files (none without a directory).
     fn open(s: &Scenario, dir: Option<&Path>) -> Result<Self, SimError> {
@@ -156,7 +148,8 @@ impl Sink {
         // write it (trajectory.mcap without [output] mcap): the optional outputs go first, and
         // are made again below when asked for.
         for name in ["summary.json.tmp", "trajectory.mcap", "thrusters.csv"] {
-            remove_if_there(&dir.join(name))?;
+            let path = dir.join(name);
+            io(&path, crate::remove_if_there(&path))?;
         }
         sink.traj_path = dir.join("trajectory.csv");
         sink.traj = Some(io(&sink.traj_path, Trajectory::create(&sink.traj_path))?);
