@@ -34,8 +34,10 @@ fn main() -> ExitCode {
         // The commands that watch the flag stop at their next step and still write what they
         // have; a second signal ends the process at once (the last summary checkpoint
         // remains). The others (validate, model, plot, compare, schema) end at the first.
-        let watches =
-            matches!(args.command, Command::Run(_) | Command::Render(_) | Command::Check(_) | Command::Sweep(_));
+        let watches = matches!(
+            args.command,
+            Command::Run(_) | Command::Render(_) | Command::Check(_) | Command::Sweep(_) | Command::SweepTask(_)
+        );
         let _ = ctrlc::set_handler(move || {
             if !watches || flag.swap(true, Ordering::SeqCst) {
                 std::process::exit(i32::from(cli::EXIT_INTERRUPTED));
@@ -47,6 +49,8 @@ fn main() -> ExitCode {
         Command::Render(a) => cli::video::render(a, interrupt),
         Command::Check(a) => cli::check::check(a, interrupt),
         Command::Sweep(a) => cli::sweep::sweep(a, interrupt),
+        Command::SweepTask(a) => cli::cluster::task(a, interrupt),
+        Command::SweepCollect(a) => Ok(cli::cluster::collect(a)),
         Command::Plot(a) => Ok(cli::files::plot(a)),
         Command::Compare(a) => cli::compare::compare(a),
         Command::Validate(a) => Ok(cli::files::validate(a)),

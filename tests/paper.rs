@@ -349,12 +349,19 @@ fn mid_run_the_summary_on_disk_is_a_complete_checkpoint_marked_interrupted() {
             seen = Some(serde_json::from_str(&text).expect("and it is complete JSON"));
         }
     };
-    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), progress: Some(&mut cb), ..Default::default() })
-        .expect("run");
+    // Checkpoints come every 2 s of wall time by default (this run takes milliseconds, so it
+    // would write none): here as often as the loop looks at the clock.
+    let opts = RunOptions {
+        out_dir: Some(dir.clone()),
+        progress: Some(&mut cb),
+        checkpoint_every: Some(std::time::Duration::ZERO),
+        ..Default::default()
+    };
+    let r = shoal::run(&s, opts).expect("run");
     let mid = seen.expect("checked mid-run");
     assert_eq!(mid["verdict"], "interrupted");
     let t = mid["duration_s"].as_f64().expect("t");
-    assert!((36.0..=41.0 + 4.0).contains(&t), "last checkpoint at {t} s (every 4 s of 80)");
+    assert!((30.0..=41.5).contains(&t), "last checkpoint at {t} s, just before t = 41 s");
     assert!(mid["stop_reason"].as_str().expect("reason").contains("still running"));
     // And the final file carries the verdict.
     assert_eq!(r.verdict, Verdict::Pass);

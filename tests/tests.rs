@@ -4,6 +4,7 @@ mod bad_scenarios;
 #[cfg(feature = "bridge")]
 mod bridge;
 mod cli;
+mod cluster;
 mod comms;
 mod determinism;
 mod files;

@@ -26,6 +26,12 @@ pub enum Command {
     Check(CheckArgs),
     /// Run a scenario over a grid of parameter values × seeds, in parallel; one CSV row per run.
     Sweep(SweepArgs),
+    /// Run one task of a sweep planned with `shoal sweep … --slurm DIR` (what each array task
+    /// runs; the index from --index or the scheduler's environment).
+    SweepTask(SweepTaskArgs),
+    /// Merge a planned sweep's finished tasks into the CSV a local sweep writes; list the
+    /// missing ones and the sbatch line that reruns only those.
+    SweepCollect(SweepCollectArgs),
     /// Draw the figures of a run directory (or a `shoal compare` directory, overlaid) as SVG.
     Plot(PlotArgs),
     /// Run a scenario on both plants from the same initial state and compare (compare.json).
@@ -185,6 +191,69 @@ pub struct SweepArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// No progress bar and no table.
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub cluster: ClusterArgs,
+}
+
+/// A sweep planned for a cluster instead of run here.
+#[derive(clap::Args, Default)]
+pub struct ClusterArgs {
+    /// Plan the sweep into this (new or empty) directory for a Slurm job array and submit it,
+    /// instead of running it here: the plan (scenario and models copied), the sbatch script.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "jobs", "plot"])]
+    pub slurm: Option<PathBuf>,
+    /// Tasks in the array (default: one per core-sized chunk of runs, at most 1000).
+    #[arg(long, requires = "slurm", value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub tasks: Option<u64>,
+    /// Cores per task (sbatch --cpus-per-task; a task runs that many runs at once).
+    #[arg(long, requires = "slurm", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub cpus_per_task: u64,
+    /// At most K tasks at once (sbatch --array=…%K).
+    #[arg(long, requires = "slurm", value_name = "K")]
+    pub array_limit: Option<usize>,
+    /// Slurm partition (default: the cluster's).
+    #[arg(long, requires = "slurm")]
+    pub partition: Option<String>,
+    /// Time limit per task, HH:MM:SS (default: the partition's).
+    #[arg(long, requires = "slurm", value_name = "HH:MM:SS")]
+    pub time: Option<String>,
+    /// Write the plan and the script, but do not call sbatch.
+    #[arg(long, requires = "slurm")]
+    pub no_submit: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SweepTaskArgs {
+    /// The plan's directory (`shoal sweep … --slurm DIR`).
+    pub dir: PathBuf,
+    /// The task (default: $SLURM_ARRAY_TASK_ID, $JOB_COMPLETION_INDEX or
+    /// $AWS_BATCH_JOB_ARRAY_INDEX).
+    #[arg(long)]
+    pub index: Option<usize>,
+    /// Parallel runs (default: $SLURM_CPUS_PER_TASK, else the cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct SweepCollectArgs {
+    /// The plan's directory.
+    pub dir: PathBuf,
+    /// The merged CSV (default: DIR/results.csv).
+    #[arg(long, short)]
+    pub out: Option<PathBuf>,
+    /// Also draw the sweep figure (one numeric axis): SVG or PNG, by its extension.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Submit the missing and incomplete tasks again (sbatch --array=LIST).
+    #[arg(long)]
+    pub resubmit: bool,
+    /// No table.
     #[arg(long, short)]
     pub quiet: bool,
 }

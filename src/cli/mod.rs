@@ -8,6 +8,7 @@ use shoal::{Scenario, Verdict};
 pub mod args;
 pub mod bridge;
 pub mod check;
+pub mod cluster;
 pub mod compare;
 pub mod files;
 pub mod model;

@@ -47,6 +47,7 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         progress: Some(&mut cb),
         external: controller.external(),
         observer: if wants_video { Some(&mut observe) } else { None },
+        checkpoint_every: None,
     };
     let summary = shoal::run(&s, opts).with_context(|| format!("running {}", s.source.display()))?;
     progress.finish();

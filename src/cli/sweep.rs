@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
-use shoal::sweep::{Axis, Row, Sweep, SweepError};
+use shoal::sweep::{Axis, Row, RunStats, Sweep, SweepError};
 
 use super::args::SweepArgs;
 use super::progress::runs_bar;
@@ -14,6 +14,13 @@ use super::{EXIT_FAIL, EXIT_INTERRUPTED, EXIT_PASS, bad_input};
 
 /// The sweep the flags describe, every variant validated.
 fn setup(a: &SweepArgs, interrupt: &AtomicBool) -> Result<Sweep, SweepError> {
+    let sw = described(a)?;
+    sw.check(Some(interrupt))?;
+    Ok(sw)
+}
+
+/// The sweep the flags describe (its variants not yet validated).
+pub fn described(a: &SweepArgs) -> Result<Sweep, SweepError> {
     let mut sw = Sweep::new(&a.scenario)?;
     sw.axes = a.params.iter().map(|p| p.parse::<Axis>()).collect::<Result<_, _>>()?;
     for s in &a.sets {
@@ -35,13 +42,12 @@ fn setup(a: &SweepArgs, interrupt: &AtomicBool) -> Result<Sweep, SweepError> {
     {
         return Err(SweepError::Argument { arg: "--plot".into(), reason: e.to_string() });
     }
-    sw.check(Some(interrupt))?;
     Ok(sw)
 }
 
 /// Whether the CSV can be written at `out`: its folder made, its temporary file created (and
 /// removed again), and `out` not a directory.
-fn writable(out: &Path) -> Result<(), String> {
+pub fn writable(out: &Path) -> Result<(), String> {
     if out.is_dir() {
         return Err(format!("--out {}: is a directory; name the CSV file", out.display()));
     }
@@ -69,8 +75,8 @@ fn write_rows(out: &Path, sw: &Sweep, rows: &[Row]) -> anyhow::Result<()> {
 }
 
 /// One line per grid point: passes, median time to consensus, median smallest hull clearance.
-fn print_table(sw: &Sweep, rows: &[Row], out: &Path) {
-    let keys: Vec<&str> = sw.axes.iter().map(|a| a.key.as_str()).collect();
+pub fn print_table(axes: &[Axis], rows: &[RunStats], out: &Path) {
+    let keys: Vec<&str> = axes.iter().map(|a| a.key.as_str()).collect();
     println!("{:<40} {:>6} {:>20} {:>22}", keys.join(", "), "pass", "median consensus (s)", "median min hull (m)");
     for (values, runs, passes, ttc, hull) in shoal::sweep::by_point(rows) {
         let v: Vec<String> = values.iter().map(|v| v.to_string()).collect();
@@ -80,7 +86,21 @@ fn print_table(sw: &Sweep, rows: &[Row], out: &Path) {
     println!("written {} ({} runs)", out.display(), rows.len());
 }
 
+/// The sweep figure of `stats` (a one-axis sweep) into `path`; its title names the scenario,
+/// the seeds and the fixed overrides, and the minimum separation comes from the first variant.
+pub fn plot(path: &Path, sw: &Sweep, name: &str, stats: &[RunStats]) -> anyhow::Result<()> {
+    let fixed: Vec<String> = sw.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    let title =
+        format!("{name}: {} seeds per point{}{}", sw.seeds, if fixed.is_empty() { "" } else { "; " }, fixed.join(", "));
+    let min_sep = sw.points().first().and_then(|p| sw.scenario(p).ok()).and_then(|s| s.min_separation);
+    shoal::plot::sweep_figure(path, &sw.axes[0], stats, min_sep, &title)
+        .with_context(|| format!("plotting {}", path.display()))
+}
+
 pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
+    if let Some(dir) = &a.cluster.slurm {
+        return super::cluster::plan(&a, dir, &interrupt);
+    }
     let sw = match setup(&a, &interrupt) {
         Ok(sw) => sw,
         Err(e) => return Ok(bad_input(e)),
@@ -97,19 +117,12 @@ pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let rows = sw.run(workers, Some(interrupt.clone()), &|| bar.inc(1));
     bar.finish_and_clear();
     write_rows(&out, &sw, &rows)?;
+    let stats: Vec<RunStats> = rows.iter().map(RunStats::of).collect();
     if let Some(p) = &a.plot {
-        let fixed: Vec<String> = sw.fixed.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        let title = format!(
-            "{name}: {} seeds per point{}{}",
-            sw.seeds,
-            if fixed.is_empty() { "" } else { "; " },
-            fixed.join(", ")
-        );
-        shoal::plot::sweep_figure(p, &sw.axes[0], &rows, &title)
-            .with_context(|| format!("plotting {}", p.display()))?;
+        plot(p, &sw, &name, &stats)?;
     }
     if !a.quiet {
-        print_table(&sw, &rows, &out);
+        print_table(&sw.axes, &stats, &out);
     }
     let errors = rows.iter().filter(|r| r.outcome.is_err()).count();
     if errors > 0 {

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use plotters::prelude::*;
-use shoal_sweep::{Axis, Band, Row, bands};
+use shoal_sweep::{Axis, Band, RunStats, bands};
 
 use super::{PlotError, e, fonts};
 
@@ -17,11 +17,17 @@ type Panel<'a> = (&'a str, Box<dyn Fn(&Band) -> Option<(f64, f64, f64)>>, Option
 /// (median over seeds, with the seeds' range as a bar; the clearance panels mark zero, where a
 /// hull touches, and the minimum separation). A log x axis when the values span more than a
 /// decade.
-pub fn sweep_figure(path: &Path, axis: &Axis, rows: &[Row], title: &str) -> Result<(), PlotError> {
+pub fn sweep_figure(
+    path: &Path,
+    axis: &Axis,
+    rows: &[RunStats],
+    min_sep: Option<f64>,
+    title: &str,
+) -> Result<(), PlotError> {
     const SIZE: (u32, u32) = (900, 700);
     match sweep_format(path)? {
-        Format::Svg => draw(SVGBackend::new(path, SIZE).into_drawing_area(), axis, rows, title),
-        Format::Png => draw(BitMapBackend::new(path, SIZE).into_drawing_area(), axis, rows, title),
+        Format::Svg => draw(SVGBackend::new(path, SIZE).into_drawing_area(), axis, rows, min_sep, title),
+        Format::Png => draw(BitMapBackend::new(path, SIZE).into_drawing_area(), axis, rows, min_sep, title),
     }
 }
 
@@ -46,7 +52,8 @@ pub fn sweep_format(path: &Path) -> Result<Format, PlotError> {
 fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     axis: &Axis,
-    rows: &[Row],
+    rows: &[RunStats],
+    min_sep: Option<f64>,
     title: &str,
 ) -> Result<(), PlotError> {
     fonts()?;
@@ -59,7 +66,6 @@ fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     }
     root.fill(&WHITE).map_err(e)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
-    let min_sep = rows.iter().find_map(|r| r.outcome.as_ref().ok().and_then(|s| s.separation.min_separation_m));
     let mut panels: Vec<Panel<'_>> = vec![
         ("time to consensus (s)", Box::new(|p: &Band| p.1), None),
         ("min hull clearance to an obstacle (m)", Box::new(|p: &Band| p.2), Some(0.0)),

@@ -22,8 +22,13 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use shoal_scenario::{Scenario, ScenarioError};
 use shoal_sim::{RunOptions, SimError, Summary};
 
+pub mod plan;
 mod rows;
-pub use rows::{Band, COLUMNS, NotNumeric, PointSummary, bands, by_point, median, write_csv};
+pub mod slurm;
+pub use rows::{
+    BadRecord, Band, COLUMNS, NotNumeric, PointSummary, RunStats, bands, by_point, header, median, record, write_csv,
+    write_records,
+};
 
 /// A bad sweep argument or scenario.
 #[derive(Debug, thiserror::Error)]
@@ -145,7 +150,8 @@ pub enum RunFailure {
 }
 
 /// One grid axis: a key and its values.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Axis {
     /// Key path in the scenario file.
     pub key: String,
@@ -306,6 +312,24 @@ pub fn parallel_map<T: Send>(n: usize, workers: usize, f: impl Fn(usize) -> T + 
     out.into_iter().flatten().collect()
 }
 
+/// Every combination of the axes' values, in row-major order (the last axis fastest).
+pub fn points(axes: &[Axis]) -> Vec<Vec<toml::Value>> {
+    let mut points = vec![Vec::new()];
+    for a in axes {
+        points = points
+            .into_iter()
+            .flat_map(|p| {
+                a.values.iter().map(move |v| {
+                    let mut q = p.clone();
+                    q.push(v.clone());
+                    q
+                })
+            })
+            .collect();
+    }
+    points
+}
+
 /// A sweep: a base scenario, fixed overrides, grid axes and seeds.
 #[derive(Debug, Clone)]
 pub struct Sweep {
@@ -333,20 +357,7 @@ impl Sweep {
 
     /// Every combination of axis values, in row-major order (the last axis fastest).
     pub fn points(&self) -> Vec<Vec<toml::Value>> {
-        let mut points = vec![Vec::new()];
-        for a in &self.axes {
-            points = points
-                .into_iter()
-                .flat_map(|p| {
-                    a.values.iter().map(move |v| {
-                        let mut q = p.clone();
-                        q.push(v.clone());
-                        q
-                    })
-                })
-                .collect();
-        }
-        points
+        points(&self.axes)
     }
 
     /// Runs in the sweep: grid points × seeds (saturating; nothing is allocated).
@@ -363,6 +374,12 @@ impl Sweep {
     /// Refused before anything is built when it holds more than [`MAX_RUNS`] runs; stops
     /// early (Ok) once `interrupt` is raised, for the run that follows to notice.
     pub fn check(&self, interrupt: Option<&AtomicBool>) -> Result<(), SweepError> {
+        self.check_each(interrupt, |_| {})
+    }
+
+    /// [`Sweep::check`], handing each validated variant to `f` (a planner collects the files
+    /// they read).
+    pub fn check_each(&self, interrupt: Option<&AtomicBool>, mut f: impl FnMut(&Scenario)) -> Result<(), SweepError> {
         if self.len() > MAX_RUNS {
             return Err(SweepError::TooLarge { runs: self.len() });
         }
@@ -370,7 +387,7 @@ impl Sweep {
             if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
                 break;
             }
-            self.scenario(&p)?;
+            f(&self.scenario(&p)?);
         }
         Ok(())
     }
@@ -385,10 +402,23 @@ impl Sweep {
     /// Runs every point × seed on up to `workers` threads; `done` is called after each run
     /// (for a progress bar). Rows come in grid order, seeds innermost, whatever the timing.
     pub fn run(&self, workers: usize, interrupt: Option<Arc<AtomicBool>>, done: &(dyn Fn() + Sync)) -> Vec<Row> {
+        self.run_range(0..self.len(), workers, interrupt, done)
+    }
+
+    /// Runs `runs` of the sweep (indices into grid order × seeds, as [`Sweep::run`] numbers
+    /// them): a cluster task's chunk. Rows come in index order.
+    pub fn run_range(
+        &self,
+        runs: std::ops::Range<usize>,
+        workers: usize,
+        interrupt: Option<Arc<AtomicBool>>,
+        done: &(dyn Fn() + Sync),
+    ) -> Vec<Row> {
         let points = self.points();
         let seeds = self.seeds.max(1);
-        let n = points.len() * seeds as usize;
-        parallel_map(n, workers, |k| {
+        let runs = runs.start.min(self.len())..runs.end.min(self.len());
+        parallel_map(runs.len(), workers, |i| {
+            let k = runs.start + i;
             let (p, seed) = (&points[k / seeds as usize], self.seed0 + (k as u64 % seeds));
             let outcome = self.scenario(p).map_err(RunFailure::from).and_then(|s| {
                 let opts = RunOptions { seed: Some(seed), interrupt: interrupt.clone(), ..Default::default() };

@@ -63,25 +63,113 @@ fn summary_cells(s: &Summary) -> [String; 18] {
     ]
 }
 
-/// Writes `rows` as CSV: one column per axis (named by its key), then [`COLUMNS`].
-pub fn write_csv(w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Result<()> {
-    let mut out = csv::Writer::from_writer(w);
-    out.write_record(axes.iter().map(|a| a.key.as_str()).chain(COLUMNS))?;
-    for r in rows {
-        let mut rec: Vec<String> = r.values.iter().map(|v| v.to_string()).collect();
-        rec.push(r.seed.to_string());
-        match &r.outcome {
-            Ok(s) => rec.extend(summary_cells(s)),
-            Err(e) => {
-                rec.push("error".into());
-                rec.extend((0..COLUMNS.len() - 3).map(|_| String::new()));
-                rec.push(e.to_string());
-            }
+/// The CSV's header record: one column per axis (named by its key), then [`COLUMNS`].
+pub fn header(axes: &[Axis]) -> Vec<&str> {
+    axes.iter().map(|a| a.key.as_str()).chain(COLUMNS).collect()
+}
+
+/// One run's CSV record: its axis values, its seed, then its summary's cells (or `error` and
+/// why it could not run).
+pub fn record(r: &Row) -> Vec<String> {
+    let mut rec: Vec<String> = r.values.iter().map(|v| v.to_string()).collect();
+    rec.push(r.seed.to_string());
+    match &r.outcome {
+        Ok(s) => rec.extend(summary_cells(s)),
+        Err(e) => {
+            rec.push("error".into());
+            rec.extend((0..COLUMNS.len() - 3).map(|_| String::new()));
+            rec.push(e.to_string());
         }
-        out.write_record(&rec)?;
+    }
+    rec
+}
+
+/// Writes `rows` as CSV records without a header: a part of a sweep's CSV (a cluster task's
+/// chunk). The header then the parts in order are, byte for byte, what [`write_csv`] writes.
+pub fn write_records(w: impl std::io::Write, rows: &[Row]) -> csv::Result<()> {
+    let mut out = csv::Writer::from_writer(w);
+    for r in rows {
+        out.write_record(record(r))?;
     }
     out.flush()?;
     Ok(())
+}
+
+/// Writes `rows` as CSV: the [`header`], then one [`record`] per run.
+pub fn write_csv(w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Result<()> {
+    let mut out = csv::Writer::from_writer(w);
+    out.write_record(header(axes))?;
+    for r in rows {
+        out.write_record(record(r))?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// What the per-point table and the sweep figure read of one run: from its summary, or back
+/// from its CSV record (a collected cluster sweep has no summaries).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunStats {
+    /// The axis values, in axis order.
+    pub values: Vec<toml::Value>,
+    /// Whether it ran (false: the error column says why not).
+    pub ran: bool,
+    /// Whether its verdict is pass.
+    pub pass: bool,
+    /// Time to consensus, s (None: never gathered).
+    pub time_to_consensus_s: Option<f64>,
+    /// Smallest hull clearance to an obstacle, m.
+    pub min_hull_clearance_m: Option<f64>,
+    /// Closest vehicle pair, hull to hull, m.
+    pub closest_hull_pair_m: Option<f64>,
+}
+
+/// A CSV record that is not one of a sweep's rows.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct BadRecord(pub String);
+
+impl RunStats {
+    /// The figures of a run that has a summary (or none, for a run that could not run).
+    pub fn of(r: &Row) -> Self {
+        let s = r.outcome.as_ref().ok();
+        Self {
+            values: r.values.clone(),
+            ran: s.is_some(),
+            pass: s.is_some_and(|s| s.verdict == Verdict::Pass),
+            time_to_consensus_s: s.and_then(|s| s.consensus.time_to_consensus_s),
+            min_hull_clearance_m: s.and_then(Summary::min_hull_clearance),
+            closest_hull_pair_m: s.and_then(|s| s.separation.closest_m),
+        }
+    }
+
+    /// The figures read back from a record [`record`] wrote for a run at `values` (the numbers
+    /// round-trip exactly: they are written shortest-exact).
+    pub fn from_record(values: Vec<toml::Value>, rec: &csv::StringRecord) -> Result<Self, BadRecord> {
+        let n = values.len();
+        if rec.len() != n + COLUMNS.len() {
+            return Err(BadRecord(format!("{} fields, expected {}", rec.len(), n + COLUMNS.len())));
+        }
+        let cell = |name: &str| {
+            let k = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+            rec.get(n + k).unwrap_or_default()
+        };
+        let num = |name: &str| -> Result<Option<f64>, BadRecord> {
+            match cell(name) {
+                "" => Ok(None),
+                t => t.parse().map(Some).map_err(|_| BadRecord(format!("{name}: {t:?} is not a number"))),
+            }
+        };
+        let verdict = cell("verdict");
+        Ok(Self {
+            values,
+            ran: verdict != "error",
+            pass: verdict == Verdict::Pass.as_str(),
+            time_to_consensus_s: num("time_to_consensus_s")?,
+            min_hull_clearance_m: num("min_hull_clearance_m")?,
+            closest_hull_pair_m: num("closest_hull_pair_m")?,
+        })
+    }
 }
 
 /// The median of `v` (NaN-free; `None` values count as +∞, e.g. "never gathered").
@@ -100,19 +188,19 @@ pub fn median(mut v: Vec<Option<f64>>) -> Option<f64> {
 /// hull clearance).
 pub type PointSummary = (Vec<toml::Value>, usize, usize, Option<f64>, Option<f64>);
 
-/// The summaries of a group of rows (those that ran).
-fn ran(group: &[Row]) -> Vec<&Summary> {
-    group.iter().filter_map(|r| r.outcome.as_ref().ok()).collect()
+/// The runs of a group that ran.
+fn ran(group: &[RunStats]) -> Vec<&RunStats> {
+    group.iter().filter(|r| r.ran).collect()
 }
 
 /// Groups `rows` by grid point (they come in grid order, seeds innermost).
-pub fn by_point(rows: &[Row]) -> Vec<PointSummary> {
+pub fn by_point(rows: &[RunStats]) -> Vec<PointSummary> {
     rows.chunk_by(|a, b| a.values == b.values)
         .map(|group| {
             let ok = ran(group);
-            let passes = ok.iter().filter(|s| s.verdict == Verdict::Pass).count();
-            let ttc = median(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect());
-            let hull = median(ok.iter().map(|s| s.min_hull_clearance()).collect());
+            let passes = ok.iter().filter(|s| s.pass).count();
+            let ttc = median(ok.iter().map(|s| s.time_to_consensus_s).collect());
+            let hull = median(ok.iter().map(|s| s.min_hull_clearance_m).collect());
             (group[0].values.clone(), group.len(), passes, ttc, hull)
         })
         .collect()
@@ -137,7 +225,7 @@ fn band(vals: Vec<Option<f64>>) -> Option<(f64, f64, f64)> {
 }
 
 /// The bands of a one-axis sweep, one per grid point.
-pub fn bands(rows: &[Row]) -> Result<Vec<Band>, NotNumeric> {
+pub fn bands(rows: &[RunStats]) -> Result<Vec<Band>, NotNumeric> {
     let mut out = Vec::new();
     for group in rows.chunk_by(|a, b| a.values == b.values) {
         let x = match group[0].values.first() {
@@ -148,9 +236,9 @@ pub fn bands(rows: &[Row]) -> Result<Vec<Band>, NotNumeric> {
         let ok = ran(group);
         out.push((
             x,
-            band(ok.iter().map(|s| s.consensus.time_to_consensus_s).collect()),
-            band(ok.iter().map(|s| s.min_hull_clearance()).collect()),
-            band(ok.iter().map(|s| s.separation.closest_m).collect()),
+            band(ok.iter().map(|s| s.time_to_consensus_s).collect()),
+            band(ok.iter().map(|s| s.min_hull_clearance_m).collect()),
+            band(ok.iter().map(|s| s.closest_hull_pair_m).collect()),
         ));
     }
     Ok(out)

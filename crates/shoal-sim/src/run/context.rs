@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use shoal_core::{Obstacle, Quat, Vec3, ViolationKind};
 use shoal_law::{ConsensusLaw, CostTerms, Lambda2, LawError, ObstacleField};
@@ -18,8 +18,11 @@ use crate::monitor::Monitor;
 use crate::record::{Sample, ThrusterLog, ThrusterSample, Trajectory};
 use crate::summary::{self, BridgeSummary, CommsSummary, RigidSummary, Summary, Verdict, Violation};
 
-/// Summary checkpoints per run (a killed run leaves the last one, marked interrupted).
-const CHECKPOINTS: f64 = 20.0;
+/// Wall time between summary checkpoints by default (a killed run leaves the last one, marked
+/// interrupted; a run shorter than this writes its summary once, at the end).
+pub const CHECKPOINT_EVERY: Duration = Duration::from_secs(2);
+/// Steps between looks at the clock for a checkpoint.
+const CLOCK_EVERY_STEPS: u32 = 16;
 
 /// What the run is: the scenario and what is derived from it once, before the first step.
 pub(super) struct Setup<'s> {
@@ -81,8 +84,7 @@ pub(super) struct Measured {
     pub comms: Option<CommsSummary>,
     /// What the external controller did.
     pub bridge: Option<BridgeSummary>,
-    /// Why the run ended (with a run directory "started" until a loop says otherwise; empty
-    /// without one).
+    /// Why the run ended (empty until a loop or a stop says why; "reached duration-s" then).
     pub stop_reason: String,
     /// The interrupt flag ended the run.
     pub interrupted: bool,
@@ -103,8 +105,14 @@ pub(super) struct Sink {
     pub sample_k: u64,
     /// Time of the last rows written (NaN before the first).
     pub last_sample_t: f64,
-    /// Simulated time of the next summary checkpoint.
-    next_checkpoint: f64,
+    /// Wall time between summary checkpoints.
+    checkpoint_every: Duration,
+    /// When the last checkpoint was written (or the run started).
+    last_checkpoint: Instant,
+    /// Steps until the clock is read again.
+    clock_in: u32,
+    /// A checkpoint is due (set by [`Sink::checkpoint_due`], cleared when it is written).
+    due: bool,
 }
 
 /// Who watches the run and may stop it.
@@ -130,7 +138,7 @@ fn io<T>(path: &Path, r: std::io::Result<T>) -> Result<T, SimError> {
 
 impl Sink {
     /// Opens the run directory's files (none without a directory).
-    fn open(s: &Scenario, dir: Option<&Path>) -> Result<Self, SimError> {
+    fn open(s: &Scenario, dir: Option<&Path>, checkpoint_every: Duration) -> Result<Self, SimError> {
         let mut sink = Sink {
             traj: None,
             mcap: None,
@@ -140,14 +148,18 @@ impl Sink {
             rate_hz: s.output_rate_hz,
             sample_k: 0,
             last_sample_t: f64::NAN,
-            next_checkpoint: 0.0,
+            checkpoint_every,
+            last_checkpoint: Instant::now(),
+            clock_in: CLOCK_EVERY_STEPS,
+            due: false,
         };
         let Some(dir) = dir else { return Ok(sink) };
         io(dir, std::fs::create_dir_all(dir))?;
         // What an earlier run left here would pass for this run's where this one does not
         // write it (trajectory.mcap without [output] mcap): the optional outputs go first, and
-        // are made again below when asked for.
-        for name in ["summary.json.tmp", "trajectory.mcap", "thrusters.csv"] {
+        // are made again below when asked for. The summary goes too: until this run's first
+        // checkpoint (or its end) there is none, never an earlier run's verdict.
+        for name in ["summary.json", "summary.json.tmp", "trajectory.mcap", "thrusters.csv"] {
             let path = dir.join(name);
             io(&path, crate::remove_if_there(&path))?;
         }
@@ -185,9 +197,24 @@ impl Sink {
         Ok(())
     }
 
-    /// Whether a summary checkpoint is due at `t` (the rigid loop refreshes its figures then).
-    pub fn checkpoint_due(&self, t: f64) -> bool {
-        t >= self.next_checkpoint
+    /// Whether a summary checkpoint is due: a run directory, and the checkpoint interval of wall
+    /// time passed since the last (the clock is read every few steps only). Called once a step;
+    /// the rigid loop refreshes its figures when it says yes. Only when the summary is written
+    /// depends on the clock, never what any file says.
+    pub fn checkpoint_due(&mut self) -> bool {
+        if self.due {
+            return true;
+        }
+        if self.summary_path.is_none() {
+            return false;
+        }
+        self.clock_in -= 1;
+        if self.clock_in > 0 {
+            return false;
+        }
+        self.clock_in = CLOCK_EVERY_STEPS;
+        self.due = self.last_checkpoint.elapsed() >= self.checkpoint_every;
+        self.due
     }
 
     /// Whether thrusters.csv is being written.
@@ -240,7 +267,7 @@ impl Sink {
 }
 
 impl<'s, 'o> Ctx<'s, 'o> {
-    /// Sets the run up and opens its directory, where a first checkpoint says "started".
+    /// Sets the run up and opens its directory (an earlier run's summary removed).
     pub fn new(s: &'s Scenario, opts: RunOptions<'o>) -> Result<Self, SimError> {
         let n = s.vehicles.len();
         let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(s.offsets()));
@@ -290,14 +317,9 @@ impl<'s, 'o> Ctx<'s, 'o> {
             observer: opts.observer,
             external: opts.external,
         };
-        let out = Sink::open(s, opts.out_dir.as_deref())?;
-        let mut ctx = Ctx { setup, measured, out, hooks };
-        if opts.out_dir.is_some() {
-            ctx.measured.stop_reason = "started".into();
-            ctx.checkpoint()?;
-        }
-        ctx.out.next_checkpoint = s.duration / CHECKPOINTS;
-        Ok(ctx)
+        let every = opts.checkpoint_every.unwrap_or(CHECKPOINT_EVERY);
+        let out = Sink::open(s, opts.out_dir.as_deref(), every)?;
+        Ok(Ctx { setup, measured, out, hooks })
     }
 
     /// Rows of the ideal plant: level attitude, velocity = command, no thrust.
@@ -380,8 +402,7 @@ impl<'s, 'o> Ctx<'s, 'o> {
             p(self.measured.t);
         }
         self.observe();
-        if self.out.checkpoint_due(self.measured.t) {
-            self.out.next_checkpoint += self.setup.s.duration / CHECKPOINTS;
+        if self.out.checkpoint_due() {
             self.checkpoint()?;
         }
         if self.hooks.interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
@@ -411,6 +432,8 @@ impl<'s, 'o> Ctx<'s, 'o> {
     /// Flushes trajectory.csv and rewrites summary.json, marked interrupted, with the figures
     /// so far.
     fn checkpoint(&mut self) -> Result<(), SimError> {
+        self.out.due = false;
+        self.out.last_checkpoint = Instant::now();
         self.out.flush()?;
         if self.out.summary_path.is_some() {
             let mut s = self.summary(Verdict::Interrupted);

@@ -18,6 +18,7 @@ mod ideal;
 mod report;
 mod rigid;
 
+pub use context::CHECKPOINT_EVERY;
 use context::Ctx;
 
 /// A run could not be made or its output could not be written.
@@ -58,6 +59,9 @@ pub struct RunOptions<'a> {
     /// Called with the fleet's poses (time, positions, attitudes) after every step and at the
     /// end: a live view of the run (e.g. a video), independent of the output rate.
     pub observer: Option<&'a mut Observer<'a>>,
+    /// Wall time between summary checkpoints in the run directory (default
+    /// [`CHECKPOINT_EVERY`], 2 s; a run shorter than that writes its summary once, at the end).
+    pub checkpoint_every: Option<std::time::Duration>,
 }
 
 /// Runs a scenario on its plant (ideal or rigid) and returns its summary (also written to the
@@ -90,7 +94,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         Verdict::Fail
     };
     let m = &mut ctx.measured;
-    if m.stop_reason.is_empty() || m.stop_reason == "started" {
+    if m.stop_reason.is_empty() {
         m.stop_reason = format!("reached duration-s = {} s", s.duration);
     }
     let summary = ctx.summary(verdict);

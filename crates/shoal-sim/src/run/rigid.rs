@@ -462,7 +462,7 @@ impl<'o> RigidLoop<'o> {
             );
             return Ok(Break(()));
         }
-        if ctx.out.checkpoint_due(ctx.measured.t) {
+        if ctx.out.checkpoint_due() {
             self.publish(ctx);
             ctx.measured.bridge = self.bridged.as_ref().map(|b| b.summary().clone());
         }
