@@ -369,6 +369,25 @@ fn mid_run_the_summary_on_disk_is_a_complete_checkpoint_marked_interrupted() {
     assert_eq!(end["verdict"], "pass");
 }
 
+#[test]
+fn a_run_shorter_than_the_checkpoint_interval_writes_its_summary_once_and_no_earlier_runs_meanwhile() {
+    // Checkpoints come on wall time (every 2 s): a run of milliseconds writes none, and the
+    // summary an earlier run left is removed at the start, so until the end there is none.
+    let s = scenario("paper-5-2.toml");
+    let dir = temp_dir("no-stale-summary");
+    let path = dir.join("summary.json");
+    std::fs::write(&path, "{\"verdict\": \"pass\"}").expect("an earlier run's summary");
+    let mut present = Vec::new();
+    let mut cb = |_t: f64| present.push(path.exists());
+    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), progress: Some(&mut cb), ..Default::default() })
+        .expect("run");
+    assert!(!present.is_empty() && present.iter().all(|p| !p), "no summary on disk during the run");
+    assert_eq!(r.verdict, Verdict::Pass);
+    let end: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).expect("summary")).expect("json");
+    assert_eq!(end["verdict"], "pass");
+    assert!(end["stop_reason"].as_str().expect("reason").starts_with("reached duration-s"), "{end}");
+}
+
 /// Regression: a dopri5 step clipped to an appear time could land one ulp short of it, and the
 /// obstacle was then left out of the law's field for the rest of the run (found in review).
 #[test]

@@ -64,50 +64,73 @@ impl Sample<'_> {
     }
 }
 
-/// A CSV file written one whole sample at a time: each sample's rows are formatted in memory and
-/// handed to the kernel in one write, so a run killed at any moment (SIGKILL) leaves whole rows
-/// only.
+/// A CSV file written whole samples at a time: each sample's rows are formatted into a buffer
+/// that goes to the kernel, in one write, once it holds [`WholeRows::WRITE_AT`] bytes (and at
+/// every flush: each summary checkpoint, the end), so a run killed at any moment (SIGKILL)
+/// leaves whole rows only, and a run makes a write per 64 KiB rather than one per sample.
 struct WholeRows {
     file: File,
     buffer: Vec<u8>,
 }
 
 impl WholeRows {
+    /// Bytes buffered before they are written.
+    const WRITE_AT: usize = 64 * 1024;
+
     fn create(path: &Path, header: &[&str]) -> std::io::Result<Self> {
-        let mut w = Self { file: File::create(path)?, buffer: Vec::new() };
+        let mut w = Self { file: File::create(path)?, buffer: Vec::with_capacity(2 * Self::WRITE_AT) };
         w.sample(|csv| csv.write_record(header))?;
         Ok(w)
     }
 
-    /// Writes what `rows` formats, whole.
+    /// Appends what `rows` formats (one sample, whole); writes the buffer once it is full.
     fn sample(&mut self, rows: impl FnOnce(&mut csv::Writer<&mut Vec<u8>>) -> csv::Result<()>) -> std::io::Result<()> {
-        self.buffer.clear();
         {
             let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(&mut self.buffer);
             rows(&mut csv).map_err(std::io::Error::other)?;
             csv.flush()?;
         }
-        self.file.write_all(&self.buffer)
+        if self.buffer.len() >= Self::WRITE_AT {
+            self.write_out()?;
+        }
+        Ok(())
+    }
+
+    /// Hands the buffered samples to the kernel in one write.
+    fn write_out(&mut self) -> std::io::Result<()> {
+        let written = self.file.write_all(&self.buffer);
+        self.buffer.clear();
+        written
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
+        self.write_out()?;
         self.file.flush()
     }
 }
 
 pub(crate) struct Trajectory {
     w: WholeRows,
+    /// One row's fields, reused (no allocation per number after the first sample).
     row: Vec<String>,
 }
 
+/// `v` as text: Rust's shortest round-trip formatting, deterministic and exact.
 fn num(v: f64) -> String {
-    // Rust's shortest round-trip formatting: deterministic and exact.
     format!("{v}")
+}
+
+/// `v` into `cell`, formatted as [`num`] does.
+fn put(cell: &mut String, v: impl std::fmt::Display) {
+    use std::fmt::Write as _;
+    cell.clear();
+    let _ = write!(cell, "{v}");
 }
 
 impl Trajectory {
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        Ok(Self { w: WholeRows::create(path, &TRAJECTORY_COLUMNS)?, row: Vec::with_capacity(TRAJECTORY_COLUMNS.len()) })
+        let row = vec![String::new(); TRAJECTORY_COLUMNS.len()];
+        Ok(Self { w: WholeRows::create(path, &TRAJECTORY_COLUMNS)?, row })
     }
 
     pub fn rows(&mut self, t: f64, ids: &[String], r: &Sample<'_>) -> std::io::Result<()> {
@@ -115,17 +138,16 @@ impl Trajectory {
         let row = &mut self.row;
         self.w.sample(|csv| {
             for i in 0..x.len() {
-                row.clear();
-                row.push(num(t));
-                row.push(ids[i].clone());
-                row.extend(x[i].iter().map(|c| num(*c)));
                 let qi = q[i].quaternion();
-                row.extend([qi.w, qi.i, qi.j, qi.k].map(num));
-                row.extend(v[i].iter().map(|c| num(*c)));
-                row.extend(u[i].iter().map(|c| num(*c)));
-                row.push(num(thrust[i]));
+                let numbers = [x[i][0], x[i][1], x[i][2], qi.w, qi.i, qi.j, qi.k, v[i][0], v[i][1], v[i][2]];
+                let numbers = numbers.into_iter().chain([u[i][0], u[i][1], u[i][2], thrust[i]]);
+                put(&mut row[0], t);
+                put(&mut row[1], &ids[i]);
+                for (cell, n) in row[2..].iter_mut().zip(numbers) {
+                    put(cell, n);
+                }
                 // 1 when a thruster was at its limit in the step before the sample (rigid plant).
-                row.push(if saturated[i] { "1" } else { "0" }.to_string());
+                put(&mut row[16], if saturated[i] { "1" } else { "0" });
                 csv.write_record(&*row)?;
             }
             Ok(())
