@@ -11,7 +11,7 @@ use shoal::sim::summary::FaultKind;
 use shoal::{RunOptions, Scenario, Summary, Verdict};
 use shoal_bridge::Server;
 
-use crate::util::{root, scenario, temp_dir};
+use crate::util::{root, scenario, shoal, temp_dir};
 
 /// Held by the tests that start `shoal run --controller` (a CLI bridged run first cleans up the
 /// shared memory of dead runs, which must not take the killed run of the cleanup test before
@@ -391,7 +391,7 @@ fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
     let dir = temp_dir("bridge-cli");
     let id = run_id("cli");
     let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
-    let sim = Command::new(env!("CARGO_BIN_EXE_shoal"))
+    let sim = shoal()
         .arg("run")
         .arg(&flagship)
         .args(["--controller", "external:auv1,auv3", "--free", "--run-id", &id, "--quiet", "--out"])
@@ -422,12 +422,8 @@ fn shoal_run_with_an_external_controller_from_the_command_line_in_free_mode() {
     assert!(b["answered_ticks"].as_u64() > Some(0), "{b}");
     no_leftovers(&id);
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .arg("run")
-        .arg(&flagship)
-        .args(["--controller", "external:nobody", "--quiet"])
-        .output()
-        .expect("run");
+    let bad =
+        shoal().arg("run").arg(&flagship).args(["--controller", "external:nobody", "--quiet"]).output().expect("run");
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("nobody"));
 }
@@ -441,7 +437,7 @@ fn shoal_run_says_on_stderr_that_no_controller_came_and_fails() {
         + "\n[bridge]\nconnect-timeout-ms = 300.0\n";
     let scenario = crate::util::write(&dir, "nobody.toml", &text);
     let id = run_id("nobodycli");
-    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+    let out = shoal()
         .arg("run")
         .arg(&scenario)
         .args(["--controller", "external:auv1,auv2", "--timeout-ms", "200", "--run-id", &id, "--quiet", "--out"])
@@ -482,7 +478,7 @@ fn a_run_killed_by_sigkill_is_cleaned_up_by_the_next_run_and_no_file_is_world_wr
     let flagship = root().join("scenarios/fleet-5-bluerov2-hull-aware.toml");
     let (dead, next) = (run_id("stale"), run_id("next"));
     // A run waiting for its controller, killed: nobody is left to remove its shared memory.
-    let mut victim = Command::new(env!("CARGO_BIN_EXE_shoal"))
+    let mut victim = shoal()
         .arg("run")
         .arg(&flagship)
         .args(["--controller", "external", "--run-id", &dead, "--quiet", "--out"])
@@ -508,7 +504,7 @@ fn a_run_killed_by_sigkill_is_cleaned_up_by_the_next_run_and_no_file_is_world_wr
         + "\n[bridge]\nconnect-timeout-ms = 200\nrequire-controller = false\n";
     let models = format!("\"{}/", root().join("models").display());
     let scenario = crate::util::write(&dir, "next.toml", &bridge.replace("\"../models/", &models));
-    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+    let out = shoal()
         .arg("run")
         .arg(&scenario)
         .args(["--controller", "external", "--run-id", &next, "--quiet", "--out"])

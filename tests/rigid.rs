@@ -431,6 +431,44 @@ fn thrusters_csv_has_each_thruster_s_command_and_thrust_and_adds_up_to_the_traje
     assert!(!dir.join("thrusters.csv").exists());
 }
 
+#[test]
+fn the_summary_s_attitude_and_lost_authority_agree_with_the_trajectory() {
+    // Saturated (no speed limit): the horizontal group loses authority, attitude keeps it first.
+    let s = edited("fleet-5-bluerov2.toml", |t| {
+        t.replace("speed-limit-m-s = 0.6\n", "").replace("duration-s = 240.0", "duration-s = 10.0")
+    });
+    let dir = temp_dir("summary-attitude");
+    let r = shoal::run(&s, RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let rigid = r.rigid.as_ref().expect("rigid figures");
+    let traj = shoal::sim::TrajectoryReader::open(&dir.join("trajectory.csv")).expect("open").read_all().expect("rows");
+    let steps = (s.duration * rigid.physics_rate_hz).round() as u64;
+    assert_eq!(rigid.attitude.len(), s.vehicles.len());
+    for (att, lost) in rigid.attitude.iter().zip(&rigid.authority_lost) {
+        assert_eq!(att.vehicle, lost.vehicle);
+        // Roll and pitch of the written quaternions (ZYX Euler angles, the closed form), degrees.
+        let (mut roll, mut pitch) = (0.0f64, 0.0f64);
+        for row in traj.iter().filter(|row| row.vehicle == att.vehicle) {
+            let [w, x, y, z] = row.attitude;
+            roll = roll.max((2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y)).to_degrees().abs());
+            pitch = pitch.max((2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin().to_degrees().abs());
+        }
+        // The summary sees every physics step, the file every output sample: never less, and
+        // not far more.
+        assert!(
+            att.max_roll_deg >= roll - 1e-6 && att.max_roll_deg <= roll + 0.5,
+            "{}: {att:?} vs {roll}",
+            att.vehicle
+        );
+        assert!(
+            att.max_pitch_deg >= pitch - 1e-6 && att.max_pitch_deg <= pitch + 0.5,
+            "{}: {att:?} vs {pitch}",
+            att.vehicle
+        );
+        assert!(lost.horizontal_steps > steps / 10 && lost.horizontal_steps <= steps, "{lost:?} of {steps} steps");
+        assert!(lost.roll_pitch_steps < lost.horizontal_steps, "roll and pitch come first: {lost:?}");
+    }
+}
+
 /// The shipped BlueROV2 Heavy alone in still water, flying `command` for `seconds`: its speeds
 /// along the command, and its largest |roll| and |pitch| after `from` seconds, degrees.
 fn fly(commands: &[(f64, Vec3)], from: f64) -> (Vec<f64>, f64, f64, Vec<Vec3>) {

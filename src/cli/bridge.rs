@@ -7,13 +7,15 @@ use std::sync::atomic::AtomicBool;
 use shoal::Scenario;
 use shoal::scenario::{BridgeMode, BridgeOverrides, OverrideError};
 
+use anyhow::{Context, anyhow, bail};
+
 use super::args::BridgeArgs;
 
 /// The overrides the flags ask for; None without `--controller`.
-fn overrides(a: &BridgeArgs) -> Result<Option<BridgeOverrides>, String> {
+fn overrides(a: &BridgeArgs) -> anyhow::Result<Option<BridgeOverrides>> {
     let Some(spec) = &a.controller else {
         if a.lockstep || a.free || a.timeout_ms.is_some() || a.run_id.is_some() {
-            return Err("--lockstep, --free, --timeout-ms and --run-id need --controller external".into());
+            bail!("--lockstep, --free, --timeout-ms and --run-id need --controller external");
         }
         return Ok(None);
     };
@@ -22,7 +24,7 @@ fn overrides(a: &BridgeArgs) -> Result<Option<BridgeOverrides>, String> {
         Some(("external", ids)) => {
             Some(ids.split(',').map(str::trim).filter(|i| !i.is_empty()).map(String::from).collect())
         }
-        _ => return Err(format!("--controller {spec}: expected \"external\" or \"external:ID,ID,…\"")),
+        _ => bail!("--controller {spec}: expected \"external\" or \"external:ID,ID,…\""),
     };
     let mode = if a.free {
         Some(BridgeMode::Free)
@@ -43,15 +45,15 @@ pub struct Controller {
 impl Controller {
     /// The scenario as the flags override it, and the controller's server (None without
     /// `--controller`); every problem is bad input, named by its flag.
-    pub fn from_flags(s: Scenario, a: &BridgeArgs, interrupt: Arc<AtomicBool>) -> Result<(Scenario, Self), String> {
+    pub fn from_flags(s: Scenario, a: &BridgeArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<(Scenario, Self)> {
         let Some(o) = overrides(a)? else {
             return Ok((s, Self::none()));
         };
         let s = s.with_bridge_overrides(&o).map_err(|e| match (e, a.timeout_ms) {
             (OverrideError::Timeout(_), Some(ms)) => {
-                format!("--timeout-ms {ms}: must be a positive number of milliseconds")
+                anyhow!("--timeout-ms {ms}: must be a positive number of milliseconds")
             }
-            (e, _) => format!("--controller: {e}"),
+            (e, _) => anyhow::Error::new(e).context("--controller"),
         })?;
         Self::serve(s, a, interrupt)
     }
@@ -64,7 +66,7 @@ impl Controller {
     }
 
     #[cfg(feature = "bridge")]
-    fn serve(s: Scenario, a: &BridgeArgs, interrupt: Arc<AtomicBool>) -> Result<(Scenario, Self), String> {
+    fn serve(s: Scenario, a: &BridgeArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<(Scenario, Self)> {
         // What runs killed before left in shared memory goes first (their ids, any of them).
         let cleaned = shoal_bridge::cleanup_dead_runs();
         if cleaned.nodes > 0 {
@@ -75,15 +77,14 @@ impl Controller {
             );
         }
         let run_id = a.run_id.clone().unwrap_or_else(shoal_bridge::fresh_run_id);
-        let server =
-            shoal_bridge::Server::new(&run_id, &s).map_err(|e| format!("--controller: {e}"))?.with_interrupt(interrupt);
+        let server = shoal_bridge::Server::new(&run_id, &s).context("--controller")?.with_interrupt(interrupt);
         eprintln!("run id {run_id}: waiting for a controller (e.g. shoal-rust-controller --run-id {run_id})");
         Ok((s, Self { server: Some(server) }))
     }
 
     #[cfg(not(feature = "bridge"))]
-    fn serve(_: Scenario, _: &BridgeArgs, _: Arc<AtomicBool>) -> Result<(Scenario, Self), String> {
-        Err("--controller: this shoal was built without the \"bridge\" feature".into())
+    fn serve(_: Scenario, _: &BridgeArgs, _: Arc<AtomicBool>) -> anyhow::Result<(Scenario, Self)> {
+        bail!("--controller: this shoal was built without the \"bridge\" feature")
     }
 
     /// The controller as the run's external seam.

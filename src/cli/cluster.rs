@@ -3,9 +3,9 @@
 //! into the CSV a local sweep writes.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use shoal::sweep::plan::{self, Plan, TaskOutcome, TaskState};
 use shoal::sweep::slurm::{self, SlurmOptions};
@@ -15,6 +15,8 @@ use super::{EXIT_BAD_INPUT, EXIT_FAIL, EXIT_INTERRUPTED, EXIT_PASS, bad_input};
 
 /// Exit code of `sweep-collect` while some tasks are not done (nothing is merged).
 pub const EXIT_INCOMPLETE: u8 = 3;
+/// Wall time between a task's progress lines.
+const PROGRESS_EVERY: Duration = Duration::from_secs(10);
 
 /// `path` made absolute against the working directory (the script runs elsewhere).
 fn absolute(path: &Path) -> PathBuf {
@@ -106,7 +108,20 @@ pub fn task(a: SweepTaskArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> 
         );
     }
     let started = Instant::now();
-    let outcome = match plan::run_task(&a.dir, &p, task, workers, Some(interrupt), &|| {}) {
+    // A plain line every PROGRESS_EVERY on stderr (a task's log is a file, not a terminal).
+    let (finished, last_line) = (AtomicUsize::new(0), Mutex::new(Instant::now()));
+    let progress = || {
+        let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        let Ok(mut last) = last_line.lock() else { return };
+        if a.quiet || k == runs.len() || last.elapsed() < PROGRESS_EVERY {
+            return;
+        }
+        *last = Instant::now();
+        let secs = started.elapsed().as_secs_f64();
+        let eta = secs / k as f64 * (runs.len() - k) as f64;
+        eprintln!("task {task}: {k} of {} runs in {secs:.0} s, about {eta:.0} s to go", runs.len());
+    };
+    let outcome = match plan::run_task(&a.dir, &p, task, workers, Some(interrupt), &progress) {
         Ok(o) => o,
         Err(plan::PlanError::Io { path, source }) => {
             eprintln!("{}: {source}", path.display());
@@ -163,7 +178,7 @@ pub fn collect(a: SweepCollectArgs) -> u8 {
     }
     let out = a.out.clone().unwrap_or_else(|| dir.join("results.csv"));
     if let Err(e) = super::sweep::writable(&out) {
-        return bad_input(e);
+        return bad_input(super::chain(&e));
     }
     let undone: Vec<(usize, TaskState)> =
         (0..p.tasks).map(|t| (t, plan::task_state(&dir, &p, t))).filter(|(_, s)| *s != TaskState::Complete).collect();

@@ -13,7 +13,7 @@ use super::args::RunArgs;
 use super::bridge::Controller;
 use super::progress::Progress;
 use super::video::Live;
-use super::{EXIT_BAD_INPUT, bad_input, exit_for, load};
+use super::{EXIT_BAD_INPUT, bad_input, chain, exit_for, load};
 
 pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let loaded = load(a.scenario.as_deref()).and_then(|s| match a.plant {
@@ -26,15 +26,15 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     };
     let (s, mut controller) = match Controller::from_flags(s, &a.bridge, interrupt.clone()) {
         Ok(x) => x,
-        Err(e) => return Ok(bad_input(e)),
+        Err(e) => return Ok(bad_input(chain(&e))),
     };
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(s.dir_name()));
     if let Err(e) = remove_stale_video(&out, a.video, a.frames) {
-        return Ok(bad_input(e));
+        return Ok(bad_input(chain(&e)));
     }
     let mut live = match Live::start(&s, &out, a.video, a.frames, &a.look) {
         Ok(v) => v,
-        Err(e) => return Ok(bad_input(e)),
+        Err(e) => return Ok(bad_input(chain(&e))),
     };
     let wants_video = live.wanted();
     let mut observe = |t: f64, x: &[shoal::core::Vec3], q: &[shoal::core::Quat]| live.observe(t, x, q);
@@ -54,7 +54,7 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let video_failed = match live.finish(a.quiet) {
         Ok(()) => false,
         Err(e) => {
-            eprintln!("the run finished (its summary is in {}), but its video failed: {e}", out.display());
+            eprintln!("the run finished (its summary is in {}), but its video failed: {}", out.display(), chain(&e));
             true
         }
     };
@@ -235,15 +235,15 @@ fn print_summary(s: &Summary, out: &Path) {
 /// Removes from the run directory the video an earlier run left there that this run does not
 /// make (it would pass for this run's): video.mp4 (and a `.part`) without --video, the frames'
 /// PNGs (`frames/frame_*.png`, then the folder if empty) without --frames.
-fn remove_stale_video(out: &Path, mp4: bool, frames: bool) -> Result<(), String> {
-    let gone = |p: &Path| shoal::sim::remove_if_there(p).map_err(|e| format!("{}: cannot remove it: {e}", p.display()));
+fn remove_stale_video(out: &Path, mp4: bool, frames: bool) -> anyhow::Result<()> {
+    let gone = |p: &Path| shoal::sim::remove_if_there(p).with_context(|| format!("{}: cannot remove it", p.display()));
     if !mp4 {
         gone(&out.join("video.mp4"))?;
         gone(&out.join("video.mp4.part"))?;
     }
     let dir = out.join("frames");
     if !frames && dir.is_dir() {
-        let pngs = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let pngs = std::fs::read_dir(&dir).with_context(|| dir.display().to_string())?;
         for entry in pngs.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
             if name.starts_with("frame_") && name.ends_with(".png") {

@@ -47,16 +47,16 @@ pub fn described(a: &SweepArgs) -> Result<Sweep, SweepError> {
 
 /// Whether the CSV can be written at `out`: its folder made, its temporary file created (and
 /// removed again), and `out` not a directory.
-pub fn writable(out: &Path) -> Result<(), String> {
+pub fn writable(out: &Path) -> anyhow::Result<()> {
     if out.is_dir() {
-        return Err(format!("--out {}: is a directory; name the CSV file", out.display()));
+        anyhow::bail!("--out {}: is a directory; name the CSV file", out.display());
     }
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
-            .map_err(|e| format!("--out {}: cannot create {}: {e}", out.display(), dir.display()))?;
+            .with_context(|| format!("--out {}: cannot create {}", out.display(), dir.display()))?;
     }
     let tmp = out.with_extension("csv.tmp");
-    std::fs::File::create(&tmp).map_err(|e| format!("--out {}: cannot write there: {e}", out.display()))?;
+    std::fs::File::create(&tmp).with_context(|| format!("--out {}: cannot write there", out.display()))?;
     let _ = std::fs::remove_file(&tmp);
     Ok(())
 }
@@ -110,7 +110,7 @@ pub fn sweep(a: SweepArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{dir}-sweep.csv")));
     // Where the CSV goes must be writable before anything runs (it was found out after).
     if let Err(e) = writable(&out) {
-        return Ok(bad_input(e));
+        return Ok(bad_input(super::chain(&e)));
     }
     let bar = runs_bar(sw.len(), a.quiet);
     let workers = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

@@ -42,7 +42,7 @@ fn print_stats(stats: &shoal_render::video::VideoStats, mp4: Option<&Path>, fram
 impl Live {
     /// Starts the video the flags ask for into the run directory `out` (none asked: nothing
     /// runs); a bad option, a missing adapter or ffmpeg is an error before the run starts.
-    pub fn start(s: &Scenario, out: &Path, mp4: bool, frames: bool, look: &VideoArgs) -> Result<Self, String> {
+    pub fn start(s: &Scenario, out: &Path, mp4: bool, frames: bool, look: &VideoArgs) -> anyhow::Result<Self> {
         let (mp4, frames_dir) = (mp4.then(|| out.join("video.mp4")), frames.then(|| out.join("frames")));
         if mp4.is_none() && frames_dir.is_none() {
             return Ok(Self {
@@ -54,15 +54,15 @@ impl Live {
         }
         #[cfg(feature = "render")]
         {
-            let (settings, fps, quality) = shoal::video::settings(s, &overrides(look)).map_err(|e| e.to_string())?;
+            let (settings, fps, quality) = shoal::video::settings(s, &overrides(look))?;
             let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
-            let feed = shoal::video::VideoFeed::start(s, settings, output).map_err(|e| e.to_string())?;
+            let feed = shoal::video::VideoFeed::start(s, settings, output)?;
             Ok(Self { feed: Some(feed), mp4, frames_dir })
         }
         #[cfg(not(feature = "render"))]
         {
             let _ = (s, look);
-            Err("--video/--frames: this shoal was built without the \"render\" feature".into())
+            anyhow::bail!("--video/--frames: this shoal was built without the \"render\" feature")
         }
     }
 
@@ -83,10 +83,10 @@ impl Live {
 
     /// Waits for the last frames; says what was written unless `quiet`; the error if the video
     /// failed.
-    pub fn finish(self, quiet: bool) -> Result<(), String> {
+    pub fn finish(self, quiet: bool) -> anyhow::Result<()> {
         #[cfg(feature = "render")]
         if let Some(feed) = self.feed {
-            let stats = feed.finish().map_err(|e| e.to_string())?;
+            let stats = feed.finish()?;
             if !quiet {
                 print_stats(&stats, self.mp4.as_deref(), self.frames_dir.as_deref());
             }

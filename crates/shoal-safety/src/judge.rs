@@ -8,8 +8,6 @@
 //! build. Between rebuilds a pair missing from the list provably cannot matter, so the answers
 //! are the same as checking every pair.
 
-use std::collections::HashMap;
-
 use shoal_core::{HullShape, Obstacle, Quat, Vec3, ViolationKind, Zone};
 
 use crate::{Hull, close_pairs, hull_clearance, hull_separation, hull_sweep, point_sweep};
@@ -172,7 +170,7 @@ type Cell = (i64, i64, i64);
 #[derive(Debug, Clone)]
 struct ObstacleGrid {
     cell: f64,
-    cells: HashMap<Cell, Vec<u32>>,
+    cells: crate::CellMap<Cell, Vec<u32>>,
     large: Vec<u32>,
     count: u32,
 }
@@ -182,7 +180,8 @@ impl ObstacleGrid {
         let mut radii: Vec<f64> = (0..obstacles.len()).map(&reach).collect();
         radii.sort_by(f64::total_cmp);
         let cell = radii.get(radii.len() / 2).map_or(1.0, |r| (2.0 * r).max(1.0));
-        let mut grid = Self { cell, cells: HashMap::new(), large: Vec::new(), count: obstacles.len() as u32 };
+        let mut grid =
+            Self { cell, cells: crate::CellMap::default(), large: Vec::new(), count: obstacles.len() as u32 };
         for (j, o) in obstacles.iter().enumerate() {
             let r = reach(j);
             let (lo, hi) = (grid.key(&(o.centre.add_scalar(-r))), grid.key(&(o.centre.add_scalar(r))));

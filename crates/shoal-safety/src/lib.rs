@@ -139,15 +139,53 @@ pub fn hull_sweep(hull: &Hull, x0: &Vec3, q0: &Quat, x1: &Vec3, q1: &Quat, o: &O
         .map(|hit| hit.time_of_impact)
 }
 
-/// Pairs `(i, j)`, `i < j`, of points at most `reach` apart, sorted: a uniform grid of cell
-/// `reach` so the cost grows with the number of points, not their square.
+/// Fleets up to this size are paired by checking every pair (cheaper than hashing a grid).
+const ALL_PAIRS_UP_TO: usize = 48;
+
+/// A multiply-rotate hasher for grid cells (the std SipHash was a sixth of a small fleet's run).
+#[derive(Default)]
+pub(crate) struct CellHasher(u64);
+
+/// A map keyed by grid cells, hashed by [`CellHasher`] (nothing iterates it: order is moot).
+pub(crate) type CellMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<CellHasher>>;
+
+impl std::hash::Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(u64::from(*b));
+        }
+    }
+    fn write_i64(&mut self, i: i64) {
+        self.write_u64(i as u64);
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+/// Pairs `(i, j)`, `i < j`, of points at most `reach` apart, sorted: every pair for a small
+/// fleet, else a uniform grid of cell `reach` so the cost grows with the number of points, not
+/// their square (the same pairs either way).
 pub fn close_pairs(points: &[Vec3], reach: f64) -> Vec<(usize, usize)> {
     let mut pairs = Vec::new();
     if !(reach > 0.0 && reach.is_finite()) || points.len() < 2 {
         return pairs;
     }
+    if points.len() <= ALL_PAIRS_UP_TO {
+        for (i, p) in points.iter().enumerate() {
+            for (j, q) in points.iter().enumerate().skip(i + 1) {
+                if (q - p).norm() <= reach {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        return pairs;
+    }
     let cell = |p: &Vec3| ((p.x / reach).floor() as i64, (p.y / reach).floor() as i64, (p.z / reach).floor() as i64);
-    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    let mut grid: CellMap<(i64, i64, i64), Vec<usize>> = CellMap::default();
     for (i, p) in points.iter().enumerate() {
         grid.entry(cell(p)).or_default().push(i);
     }
@@ -233,6 +271,10 @@ mod tests {
         }
         assert!(!brute.is_empty());
         assert_eq!(close_pairs(&pts, reach), brute);
+        // A small fleet takes the all-pairs path: the same answer.
+        let few = &pts[..40];
+        let brute_few: Vec<(usize, usize)> = brute.iter().copied().filter(|&(_, j)| j < 40).collect();
+        assert_eq!(close_pairs(few, reach), brute_few);
     }
 
     #[test]
