@@ -76,7 +76,9 @@ fn a_plan_run_task_by_task_collects_the_local_sweeps_bytes_and_needs_nothing_out
     let tmp = temp_dir("cluster-plan");
     let src = tmp.join("src");
     let scenario = user_tree(&src);
-    let local = local_csv(&scenario, &GRID, &tmp.join("local.csv"));
+    let local_plot = tmp.join("local.svg");
+    let with_plot: Vec<&str> = GRID.iter().copied().chain(["--plot", local_plot.to_str().expect("utf-8")]).collect();
+    let local = local_csv(&scenario, &with_plot, &tmp.join("local.csv"));
     assert_eq!(local.iter().filter(|b| **b == b'\n').count(), 7, "header and 6 rows:\n{}", text(&local));
 
     let dir = tmp.join("plan");
@@ -131,11 +133,15 @@ fn a_plan_run_task_by_task_collects_the_local_sweeps_bytes_and_needs_nothing_out
         (before, when)
     );
 
-    let merged = tmp.join("merged.csv");
-    let o = collect(&dir, &["--out", merged.to_str().expect("utf-8")]);
+    let (merged, plot) = (tmp.join("merged.csv"), tmp.join("collected.svg"));
+    let o = collect(&dir, &["--out", merged.to_str().expect("utf-8"), "--plot", plot.to_str().expect("utf-8")]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("from 3 tasks"), "{}", text(&o.stdout));
     assert_eq!(text(&std::fs::read(&merged).expect("merged")), text(&local), "the local sweep's bytes");
+    // The figure from the collected rows is the local sweep's figure.
+    let svg = std::fs::read_to_string(&plot).expect("figure");
+    assert!(svg.contains("<svg") && svg.contains("time to consensus"), "{svg:.200}");
+    assert_eq!(svg, std::fs::read_to_string(&local_plot).expect("local figure"));
     assert!(
         std::fs::read_dir(dir.join("chunks"))
             .expect("chunks")

@@ -55,6 +55,9 @@ JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/none
 SchedulerType=sched/backfill
+# Schedule array tasks as soon as a slot frees (the defaults delay batch scheduling by up to
+# 3 s: 2.2–2.7 s of overhead per task here instead of 0.9 s; BENCHMARKS.md).
+SchedulerParameters=batch_sched_delay=0,sched_min_interval=0,default_queue_depth=1000
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 ReturnToService=2
@@ -68,6 +71,8 @@ CONF
 
 if ! scontrol ping 2>/dev/null | grep -q "is UP"; then
     $as_root /usr/sbin/slurmctld
+else
+    $as_root scontrol reconfigure
 fi
 if ! pgrep -x slurmd >/dev/null; then
     $as_root /usr/sbin/slurmd

@@ -458,7 +458,7 @@ impl Server {
         // service's nodes costs more than the round trip itself, so a wake-up by an event skips it
         // (a dead notifier's event, EVENT_DEAD, is one such event and is checked at once).
         if self.interrupted() {
-            return Err(Fault::Transport("interrupted while waiting for the controller".into()));
+            return Err(Fault::Interrupted);
         }
         let slice = (until - now).min(Duration::from_millis(50));
         let (mut any, mut dead) = (false, false);
@@ -470,7 +470,7 @@ impl Server {
                 },
                 slice,
             )
-            .map_err(|e| Fault::Transport(format!("{e:?}")))?;
+            .map_err(|e| Fault::transport("waiting for the controller's events", e))?;
         if (!any || dead)
             && let Some(why) = self.controller_gone()
         {
@@ -482,7 +482,7 @@ impl Server {
 
 impl External for Server {
     fn start(&mut self, s: &Scenario, external: &[bool]) -> Result<(), Fault> {
-        self.publish_setup(s, external).map_err(|e| Fault::Transport(e.to_string()))?;
+        self.publish_setup(s, external).map_err(|e| Fault::transport("publishing the setup", e))?;
         // A subscriber that joins later gets the setup (history) when the publishers update
         // their connections: keep doing so until the controller says hello, which it does once
         // it has read the setup and opened its command port. (The hello is looked for in every
@@ -497,11 +497,11 @@ impl External for Server {
                 return Err(Fault::Timeout);
             }
             if self.interrupted() {
-                return Err(Fault::Transport("interrupted while waiting for a controller".into()));
+                return Err(Fault::Interrupted);
             }
             self.listen
                 .timed_wait(|a| hello |= a.id.as_value() == wire::EVENT_HELLO, Duration::from_millis(20))
-                .map_err(|e| Fault::Transport(format!("{e:?}")))?;
+                .map_err(|e| Fault::transport("waiting for the controller's hello", e))?;
         }
         let mut controllers = Vec::new();
         self.services.command.dynamic_config().list_publishers(|p| {
@@ -514,8 +514,8 @@ impl External for Server {
     }
 
     fn tick(&mut self, st: &TickState<'_>) -> Result<Answer, Fault> {
-        let transport = |e: &dyn std::fmt::Debug| Fault::Transport(format!("{e:?}"));
-        let mut sample = self.state.loan_slice_uninit(self.n).map_err(|e| transport(&e))?;
+        let mut sample =
+            self.state.loan_slice_uninit(self.n).map_err(|e| Fault::transport("loaning a state sample", e))?;
         *sample.user_header_mut() = wire::StateHeader { tick: st.tick, t: st.t, vehicles: self.n as u32, flags: 0 };
         let sample = sample.write_from_fn(|i| {
             let q = st.attitude[i].quaternion();
@@ -526,13 +526,15 @@ impl External for Server {
                 commanded: st.commanded[i].into(),
             }
         });
-        sample.send().map_err(|e| transport(&e))?;
-        self.notify.notify_with_custom_event_id(EventId::new(wire::EVENT_STATE)).map_err(|e| transport(&e))?;
+        sample.send().map_err(|e| Fault::transport("sending the state", e))?;
+        self.notify
+            .notify_with_custom_event_id(EventId::new(wire::EVENT_STATE))
+            .map_err(|e| Fault::transport("notifying the controller", e))?;
         let mut answer = Answer::default();
         let until = Instant::now() + self.timeout;
         loop {
             let mut answered = false;
-            while let Some(c) = self.commands.receive().map_err(|e| transport(&e))? {
+            while let Some(c) = self.commands.receive().map_err(|e| Fault::transport("receiving commands", e))? {
                 let stamp = c.user_header().tick;
                 for w in c.payload() {
                     let Some(cmd) = command_of(w) else {

@@ -26,9 +26,23 @@ pub enum RenderError {
     /// The settings cannot be rendered.
     #[error("{0}")]
     Settings(String),
-    /// `ffmpeg` is missing or failed.
+    /// `ffmpeg` is missing or failed (a message of our own, with what ffmpeg said).
     #[error("{0}")]
     Encoder(String),
+    /// `ffmpeg` is not on PATH.
+    #[error(
+        "ffmpeg was not found on PATH ({0}); it encodes the MP4 (Debian/Ubuntu: apt-get install ffmpeg), or ask for PNG frames only"
+    )]
+    NoFfmpeg(#[source] std::io::Error),
+    /// A process or thread could not be started.
+    #[error("cannot start {what}: {source}")]
+    Start {
+        /// What: "ffmpeg", "the encoder thread", "the render thread".
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
     /// Writing a frame or the video failed.
     #[error("cannot write {}: {source}", path.display())]
     Io {

@@ -106,16 +106,23 @@ struct Ffmpeg {
     part: PathBuf,
 }
 
+/// ffmpeg could not be started: not there, or another reason.
+fn ffmpeg_error(e: std::io::Error) -> RenderError {
+    if e.kind() == std::io::ErrorKind::NotFound {
+        RenderError::NoFfmpeg(e)
+    } else {
+        RenderError::Start { what: "ffmpeg", source: e }
+    }
+}
+
 /// Whether this ffmpeg has the H.264 encoder (a build without libx264 would fail only at the
 /// first frame, after the simulation has started).
 fn check_encoder() -> Result<(), RenderError> {
-    let out = Command::new("ffmpeg").args(["-hide_banner", "-encoders"]).stdin(Stdio::null()).output().map_err(|e| {
-        RenderError::Encoder(if e.kind() == std::io::ErrorKind::NotFound {
-            "ffmpeg was not found on PATH; it encodes the MP4 (Debian/Ubuntu: apt-get install ffmpeg), or ask for PNG frames only".to_string()
-        } else {
-            format!("cannot start ffmpeg: {e}")
-        })
-    })?;
+    let out = Command::new("ffmpeg")
+        .args(["-hide_banner", "-encoders"])
+        .stdin(Stdio::null())
+        .output()
+        .map_err(ffmpeg_error)?;
     if String::from_utf8_lossy(&out.stdout).lines().any(|l| l.split_whitespace().nth(1) == Some("libx264")) {
         Ok(())
     } else {
@@ -148,13 +155,7 @@ impl Ffmpeg {
         // instead of killing the encoder mid-file.
         #[cfg(unix)]
         std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-        let mut child = cmd.spawn().map_err(|e| {
-            RenderError::Encoder(if e.kind() == std::io::ErrorKind::NotFound {
-                "ffmpeg was not found on PATH; it encodes the MP4 (Debian/Ubuntu: apt-get install ffmpeg), or ask for PNG frames only".to_string()
-            } else {
-                format!("cannot start ffmpeg: {e}")
-            })
-        })?;
+        let mut child = cmd.spawn().map_err(ffmpeg_error)?;
         let stdin = child.stdin.take();
         let stderr = child.stderr.take().map(|mut s| {
             std::thread::spawn(move || {
@@ -310,7 +311,7 @@ impl Video {
         let write = std::thread::Builder::new()
             .name("shoal-encode".into())
             .spawn(move || writer(frame_rx, out, ffmpeg, finalise, failed))
-            .map_err(|e| RenderError::Device(format!("cannot start the encoder thread: {e}")))?;
+            .map_err(|source| RenderError::Start { what: "the encoder thread", source })?;
         let render = std::thread::Builder::new()
             .name("shoal-render".into())
             .spawn(move || {
@@ -322,7 +323,7 @@ impl Video {
                 drop(frame_tx);
                 r
             })
-            .map_err(|e| RenderError::Device(format!("cannot start the render thread: {e}")))?;
+            .map_err(|source| RenderError::Start { what: "the render thread", source })?;
         Ok(Self {
             keep,
             tx: Some(snap_tx),

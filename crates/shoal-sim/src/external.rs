@@ -46,14 +46,33 @@ pub struct Answer {
 }
 
 /// What went wrong on the other side.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum Fault {
     /// No command for this tick within the timeout.
+    #[error("no command within the timeout")]
     Timeout,
-    /// The controller process is gone.
+    /// The controller process is gone: which of its nodes, as the transport saw it.
+    #[error("{0}")]
     Dead(String),
-    /// Anything else the transport could not do.
-    Transport(String),
+    /// A signal (SIGINT, SIGTERM, SIGHUP) came while waiting for the controller.
+    #[error("interrupted while waiting for the controller")]
+    Interrupted,
+    /// Anything else the transport could not do: what it was doing, and its error.
+    #[error("{during}: {source}")]
+    Transport {
+        /// The operation (e.g. "loaning a state sample").
+        during: &'static str,
+        /// The transport's own error.
+        #[source]
+        source: std::sync::Arc<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+impl Fault {
+    /// A transport error met while `during`.
+    pub fn transport(during: &'static str, e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self::Transport { during, source: std::sync::Arc::new(e) }
+    }
 }
 
 /// A controller outside the loop.

@@ -40,7 +40,7 @@ fn start_fault(f: Fault) -> (FaultKind, String) {
     match f {
         Fault::Timeout => (FaultKind::Timeout, "no controller appeared".to_string()),
         Fault::Dead(why) => (FaultKind::Dead, why),
-        Fault::Transport(why) => (FaultKind::Transport, why),
+        f @ (Fault::Interrupted | Fault::Transport { .. }) => (FaultKind::Transport, f.to_string()),
     }
 }
 
@@ -186,7 +186,7 @@ impl<'o> Bridged<'o> {
                         self.summary.dead_at_tick = Some(tick);
                         (FaultKind::Dead, why)
                     }
-                    Fault::Transport(why) => (FaultKind::Transport, why),
+                    f @ (Fault::Interrupted | Fault::Transport { .. }) => (FaultKind::Transport, f.to_string()),
                 };
                 self.fault(tick, t, None, kind, detail, policy);
             }

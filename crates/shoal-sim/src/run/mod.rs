@@ -24,9 +24,12 @@ use context::Ctx;
 /// A run could not be made or its output could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// What the run was asked cannot be done (e.g. an external controller on the ideal plant).
-    #[error("{0}")]
-    Unsupported(String),
+    /// An external controller was given for the ideal plant (only the rigid plant tracks
+    /// commands through an autopilot).
+    #[error(
+        "an external controller flies the rigid plant (its commands are tracked by the autopilot); run with --plant rigid"
+    )]
+    ExternalOnIdeal,
     /// The rigid plant could not be built (a scenario that validated should never cause this).
     #[error("cannot build the rigid plant: {0}")]
     Plant(#[source] shoal_plant::PlantError),
@@ -69,9 +72,7 @@ pub struct RunOptions<'a> {
 /// interrupt flag was raised.
 pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     if opts.external.is_some() && s.plant == PlantKind::Ideal {
-        return Err(SimError::Unsupported(
-            "an external controller flies the rigid plant (its commands are tracked by the autopilot); run with --plant rigid".into(),
-        ));
+        return Err(SimError::ExternalOnIdeal);
     }
     let mut ctx = Ctx::new(s, opts)?;
     let field0 = ObstacleField::active_at(&ctx.setup.law_obstacles, 0.0);
