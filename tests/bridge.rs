@@ -516,3 +516,20 @@ fn a_run_killed_by_sigkill_is_cleaned_up_by_the_next_run_and_no_file_is_world_wr
     assert!(files_of(&dead).is_empty(), "left: {:?}", files_of(&dead));
     no_leftovers(&next);
 }
+
+#[test]
+fn the_protocol_document_gives_every_wire_layout() {
+    // docs/bridge-protocol.md is what a client is written from: every type's size and every
+    // field's offset there must be the Rust layout's.
+    let doc = std::fs::read_to_string(root().join("docs/bridge-protocol.md")).expect("the protocol document");
+    for (name, size, fields) in shoal_bridge::wire::layouts() {
+        let heading = format!("### {name} ({size} bytes)");
+        let at = doc.find(&heading).unwrap_or_else(|| panic!("no heading {heading:?}"));
+        let rest = &doc[at + heading.len()..];
+        let section = &rest[..rest.find("\n#").unwrap_or(rest.len())];
+        for (field, offset) in fields {
+            let row = format!("| `{field}` | {offset} |");
+            assert!(section.contains(&row), "{name}: no row starting {row:?}");
+        }
+    }
+}
