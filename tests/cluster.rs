@@ -9,14 +9,11 @@ use std::time::{Duration, Instant};
 
 use crate::util::{root, shoal, temp_dir, write};
 
-/// The scheduler variables a task reads its index from (cleared so that a test run inside a
-/// Slurm job does not inherit its own).
-const INDEX_VARS: [&str; 4] =
-    ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX", "AWS_BATCH_JOB_ARRAY_INDEX", "SLURM_CPUS_PER_TASK"];
-
+/// `shoal` without the scheduler variables a task reads its index and cores from (so that a
+/// test run inside a Slurm job does not inherit its own).
 fn shoal_clean() -> Command {
     let mut c = shoal();
-    for v in INDEX_VARS {
+    for v in shoal::sweep::plan::INDEX_VARS.into_iter().chain(["SLURM_CPUS_PER_TASK"]) {
         c.env_remove(v);
     }
     c

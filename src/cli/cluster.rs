@@ -189,15 +189,15 @@ pub fn collect(a: SweepCollectArgs) -> u8 {
         Ok(s) => s,
         Err(e) => return bad_input(e),
     };
-    let sw = match p.sweep(&dir) {
-        Ok(sw) => sw,
-        Err(e) => return bad_input(e),
-    };
-    if let Some(plot) = &a.plot
-        && let Err(e) = super::sweep::plot(plot, &sw, &p.name, &stats)
-    {
-        eprintln!("{}", super::chain(&e));
-        return EXIT_FAIL;
+    if let Some(plot) = &a.plot {
+        let sw = match p.sweep(&dir) {
+            Ok(sw) => sw,
+            Err(e) => return bad_input(e),
+        };
+        if let Err(e) = super::sweep::plot(plot, &sw, &p.name, &stats) {
+            eprintln!("{}", super::chain(&e));
+            return EXIT_FAIL;
+        }
     }
     if !a.quiet {
         super::sweep::print_table(&p.axes, &stats, &out);

@@ -27,7 +27,7 @@ mod rows;
 pub mod slurm;
 pub use rows::{
     BadRecord, Band, COLUMNS, NotNumeric, PointSummary, RunStats, bands, by_point, header, median, record, write_csv,
-    write_records,
+    write_header, write_records,
 };
 
 /// A bad sweep argument or scenario.

@@ -24,7 +24,7 @@ use std::sync::atomic::AtomicBool;
 use serde::{Deserialize, Serialize};
 use shoal_sim::Verdict;
 
-use crate::{Axis, Row, RunStats, Sweep, SweepError, header, write_records};
+use crate::{Axis, Row, RunStats, Sweep, SweepError, write_header, write_records};
 
 /// The plan's file in its directory.
 pub const PLAN_FILE: &str = "plan.toml";
@@ -326,15 +326,24 @@ pub fn write_plan(
     }
     let text =
         toml::to_string(&plan).map_err(|e| PlanError::Plan { path: dir.join(PLAN_FILE), reason: e.to_string() })?;
-    write_whole(&dir.join(PLAN_FILE), text.as_bytes())?;
+    write_bytes(&dir.join(PLAN_FILE), text.as_bytes())?;
     Ok(plan)
 }
 
-/// Writes `path` whole or not at all (a temporary file beside it, synced, renamed).
-fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), PlanError> {
+/// Writes `path` whole or not at all: `write` fills a temporary file beside it, which is synced
+/// and renamed (a failed write leaves no temporary file).
+fn write_whole(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
-    io(path, shoal_sim::summary::replace_atomically(path, Path::new(&tmp), |f| f.write_all(bytes)))
+    shoal_sim::summary::replace_atomically(path, Path::new(&tmp), write)
+}
+
+/// [`write_whole`] of `bytes`.
+fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), PlanError> {
+    io(path, write_whole(path, |f| f.write_all(bytes)))
 }
 
 /// The task index: `explicit` (`--index`), else the first of [`INDEX_VARS`] that `env` has.
@@ -405,10 +414,9 @@ pub enum TaskOutcome {
     Interrupted(Incomplete),
 }
 
-/// Records in a chunk file (its CSV records, no header), or why it is not readable.
-fn chunk_records(path: &Path) -> Result<Vec<csv::StringRecord>, PlanError> {
-    let file = io(path, std::fs::File::open(path))?;
-    let mut r = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(file);
+/// The CSV records (no header) of the chunk file `path`, whose bytes are `bytes`.
+fn chunk_records(path: &Path, bytes: &[u8]) -> Result<Vec<csv::StringRecord>, PlanError> {
+    let mut r = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(bytes);
     r.records()
         .enumerate()
         .map(|(k, rec)| rec.map_err(|e| PlanError::Chunk { path: path.into(), record: k + 1, reason: e.to_string() }))
@@ -420,7 +428,7 @@ pub fn task_state(dir: &Path, plan: &Plan, task: usize) -> TaskState {
     let want = plan.chunk(task).len();
     let chunk = chunk_path(dir, task);
     if chunk.exists() {
-        return match chunk_records(&chunk) {
+        return match io(&chunk, std::fs::read(&chunk)).and_then(|bytes| chunk_records(&chunk, &bytes)) {
             Ok(recs) if recs.len() == want => TaskState::Complete,
             Ok(recs) => TaskState::Incomplete(Incomplete {
                 task,
@@ -476,13 +484,13 @@ pub fn run_task(
         };
         let text = toml::to_string(&mark)
             .map_err(|e| PlanError::Plan { path: incomplete_path(dir, task), reason: e.to_string() })?;
-        write_whole(&incomplete_path(dir, task), text.as_bytes())?;
+        write_bytes(&incomplete_path(dir, task), text.as_bytes())?;
         return Ok(TaskOutcome::Interrupted(mark));
     }
     let mut bytes = Vec::new();
     write_records(&mut bytes, &rows)
         .map_err(|e| PlanError::Io { path: chunk_path(dir, task), source: std::io::Error::from(e) })?;
-    write_whole(&chunk_path(dir, task), &bytes)?;
+    write_bytes(&chunk_path(dir, task), &bytes)?;
     let mark = incomplete_path(dir, task);
     if mark.exists() {
         io(&mark, std::fs::remove_file(&mark))?;
@@ -511,54 +519,65 @@ pub fn array_list(tasks: &[usize]) -> String {
 /// be [`TaskState::Complete`]. Gives the runs' figures for the table and the figure.
 pub fn collect(dir: &Path, plan: &Plan, out: &Path) -> Result<Vec<RunStats>, PlanError> {
     let points = crate::points(&plan.axes);
-    let seeds = plan.seeds.max(1) as usize;
-    let mut head = Vec::new();
-    {
-        let mut w = csv::Writer::from_writer(&mut head);
-        w.write_record(header(&plan.axes))
-            .and_then(|_| w.flush().map_err(csv::Error::from))
-            .map_err(|e| PlanError::Io { path: out.into(), source: std::io::Error::from(e) })?;
-    }
     let mut stats = Vec::with_capacity(plan.runs);
-    let mut bodies = Vec::with_capacity(plan.tasks);
-    for task in 0..plan.tasks {
-        let path = chunk_path(dir, task);
-        let recs = chunk_records(&path)?;
-        let runs = plan.chunk(task);
-        if recs.len() != runs.len() {
-            return Err(PlanError::Chunk {
-                path,
-                record: recs.len(),
-                reason: format!("{} rows, the chunk has {} runs", recs.len(), runs.len()),
-            });
+    // Each chunk is read once: checked, then written from the same bytes. A bad chunk stops
+    // the write (no output file) and is the error.
+    let mut bad_chunk = None;
+    let written = write_whole(out, |f| {
+        write_header(&mut *f, &plan.axes).map_err(std::io::Error::from)?;
+        for task in 0..plan.tasks {
+            let path = chunk_path(dir, task);
+            let checked = io(&path, std::fs::read(&path))
+                .and_then(|bytes| chunk_stats(plan, &points, task, &path, &bytes).map(|s| (bytes, s)));
+            let (bytes, chunk) = checked.map_err(|e| {
+                bad_chunk = Some(e);
+                std::io::Error::other("a chunk is not the plan's")
+            })?;
+            f.write_all(&bytes)?;
+            stats.extend(chunk);
         }
-        for (n, (k, rec)) in runs.zip(&recs).enumerate() {
-            let values = points[k / seeds].clone();
-            let bad = |reason: String| PlanError::Chunk { path: path.clone(), record: n + 1, reason };
-            let seed = plan.seed0 + (k % seeds) as u64;
-            let cells: Vec<String> = values.iter().map(|v| v.to_string()).chain([seed.to_string()]).collect();
-            if rec.iter().take(cells.len()).ne(cells.iter().map(String::as_str)) {
-                return Err(bad(format!(
-                    "starts {:?}, run {k} is {cells:?}",
-                    rec.iter().take(cells.len()).collect::<Vec<_>>()
-                )));
-            }
-            stats.push(RunStats::from_record(values, rec).map_err(|e| bad(e.0))?);
-        }
-        bodies.push(path);
+        Ok(())
+    });
+    if let Some(e) = bad_chunk {
+        return Err(e);
     }
-    let mut tmp = out.as_os_str().to_owned();
-    tmp.push(".tmp");
-    io(
-        out,
-        shoal_sim::summary::replace_atomically(out, Path::new(&tmp), |f| {
-            f.write_all(&head)?;
-            for b in &bodies {
-                std::io::copy(&mut std::fs::File::open(b)?, f)?;
-            }
-            Ok(())
-        }),
-    )?;
+    io(out, written)?;
+    Ok(stats)
+}
+
+/// The figures of task `task`'s chunk (at `path`, its `bytes`), each record checked against the
+/// plan: as many as the chunk has runs, each starting with its run's axis values and seed.
+fn chunk_stats(
+    plan: &Plan,
+    points: &[Vec<toml::Value>],
+    task: usize,
+    path: &Path,
+    bytes: &[u8],
+) -> Result<Vec<RunStats>, PlanError> {
+    let seeds = plan.seeds.max(1) as usize;
+    let recs = chunk_records(path, bytes)?;
+    let runs = plan.chunk(task);
+    if recs.len() != runs.len() {
+        return Err(PlanError::Chunk {
+            path: path.into(),
+            record: recs.len(),
+            reason: format!("{} rows, the chunk has {} runs", recs.len(), runs.len()),
+        });
+    }
+    let mut stats = Vec::with_capacity(recs.len());
+    for (n, (k, rec)) in runs.zip(&recs).enumerate() {
+        let values = points[k / seeds].clone();
+        let bad = |reason: String| PlanError::Chunk { path: path.into(), record: n + 1, reason };
+        let seed = plan.seed0 + (k % seeds) as u64;
+        let cells: Vec<String> = values.iter().map(|v| v.to_string()).chain([seed.to_string()]).collect();
+        if rec.iter().take(cells.len()).ne(cells.iter().map(String::as_str)) {
+            return Err(bad(format!(
+                "starts {:?}, run {k} is {cells:?}",
+                rec.iter().take(cells.len()).collect::<Vec<_>>()
+            )));
+        }
+        stats.push(RunStats::from_record(values, rec).map_err(|e| bad(e.0))?);
+    }
     Ok(stats)
 }
 

@@ -95,15 +95,18 @@ pub fn write_records(w: impl std::io::Write, rows: &[Row]) -> csv::Result<()> {
     Ok(())
 }
 
-/// Writes `rows` as CSV: the [`header`], then one [`record`] per run.
-pub fn write_csv(w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Result<()> {
+/// Writes the CSV's [`header`] record.
+pub fn write_header(w: impl std::io::Write, axes: &[Axis]) -> csv::Result<()> {
     let mut out = csv::Writer::from_writer(w);
     out.write_record(header(axes))?;
-    for r in rows {
-        out.write_record(record(r))?;
-    }
     out.flush()?;
     Ok(())
+}
+
+/// Writes `rows` as CSV: the [`header`], then one [`record`] per run.
+pub fn write_csv(mut w: impl std::io::Write, axes: &[Axis], rows: &[Row]) -> csv::Result<()> {
+    write_header(&mut w, axes)?;
+    write_records(w, rows)
 }
 
 /// What the per-point table and the sweep figure read of one run: from its summary, or back

@@ -100,14 +100,9 @@ fn directive_path(path: &Path) -> String {
 /// The `--array` value of the whole plan: `0-(T-1)`, with `%K` when limited.
 pub fn array_of(plan: &Plan, limit: Option<usize>) -> String {
     let all = if plan.tasks == 1 { "0".to_string() } else { format!("0-{}", plan.tasks - 1) };
-    with_limit(&all, limit)
-}
-
-/// `list` with `%K` when limited.
-pub fn with_limit(list: &str, limit: Option<usize>) -> String {
     match limit {
-        Some(k) => format!("{list}%{k}"),
-        None => list.to_string(),
+        Some(k) => format!("{all}%{k}"),
+        None => all,
     }
 }
 
