@@ -289,21 +289,34 @@ fn a_killed_observer_is_not_the_controller() {
     let id = run_id("obskill");
     let killed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let k2 = killed.clone();
+    let mut watcher = None;
     let (r, ch) = run_bridged(&s, &id, None, || {
-        let mut obs = controller(&id, &["--observe", "--verbose"]);
-        let out = obs.stdout.take().expect("stdout");
-        std::thread::spawn(move || {
-            // An observer sees the newest state, so it may skip ticks: kill it from tick 30 on.
+        let id = id.clone();
+        // The controller starts only once the observer is subscribed (the run publishes its
+        // setup when it starts, then waits for the controller): on a loaded machine an observer
+        // started beside the controller could join after the 200 ticks were flown.
+        watcher = Some(std::thread::spawn(move || {
+            let mut obs = controller(&id, &["--observe", "--verbose"]);
+            let out = obs.stdout.take().expect("stdout");
             let mut lines = BufReader::new(out).lines().map_while(Result::ok);
-            if lines.any(|l| l.strip_prefix("tick ").and_then(|t| t.parse::<u64>().ok()).is_some_and(|t| t >= 30)) {
+            let connected = lines.any(|l| l == "connected observer");
+            let flier = controller(&id, &[]);
+            // An observer sees the newest state, so it may skip ticks: kill it from tick 30 on.
+            if connected
+                && lines.any(|l| l.strip_prefix("tick ").and_then(|t| t.parse::<u64>().ok()).is_some_and(|t| t >= 30))
+            {
                 obs.kill().expect("SIGKILL");
                 k2.store(true, std::sync::atomic::Ordering::SeqCst);
             }
             let _ = obs.wait();
-        });
-        vec![controller(&id, &[])]
+            (connected, flier)
+        }));
+        Vec::new()
     });
     finish(ch);
+    let (connected, flier) = watcher.expect("started").join().expect("the watcher");
+    finish(vec![flier]);
+    assert!(connected, "the observer connected");
     assert!(killed.load(std::sync::atomic::Ordering::SeqCst), "the observer was killed mid-run");
     let b = r.bridge.as_ref().expect("bridge");
     assert_eq!((b.faults_total, b.answered_ticks, b.dead_at_tick), (0, b.ticks, None), "{:?}", b.faults);

@@ -96,6 +96,10 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> anyhow::Result<u64> {
     let mut client = Client::connect(&args.run_id, args.wait, args.observe)?;
+    if args.verbose {
+        // A caller can wait for this line to know that no state sent from now on is missed.
+        println!("connected {}", if args.observe { "observer" } else { "controller" });
+    }
     let law = client.setup.law()?;
     let n = client.setup.names.len();
     let mine: Vec<u32> =

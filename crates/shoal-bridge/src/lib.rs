@@ -645,6 +645,8 @@ pub struct Client {
     commands: Option<Publisher<ipc::Service, [wire::Command], wire::CommandHeader>>,
     notify: Option<Notifier<ipc::Service>>,
     listen: Listener<ipc::Service>,
+    /// The run's final sample was read behind a state not yet handed out.
+    ended: bool,
 }
 
 impl Client {
@@ -750,7 +752,7 @@ impl Client {
                 })
                 .collect(),
         };
-        let client = Self { _node: node, setup, state, commands, notify, listen };
+        let client = Self { _node: node, setup, state, commands, notify, listen, ended: false };
         if let Some(n) = &client.notify {
             n.notify_with_custom_event_id(EventId::new(wire::EVENT_HELLO)).map_err(ipc)?;
         }
@@ -759,15 +761,20 @@ impl Client {
 
     /// The next state, waiting up to `wait` for it; `Ok(None)` when the run has ended or sent no
     /// state within `wait` (a run waits for its controller at every lockstep tick, so a quiet
-    /// `wait` means it is gone). A controller answers each state with one `send`.
+    /// `wait` means it is gone). A controller answers each state with one `send`. A reader that
+    /// fell behind gets the newest state before it is told of the end.
     pub fn next_state(&mut self, wait: Duration) -> Result<Option<State>, BridgeError> {
+        if self.ended {
+            return Ok(None);
+        }
         let until = Instant::now() + wait;
         loop {
             let mut newest = None;
             while let Some(s) = self.state.receive().map_err(ipc)? {
                 let h = *s.user_header();
                 if h.flags & wire::FLAG_FINAL != 0 {
-                    return Ok(None);
+                    self.ended = true;
+                    return Ok(newest);
                 }
                 newest = Some(State { tick: h.tick, t: h.t, vehicles: s.payload().to_vec() });
             }
@@ -787,6 +794,7 @@ impl Client {
                 .map_err(ipc)?;
             if ended {
                 // The final sample may follow the event: look once more.
+                self.ended = true;
                 if let Some(s) = self.state.receive().map_err(ipc)? {
                     let h = *s.user_header();
                     if h.flags & wire::FLAG_FINAL == 0 {
