@@ -14,5 +14,6 @@ mod paper;
 mod render;
 mod rigid;
 mod safety;
+mod stepping;
 mod util;
 mod verdicts;

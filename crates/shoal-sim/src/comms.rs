@@ -206,6 +206,12 @@ impl Comms {
         })
     }
 
+    /// What vehicle `i` holds of each neighbour now, (neighbour, fix), without counting it as
+    /// read (the view a caller outside the loop looks at).
+    pub fn held(&self, i: usize) -> impl Iterator<Item = (usize, Fix)> + '_ {
+        self.links[self.start[i]..self.start[i + 1]].iter().map(|l| (l.from, l.held))
+    }
+
     /// The counters so far.
     pub fn counters(&self) -> CommsCounters {
         self.counters

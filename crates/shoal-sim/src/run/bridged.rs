@@ -311,7 +311,7 @@ impl<'o> Bridged<'o> {
 }
 
 /// What is wrong with a command's values, if anything.
-fn problem(cmd: &Command, max_velocity: f64, max_wrench: f64) -> Option<String> {
+pub(super) fn problem(cmd: &Command, max_velocity: f64, max_wrench: f64) -> Option<String> {
     match cmd {
         Command::Velocity(v) if !v.iter().all(|c| c.is_finite()) => Some(format!("non-finite velocity {v:?}")),
         Command::Velocity(v) if v.norm() > max_velocity => {

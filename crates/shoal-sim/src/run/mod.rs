@@ -17,9 +17,11 @@ mod context;
 mod ideal;
 mod report;
 mod rigid;
+mod stepper;
 
 pub use context::CHECKPOINT_EVERY;
 use context::Ctx;
+pub use stepper::{StepError, StepOptions, StepState, Stepper};
 
 /// A run could not be made or its output could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +32,10 @@ pub enum SimError {
         "an external controller flies the rigid plant (its commands are tracked by the autopilot); run with --plant rigid"
     )]
     ExternalOnIdeal,
+    /// A run stepped from outside ([`Stepper`]) was asked of the ideal plant (its dopri5 steps
+    /// are chosen by the integrator, not by control ticks).
+    #[error("a run is stepped one control tick at a time on the rigid plant; this scenario has plant = \"ideal\"")]
+    SteppingIdeal,
     /// The rigid plant could not be built (a scenario that validated should never cause this).
     #[error("cannot build the rigid plant: {0}")]
     Plant(#[source] shoal_plant::PlantError),
@@ -86,6 +92,11 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
         ctx.abandon(&e);
         return Err(e);
     }
+    conclude(&mut ctx)
+}
+
+/// After the last step of either plant: the verdict, the stop reason, the summary written.
+fn conclude(ctx: &mut Ctx<'_, '_>) -> Result<Summary, SimError> {
     ctx.observe();
     let verdict = if ctx.measured.interrupted {
         Verdict::Interrupted
@@ -96,7 +107,7 @@ pub fn run(s: &Scenario, opts: RunOptions<'_>) -> Result<Summary, SimError> {
     };
     let m = &mut ctx.measured;
     if m.stop_reason.is_empty() {
-        m.stop_reason = format!("reached duration-s = {} s", s.duration);
+        m.stop_reason = format!("reached duration-s = {} s", ctx.setup.s.duration);
     }
     let summary = ctx.summary(verdict);
     if let Err(e) = ctx.out.close().and_then(|()| ctx.out.write_summary(&summary)) {

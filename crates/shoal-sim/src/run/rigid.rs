@@ -21,7 +21,7 @@ use super::SimError;
 use super::bridged::Bridged;
 use super::context::Ctx;
 use crate::comms::Comms;
-use crate::external::TickState;
+use crate::external::{Command, TickState};
 use crate::record::{Sample, ThrusterSample};
 use crate::streams::stream;
 use crate::summary::{
@@ -31,7 +31,6 @@ use crate::summary::{
 /// Runs the rigid plant from t = 0 to the end or a stop rule.
 pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, field: ObstacleField) -> Result<(), SimError> {
     let mut rig = RigidLoop::new(ctx, field)?;
-    ctx.measured.monitor.observe(0.0, &rig.state.x, None);
     for k in 0..rig.steps {
         if rig.step(ctx, k)?.is_break() {
             break;
@@ -41,41 +40,44 @@ pub(super) fn run_rigid(ctx: &mut Ctx<'_, '_>, field: ObstacleField) -> Result<(
 }
 
 /// The fleet's state as the plant reports it, and what the rows need beside it.
-struct FleetState {
-    x: Vec<Vec3>,
-    q: Vec<Quat>,
-    v: Vec<Vec3>,
+pub(super) struct FleetState {
+    pub x: Vec<Vec3>,
+    pub q: Vec<Quat>,
+    pub v: Vec<Vec3>,
     /// Σ|f_i| per vehicle, N, and whether a thruster is at its limit: read only for rows.
     thrust: Vec<f64>,
     saturated: Vec<bool>,
 }
 
 /// The rigid loop's working state.
-struct RigidLoop<'o> {
+pub(super) struct RigidLoop<'o> {
     plant: RigidPlant,
     /// The law's obstacles active now.
     field: ObstacleField,
     /// Physics step, s; physics steps per control tick; physics steps in the run.
     dt: f64,
-    per_tick: u64,
-    steps: u64,
+    pub per_tick: u64,
+    pub steps: u64,
     /// Which vehicles the plant drives (not anchored, with a rigid model).
-    driven: Vec<bool>,
+    pub driven: Vec<bool>,
     n_driven: u64,
     /// Acoustic links (None: ideal links), navigation noise σ and each vehicle's stream.
-    comms: Option<Comms>,
+    pub comms: Option<Comms>,
     nav_sigma: f64,
     nav: Vec<rand_pcg::Pcg64Mcg>,
     /// The external controller, if any.
     bridged: Option<Bridged<'o>>,
+    /// Commands handed in for the next control tick by a run stepped from outside (empty
+    /// otherwise): each replaces the law's for its vehicle, for that tick only.
+    pub injected: Vec<Option<Command>>,
     /// Obstacles that appear later: (time, index), in order, and the next one.
     appear: Vec<(f64, usize)>,
     next_appear: usize,
     /// The law's command, the shaped command held until the next tick, and wrench commands.
     u: Vec<Vec3>,
-    commands: Vec<Vec3>,
+    pub commands: Vec<Vec3>,
     wrench: Vec<Option<Six>>,
-    state: FleetState,
+    pub state: FleetState,
     /// Vehicle control ticks (the law-saturation fraction's denominator).
     ticks: u64,
     /// Per vehicle: largest |roll| and |pitch| (rad), Σ attitude error² (rad²), steps counted,
@@ -138,7 +140,7 @@ fn build_plant(s: &Scenario, seed: u64, dt: f64) -> Result<RigidPlant, SimError>
 }
 
 impl<'o> RigidLoop<'o> {
-    fn new(ctx: &mut Ctx<'_, 'o>, field: ObstacleField) -> Result<Self, SimError> {
+    pub fn new(ctx: &mut Ctx<'_, 'o>, field: ObstacleField) -> Result<Self, SimError> {
         let (s, seed) = (ctx.setup.s, ctx.setup.seed);
         let cfg = s.rigid;
         let n = s.vehicles.len();
@@ -166,6 +168,7 @@ impl<'o> RigidLoop<'o> {
             comms,
             nav: ids.iter().map(|id| stream(seed, "nav", &[id])).collect(),
             bridged,
+            injected: Vec::new(),
             appear,
             next_appear: 0,
             u: vec![Vec3::zeros(); n],
@@ -201,11 +204,12 @@ impl<'o> RigidLoop<'o> {
             plant,
         };
         rig.read_state();
+        ctx.measured.monitor.observe(0.0, &rig.state.x, None);
         Ok(rig)
     }
 
     /// Physics step `k`, from t = k·dt to (k + 1)·dt.
-    fn step(&mut self, ctx: &mut Ctx<'_, '_>, k: u64) -> Result<ControlFlow<()>, SimError> {
+    pub fn step(&mut self, ctx: &mut Ctx<'_, '_>, k: u64) -> Result<ControlFlow<()>, SimError> {
         // No controller came and the policy is abort: the run ends before its first step.
         if self.bridged.as_ref().is_some_and(Bridged::aborting) {
             return Ok(Break(()));
@@ -302,6 +306,11 @@ impl<'o> RigidLoop<'o> {
             let mut c = self.u[i];
             if let Some(b) = self.bridged.as_mut() {
                 (c, self.wrench[i]) = b.command(i, self.u[i], self.state.x[i], s.bridge.on_fault);
+            }
+            match self.injected.get_mut(i).and_then(Option::take) {
+                Some(Command::Velocity(v)) => c = v,
+                Some(Command::Wrench(w)) => (c, self.wrench[i]) = (Vec3::zeros(), Some(w)),
+                None => {}
             }
             self.ticks += 1;
             if shape(&mut c, s.rigid.speed_limit) {
@@ -470,7 +479,7 @@ impl<'o> RigidLoop<'o> {
     }
 
     /// The rigid figures as of now into the context (for a checkpoint or the end).
-    fn publish(&mut self, ctx: &mut Ctx<'_, '_>) {
+    pub fn publish(&mut self, ctx: &mut Ctx<'_, '_>) {
         let m = &mut ctx.measured;
         self.summary.law_saturation_fraction = m.speed_limited_ticks as f64 / self.ticks.max(1) as f64;
         self.summary.thruster_saturation_fraction =
@@ -525,7 +534,7 @@ impl<'o> RigidLoop<'o> {
 
     /// After the last step: the figures, the bridge's end (a fault before the first tick under
     /// the abort policy is its violation), and the final rows if the end is not a sample.
-    fn finish(mut self, ctx: &mut Ctx<'_, '_>) -> Result<(), SimError> {
+    pub fn finish(&mut self, ctx: &mut Ctx<'_, '_>) -> Result<(), SimError> {
         self.publish(ctx);
         if let Some(mut b) = self.bridged.take() {
             let aborted = b.take_abort().map(|reason| {
