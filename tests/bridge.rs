@@ -329,14 +329,17 @@ fn python() -> Command {
 }
 
 fn python_ready() {
-    let ok = python().args(["-c", "import iceoryx2, numpy"]).status().is_ok_and(|s| s.success());
-    assert!(ok, "the Python controller needs `pip install -r examples/python/requirements.txt` (.ci/run does it)");
+    let ok = python().args(["-c", "import iceoryx2, shoal.bridge"]).status().is_ok_and(|s| s.success());
+    assert!(
+        ok,
+        "the Python controller needs the shoal package: `python3 -m pip install \"./python[test]\"` (.ci/run does it)"
+    );
 }
 
 #[test]
 fn the_python_ctypes_mirrors_match_the_rust_wire_layout() {
     python_ready();
-    let out = python().arg(root().join("examples/python/shoal_wire.py")).output().expect("python");
+    let out = python().args(["-m", "shoal.wire"]).output().expect("python");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let rust = shoal_bridge::wire::layouts();

@@ -366,6 +366,9 @@ fn sweep(
     Ok((String::from_utf8_lossy(&csv).into_owned(), summaries))
 }
 
+/// What a vehicle holds of its neighbours: indices, fix positions, ages.
+type Held<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// A summary as the dict `json.load` gives of summary.json.
 fn as_dict<'py>(py: Python<'py>, s: &shoal_sim::Summary) -> PyResult<Bound<'py, PyAny>> {
     let json = serde_json::to_string(s).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
@@ -564,7 +567,7 @@ impl PySim {
         &self,
         py: Python<'py>,
         i: usize,
-    ) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<Held<'py>> {
         let n = self.scenario.vehicles.len();
         if i >= n {
             return Err(PyValueError::new_err(format!("vehicle index {i}; the scenario has {n} vehicles")));

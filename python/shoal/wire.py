@@ -2,7 +2,7 @@
 
 Each class gives the same `type_name()` as the Rust `#[type_name(...)]`, so iceoryx2 lets the two
 sides open the same services; `cargo test` checks sizes and offsets against the Rust layout
-(`python3 shoal_wire.py` prints them as JSON).
+(`python3 -m shoal.wire` prints them as JSON). docs/bridge-protocol.md describes the protocol.
 """
 import ctypes
 import json
