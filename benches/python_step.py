@@ -35,7 +35,8 @@ def fleet_text(n):
     )
     for i in range(n):
         t += (
-            f'[[vehicles]]\nid = "v{i}"\nposition-m = [{5 * (i % 10)}.0, {5 * (i // 10)}.0, -10.0]\n'
+            f'[[vehicles]]\nid = "v{i}"\nposition-m = [{8 * (i % 10)}.0, {8 * (i // 10)}.0, -10.0]\n'
+            f"offset-m = [{5 * (i % 10)}.0, {5 * (i // 10)}.0, 0.0]\n"
             'model = "../models/bluerov2-heavy.toml"\n'
         )
     return t

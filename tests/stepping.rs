@@ -69,7 +69,8 @@ fn step_through(s: &Scenario, dir: &std::path::Path, commands: impl Fn(u64) -> V
         ticks += 1;
     }
     assert!(sim.ended());
-    let e = sim.step(&[]).expect_err("no step after the end");
+    // After the end the end is what is said, whatever the commands.
+    let e = sim.step(&[(99, Command::Velocity(Vec3::zeros()))]).expect_err("no step after the end");
     assert!(matches!(e, StepError::Ended { .. }), "{e}");
     ticks + 1
 }
@@ -129,6 +130,8 @@ fn a_stepped_run_refuses_bad_commands_says_what_it_has_seen_and_ends_when_droppe
         let e = sim.step(&[c]).expect_err("refused");
         assert!(matches!(e, StepError::UnknownVehicle { .. } | StepError::Invalid { .. }), "{e}");
     }
+    let twice = [(1, Command::Velocity(Vec3::zeros())), (1, Command::Velocity(Vec3::zeros()))];
+    assert!(matches!(sim.step(&twice), Err(StepError::Twice { .. })));
     assert_eq!(sim.state().tick, 0, "a refused command flies nothing");
     for _ in 0..25 {
         assert!(sim.step(&[]).expect("step"));

@@ -147,6 +147,9 @@ def sweep(
     the first run. ``out`` writes the sweep CSV there, as ``shoal sweep --out`` does.
     """
     s = _scenario(scenario)
+    for k, v in axes.items():
+        if isinstance(v, (str, bytes)):
+            raise TypeError(f"the values of axis {k!r} must be a list, not the string {v!r}")
     text, summaries = _shoal.sweep(
         s,
         [(k, list(v)) for k, v in axes.items()],

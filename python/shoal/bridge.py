@@ -139,13 +139,18 @@ class Client:
     @classmethod
     def connect(cls, run_id: str, wait_s: float = 30.0, observer: bool = False) -> "Client":
         """Waits up to ``wait_s`` for the run and its setup; raises BridgeError saying why not."""
-        config = iox2.config.default()
-        config.global_cfg.prefix = iox2.FileName.new(f"shoal_{run_id}_")
-        name = "shoal-python-observer" if observer else "shoal-python-controller"
-        node = (
-            iox2.NodeBuilder.new().name(iox2.NodeName.new(name)).config(config)
-            .signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc)
-        )
+        try:
+            config = iox2.config.default()
+            config.global_cfg.prefix = iox2.FileName.new(f"shoal_{run_id}_")
+            name = "shoal-python-observer" if observer else "shoal-python-controller"
+            node = (
+                iox2.NodeBuilder.new().name(iox2.NodeName.new(name)).config(config)
+                .signal_handling_mode(iox2.SignalHandlingMode.Disabled).create(iox2.ServiceType.Ipc)
+            )
+        except Exception as e:
+            raise _explain(
+                f"cannot start an iceoryx2 node for run {run_id!r} (a run id is letters, digits, '-' and '_')", e
+            ) from e
         deadline = time.monotonic() + wait_s
         services, last = None, None
         while services is None:
@@ -172,8 +177,8 @@ class Client:
             setup = cls._read_setup(ports, deadline, run_id)
         except BaseException as e:
             cls._close(node, ports)
-            if isinstance(e, BridgeError):
-                raise
+            if isinstance(e, BridgeError) or not isinstance(e, Exception):
+                raise  # a BridgeError says it already; Ctrl-C stays a KeyboardInterrupt
             raise _explain(f"cannot join run {run_id!r}", e) from e
         client = cls(node, services, ports, setup, observer)
         if not observer:
@@ -266,6 +271,12 @@ class Client:
             raise BridgeError("an observer cannot send commands (connect with observer=False)")
         vehicles = self.mine if vehicles is None else np.asarray(vehicles, dtype=np.int64)
         values = np.asarray(velocities, dtype=float).reshape(len(vehicles), 6 if wrench else 3)
+        try:
+            self._send(tick, values, vehicles, wrench)
+        except Exception as e:
+            raise _explain(f"cannot send the commands of tick {tick} (has the run ended?)", e) from e
+
+    def _send(self, tick, values, vehicles, wrench) -> None:
         out = self._ports["command"].loan_slice_uninit(len(vehicles))
         out.user_header().contents.tick = tick
         out.user_header().contents.count = len(vehicles)

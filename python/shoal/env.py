@@ -22,25 +22,29 @@ one control tick (``1 / control-rate-hz`` s of physics). Everything an agent obs
 So ``observation = [pos 3, vel 3, max_degree x 6, obstacles x 6]``, float32. The action is a
 velocity through the water to track (3, m/s, world frame), in a box of +-``speed`` per axis,
 its norm then clipped to ``speed`` (the scenario's speed limit, or the bridge's velocity bound
-over sqrt 3); the autopilot tracks it as it tracks the built-in law's. An agent left out of an
-action dict flies the built-in law for that tick.
+over sqrt 3, whichever is smaller); the autopilot tracks it as it tracks the built-in law's. An
+agent left out of an action dict flies the built-in law for that tick (and pays no effort).
 
 The reward of agent i at each step, with weights :class:`Reward`, is
 
-    - formation * sum_j a_ij |e_ij|^2 / sum_j a_ij        (e_ij as observed, true positions)
-    - effort * |action_i|^2
+    - formation * sum_j a_ij |e_ij|^2 / sum_j a_ij        (e_ij from the true positions)
+    - effort * |action_i|^2                               (the action as flown: after clipping)
     - clearance * max(0, margin - clearance_i)^2          (clearance_i: hull to nearest zone, m)
-    - violation                                           (once, at a violation)
+    - violation                                           (at the step a violation is found)
 
-A violation (the judge's verdict "fail": a zone entered, a contact, a separation breach, a
-diverged run) terminates every agent; so does the scenario's consensus stop rule (the fleet
-gathered; no penalty). Reaching ``duration-s`` truncates every agent. ``infos[a]`` carries the
-tick, the time and the agent's clearance; at the end, the run's verdict and stop reason.
+A violation (a zone entered, a hull contact, a separation breach, a diverged run: each entry of
+the summary's ``violations``) terminates every agent at the step it is found, with the penalty;
+so does the scenario's consensus stop rule (the fleet gathered; no penalty). Reaching
+``duration-s`` truncates every agent. ``infos[a]`` carries the tick, the time and the agent's
+clearance; at the end, the run's verdict and stop reason.
+
+``reset(seed=s)`` starts the run with seed s (every random stream: acoustic losses, navigation
+noise, the current's wander) and seeds a generator from which each later ``reset()`` without a
+seed draws the next episode's seed, as Gymnasium does.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from typing import Any, Dict, Optional
 
@@ -89,19 +93,25 @@ class ShoalParallelEnv(ParallelEnv):
             self._weights[a, b] = self._weights[b, a] = w
         self.max_degree = int(max(1, (self._weights > 0).sum(axis=1).max()))
         self._obstacles = info["obstacles"]
+        bound = info["max_velocity"] / np.sqrt(3.0)
         limit = info["speed_limit"]
-        self.speed = float(limit if limit is not None else info["max_velocity"] / np.sqrt(3.0))
+        self.speed = float(bound if limit is None else min(limit, bound))
         self._obs_dim = 6 + self.max_degree * NEIGHBOUR_WIDTH + len(self._obstacles) * OBSTACLE_WIDTH
         self._seed = seed
+        self._episodes: Optional[np.random.Generator] = None
         self._sim: Optional[Sim] = None
+        self._observation_spaces = {
+            a: spaces.Box(-np.inf, np.inf, shape=(self._obs_dim,), dtype=np.float32) for a in self.possible_agents
+        }
+        self._action_spaces = {
+            a: spaces.Box(-self.speed, self.speed, shape=(3,), dtype=np.float32) for a in self.possible_agents
+        }
 
-    @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
-        return spaces.Box(-np.inf, np.inf, shape=(self._obs_dim,), dtype=np.float32)
+        return self._observation_spaces[agent]
 
-    @functools.lru_cache(maxsize=None)
     def action_space(self, agent):
-        return spaces.Box(-self.speed, self.speed, shape=(3,), dtype=np.float32)
+        return self._action_spaces[agent]
 
     @property
     def sim(self) -> Sim:
@@ -117,14 +127,19 @@ class ShoalParallelEnv(ParallelEnv):
 
     def reset(self, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None):
         if seed is not None:
-            self._seed = seed
-        if self._sim is None:
-            self._sim = Sim(self.scenario, seed=self._seed, out=self._out)
+            self._episodes = np.random.default_rng(seed)
+        elif self._episodes is not None:
+            seed = int(self._episodes.integers(0, 2**63))
         else:
-            self._sim.reset(seed=self._seed)
+            seed = self._seed if self._seed is not None else self.scenario.seed
+        if self._sim is None:
+            self._sim = Sim(self.scenario, seed=seed, out=self._out)
+        else:
+            self._sim.reset(seed=seed)
         self.agents = list(self.possible_agents)
-        self._penalised = False
-        return self._observations(), {a: self._agent_info(a) for a in self.agents}
+        self._violations = 0
+        clear = self._sim.clearances
+        return self._observations(), {a: self._agent_info(a, clear) for a in self.agents}
 
     def _observations(self) -> Dict[str, np.ndarray]:
         sim = self.sim
@@ -150,20 +165,22 @@ class ShoalParallelEnv(ParallelEnv):
             out[a] = o
         return out
 
-    def _agent_info(self, a: str) -> Dict[str, Any]:
+    def _agent_info(self, a: str, clear: np.ndarray) -> Dict[str, Any]:
         sim = self.sim
-        return {"tick": sim.tick, "t": sim.t, "clearance": float(sim.clearances[self._index[a]])}
+        return {"tick": sim.tick, "t": sim.t, "clearance": float(clear[self._index[a]])}
 
     def step(self, actions: Dict[str, np.ndarray]):
         sim = self.sim
         if not self.agents:
             raise RuntimeError("the episode has ended; call reset()")
-        picked = [(self._index[a], np.asarray(u, dtype=float).reshape(3)) for a, u in actions.items() if a in self._index]
+        live = set(self.agents)
+        picked = [(self._index[a], np.asarray(u, dtype=float).reshape(3)) for a, u in actions.items() if a in live]
         vehicles = np.array([i for i, _ in picked], dtype=np.int64)
         velocity = np.zeros((len(picked), 3))
         for k, (_, u) in enumerate(picked):
             norm = np.linalg.norm(u)
             velocity[k] = u if not norm > self.speed else u * (self.speed / norm)
+        flown = {i: velocity[k] for k, (i, _) in enumerate(picked)}
         going = sim.step(velocity=velocity, vehicles=vehicles) if picked else sim.step()
         x = sim.positions
         y = x - self._offsets
@@ -175,27 +192,33 @@ class ShoalParallelEnv(ParallelEnv):
             row = self._weights[i]
             e2 = ((y - y[i]) ** 2).sum(axis=1)
             formation = float(row @ e2 / row.sum()) if row.sum() > 0 else 0.0
-            u = dict(picked).get(i)
+            u = flown.get(i)
             effort = float(u @ u) if u is not None else 0.0
             short = max(0.0, w.margin - float(clear[i])) if np.isfinite(clear[i]) else 0.0
             rewards[a] = -(w.formation * formation + w.effort * effort + w.clearance * short * short)
-        infos = {a: self._agent_info(a) for a in self.agents}
+        infos = {a: self._agent_info(a, clear) for a in self.agents}
+        violated = sim.violations > self._violations
+        self._violations = sim.violations
+        done = violated or not going
         terminations = {a: False for a in self.agents}
         truncations = {a: False for a in self.agents}
-        if not going:
+        if done:
             summary = sim.summary()
-            failed = summary["verdict"] == "fail"
-            by_duration = summary["stop_reason"].startswith("reached duration-s")
+            by_duration = not going and summary["stop_reason"].startswith("reached duration-s")
+            verdict, reason = summary["verdict"], summary["stop_reason"]
+            if violated:
+                v = summary["violations"][-1]
+                other = f" and {v['obstacle']}" if v.get("obstacle") else ""
+                verdict, reason = "fail", f"a {v['kind']} violation of {v['vehicle']}{other} at t = {v['t']} s"
             for a in self.agents:
-                if failed and not self._penalised:
+                if violated:
                     rewards[a] -= w.violation
-                terminations[a] = failed or not by_duration
+                terminations[a] = violated or not by_duration
                 truncations[a] = not terminations[a]
-                infos[a]["verdict"] = summary["verdict"]
-                infos[a]["stop_reason"] = summary["stop_reason"]
-            self._penalised = failed
+                infos[a]["verdict"] = verdict
+                infos[a]["stop_reason"] = reason
         observations = self._observations()
-        if not going:
+        if done:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 

@@ -12,9 +12,9 @@ class ScenarioError(ValueError):
     parser gives none) and ``reason``.
     """
 
-    def __init__(self, message: str, problems: list[dict]):
-        super().__init__(message)
-        self.problems = problems
+    def __init__(self, message: str, problems: "list[dict] | None" = None):
+        super().__init__(message, problems or [])
+        self.problems = problems or []
 
     def __str__(self) -> str:
         return self.args[0]

@@ -9,8 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 use shoal_core::Vec3;
@@ -192,7 +192,7 @@ fn load(py: Python<'_>, source: &str, is_text: bool) -> PyResult<PyScenario> {
 fn interruptible<T: Send>(py: Python<'_>, interrupt: &Arc<AtomicBool>, work: impl FnOnce() -> T + Send) -> PyResult<T> {
     std::thread::scope(|scope| {
         let (tx, mut rx) = std::sync::mpsc::channel();
-        scope.spawn(move || {
+        let worker = scope.spawn(move || {
             let _ = tx.send(work());
         });
         let mut signal = None;
@@ -210,7 +210,18 @@ fn interruptible<T: Send>(py: Python<'_>, interrupt: &Arc<AtomicBool>, work: imp
                     }
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(signal.unwrap_or_else(|| PyRuntimeError::new_err("the run's thread panicked")));
+                    // Joined here, a panic of the worker is this error (not a re-panic of the scope).
+                    let why = match worker.join() {
+                        Err(p) => p
+                            .downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| p.downcast_ref::<String>().cloned())
+                            .unwrap_or_default(),
+                        Ok(()) => String::new(),
+                    };
+                    return Err(signal.unwrap_or_else(|| {
+                        PyRuntimeError::new_err(format!("the run stopped with an internal error (a bug): {why}"))
+                    }));
                 }
             }
         }
@@ -316,6 +327,11 @@ fn toml_value(v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
             t.insert(k.extract()?, toml_value(&x)?);
         }
         Ok(toml::Value::Table(t))
+    } else if let Ok(i) = v.extract::<i64>() {
+        // A NumPy integer (np.int64 and friends have __index__).
+        Ok(toml::Value::Integer(i))
+    } else if let Ok(f) = v.extract::<f64>() {
+        Ok(toml::Value::Float(f))
     } else if let Ok(items) = v.try_iter() {
         Ok(toml::Value::Array(items.map(|x| toml_value(&x?)).collect::<PyResult<_>>()?))
     } else {
@@ -400,15 +416,17 @@ fn vectors<'py>(py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
 
 impl PySim {
     fn start(scenario: &Scenario, seed: Option<u64>, out: Option<PathBuf>) -> PyResult<Stepper> {
-        Stepper::new(scenario.clone(), StepOptions { out_dir: out, seed, interrupt: None })
-            .map_err(|e| PyValueError::new_err(e.to_string()))
+        Stepper::new(scenario.clone(), StepOptions { out_dir: out, seed, interrupt: None }).map_err(|e| match e {
+            shoal_sim::SimError::Output { .. } => PyOSError::new_err(e.to_string()),
+            _ => PyValueError::new_err(e.to_string()),
+        })
     }
 
     /// Rows of an (k, m) array as commands of `vehicles` (or of every vehicle, in order).
     fn rows(
         &mut self,
-        a: &PyReadonlyArray2<'_, f64>,
-        vehicles: Option<&PyReadonlyArray1<'_, i64>>,
+        a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+        vehicles: Option<&PyArrayLike1<'_, i64, AllowTypeChange>>,
         what: &str,
         make: impl Fn(&[f64]) -> Command,
     ) -> PyResult<()> {
@@ -460,18 +478,29 @@ impl PySim {
 
 #[pymethods]
 impl PySim {
+    /// `scenario`: a `shoal.Scenario`, a path or TOML text (as `shoal.load` reads them).
     #[new]
     #[pyo3(signature = (scenario, seed=None, out=None))]
-    fn new(scenario: &PyScenario, seed: Option<u64>, out: Option<PathBuf>) -> PyResult<Self> {
-        let stepper = Self::start(&scenario.s, seed, out.clone())?;
-        Ok(Self { scenario: scenario.s.clone(), out, stepper, commands: Vec::new() })
+    fn new(scenario: &Bound<'_, PyAny>, seed: Option<u64>, out: Option<PathBuf>) -> PyResult<Self> {
+        let s = match scenario.cast::<PyScenario>() {
+            Ok(s) => s.get().s.clone(),
+            Err(_) => {
+                let loaded = scenario.py().import("shoal")?.getattr("load")?.call1((scenario,))?;
+                loaded.cast::<PyScenario>()?.get().s.clone()
+            }
+        };
+        let stepper = Self::start(&s, seed, out.clone())?;
+        Ok(Self { scenario: s, out, stepper, commands: Vec::new() })
     }
 
-    /// Starts the run again from t = 0 (the run so far ends, its summary saying so).
+    /// Starts the run again from t = 0 with `seed` (None: this run's seed). The run so far ends
+    /// first; with `out`, the new run then writes over its files (the directory holds the
+    /// current run only).
     #[pyo3(signature = (seed=None))]
     fn reset(&mut self, seed: Option<u64>) -> PyResult<()> {
-        let _ = self.stepper.finish();
-        self.stepper = Self::start(&self.scenario, seed, self.out.clone())?;
+        let seed = seed.unwrap_or_else(|| self.stepper.seed());
+        self.stepper.finish().map_err(|e| PyOSError::new_err(e.to_string()))?;
+        self.stepper = Self::start(&self.scenario, Some(seed), self.out.clone())?;
         Ok(())
     }
 
@@ -481,9 +510,9 @@ impl PySim {
     #[pyo3(signature = (velocity=None, wrench=None, vehicles=None))]
     fn step(
         &mut self,
-        velocity: Option<PyReadonlyArray2<'_, f64>>,
-        wrench: Option<PyReadonlyArray2<'_, f64>>,
-        vehicles: Option<PyReadonlyArray1<'_, i64>>,
+        velocity: Option<PyArrayLike2<'_, f64, AllowTypeChange>>,
+        wrench: Option<PyArrayLike2<'_, f64, AllowTypeChange>>,
+        vehicles: Option<PyArrayLike1<'_, i64, AllowTypeChange>>,
     ) -> PyResult<bool> {
         self.commands.clear();
         if let Some(v) = &velocity {
@@ -530,6 +559,11 @@ impl PySim {
     fn steps_per_tick(&self) -> u64 {
         self.stepper.steps_per_tick()
     }
+    /// Violations found so far (a verdict "fail" needs one, or a failed [assert] bound).
+    #[getter]
+    fn violations(&self) -> usize {
+        self.stepper.violations()
+    }
     /// Whether the run has ended.
     #[getter]
     fn ended(&self) -> bool {
@@ -563,11 +597,7 @@ impl PySim {
         PyArray1::from_vec(py, self.stepper.clearances())
     }
     /// What vehicle `i` holds of its neighbours: (indices (k,), positions (k, 3) m, ages (k,) s).
-    fn held<'py>(
-        &self,
-        py: Python<'py>,
-        i: usize,
-    ) -> PyResult<Held<'py>> {
+    fn held<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Held<'py>> {
         let n = self.scenario.vehicles.len();
         if i >= n {
             return Err(PyValueError::new_err(format!("vehicle index {i}; the scenario has {n} vehicles")));

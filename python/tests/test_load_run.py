@@ -1,6 +1,9 @@
 """Scenarios, whole runs and sweeps from Python against the command line's bytes."""
 import json
+import os
 import signal
+import tempfile
+from pathlib import Path
 import threading
 import time
 
@@ -73,7 +76,10 @@ def test_a_run_writes_the_bytes_of_the_cli_and_returns_its_summary_and_columns(t
 
 
 def test_a_run_without_out_keeps_nothing_and_the_plant_can_be_changed():
+    scratch = lambda: {p.name for p in Path(tempfile.gettempdir()).glob(f"shoal-py-{os.getpid()}-*")}
+    before = scratch()
     r = shoal.run(SCENARIOS / "paper-5-1.toml", plant="ideal")
+    assert scratch() == before, "the scratch run directory is removed"
     assert r.out is None and r.verdict == "pass"
     assert np.all(np.isfinite(r.trajectory["x_m"]))
     with pytest.raises(ValueError):

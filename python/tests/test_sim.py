@@ -25,28 +25,32 @@ def test_stepping_with_no_commands_writes_the_bytes_of_the_cli_run(tmp_path, sho
         sim.step()
 
 
-def fly(sim, ticks, rng):
-    """Random commands for auv2 and auv4, the rest on the law; the positions seen."""
+def fly(sim, ticks, rng, vehicles):
+    """Random commands for `vehicles`, the rest on the law; the positions seen."""
     seen = []
     for _ in range(ticks):
-        u = rng.uniform(-0.4, 0.4, size=(2, 3))
-        sim.step(velocity=u, vehicles=np.array([1, 3]))
+        u = rng.uniform(-0.4, 0.4, size=(len(vehicles), 3))
+        sim.step(velocity=u, vehicles=np.array(vehicles))
         seen.append(sim.positions)
     return np.array(seen)
 
 
-def test_the_same_seed_and_commands_give_the_same_states_and_reset_starts_over(short_flagship):
-    s = shoal.load(short_flagship)
-    a, b = shoal.Sim(s, seed=11), shoal.Sim(s, seed=11)
-    xa = fly(a, 50, np.random.default_rng(5))
-    xb = fly(b, 50, np.random.default_rng(5))
+def test_the_same_seed_and_commands_give_the_same_states_and_reset_starts_over(tmp_path):
+    # The sea trial draws random streams (acoustic losses, navigation noise): a seed matters.
+    p = tmp_path / "sea.toml"
+    p.write_text(shortened(SCENARIOS / "sea-trial.toml", 60.0))
+    s = shoal.load(p)
+    a, b = shoal.Sim(s, seed=11), shoal.Sim(p, seed=11)
+    xa = fly(a, 50, np.random.default_rng(5), [1])
+    xb = fly(b, 50, np.random.default_rng(5), [1])
     assert np.array_equal(xa, xb)
-    assert (a.tick, a.t) == (50, 5.0)
+    assert (a.tick, a.t, a.seed) == (50, 5.0, 11)
     a.reset()
-    assert (a.tick, a.t) == (0, 0.0)
-    assert np.array_equal(fly(a, 50, np.random.default_rng(5)), xa)
-    # Other commands, another path.
-    assert not np.array_equal(fly(shoal.Sim(s, seed=11), 50, np.random.default_rng(6)), xa)
+    assert (a.tick, a.t, a.seed) == (0, 0.0, 11), "reset keeps the run's seed"
+    assert np.array_equal(fly(a, 50, np.random.default_rng(5), [1]), xa)
+    # Another seed, another sea; other commands, another path.
+    assert not np.array_equal(fly(shoal.Sim(s, seed=12), 50, np.random.default_rng(5), [1]), xa)
+    assert not np.array_equal(fly(shoal.Sim(s, seed=11), 50, np.random.default_rng(6), [1]), xa)
 
 
 def test_the_state_arrays_commands_and_summary(short_flagship):
@@ -95,6 +99,8 @@ def test_acoustic_links_hold_old_fixes():
         ({"velocity": np.array([[np.nan, 0, 0]]), "vehicles": np.array([0])}, "non-finite"),
         ({"velocity": np.array([[1e4, 0, 0]]), "vehicles": np.array([0])}, "limit"),
         ({"wrench": np.array([[1e9, 0, 0, 0, 0, 0]]), "vehicles": np.array([0])}, "limit"),
+        ({"velocity": np.zeros((2, 3)), "vehicles": np.array([1, 1])}, "two commands"),
+        ({"velocity": np.zeros((1, 3)), "wrench": np.zeros((1, 6)), "vehicles": np.array([2])}, "two commands"),
     ],
 )
 def test_bad_commands_raise_and_fly_nothing(short_flagship, kwargs, message):
@@ -102,6 +108,17 @@ def test_bad_commands_raise_and_fly_nothing(short_flagship, kwargs, message):
     with pytest.raises(ValueError, match=message):
         sim.step(**kwargs)
     assert sim.tick == 0
+
+
+def test_lists_and_float32_are_taken_and_the_end_is_said_before_a_bad_command(short_flagship):
+    sim = shoal.Sim(str(short_flagship))
+    sim.step(velocity=[[0.1, 0.0, 0.0]], vehicles=[0])
+    sim.step(velocity=np.zeros((5, 3), dtype=np.float32))
+    assert sim.tick == 2
+    while sim.step():
+        pass
+    with pytest.raises(RuntimeError, match="has ended"):
+        sim.step(velocity=np.zeros((1, 3)), vehicles=[9])
 
 
 def test_the_ideal_plant_is_refused():

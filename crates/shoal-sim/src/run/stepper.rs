@@ -56,6 +56,12 @@ pub enum StepError {
         /// Its id.
         id: String,
     },
+    /// Two commands for one vehicle in one tick.
+    #[error("two commands for vehicle {id} in one tick")]
+    Twice {
+        /// Its id.
+        id: String,
+    },
     /// The command's values are out of bounds (`[bridge] max-velocity-m-s` / `max-wrench`, the
     /// limits an external controller flies under) or not finite.
     #[error("the command for {id}: {problem}")]
@@ -202,6 +208,12 @@ impl Stepper {
             .collect()
     }
 
+    /// Violations found so far (the judge's, the law's, a divergence): the count that makes a
+    /// verdict "fail".
+    pub fn violations(&self) -> usize {
+        self.live.borrow_dependent().ctx.measured.monitor.violations.len()
+    }
+
     /// Whether the run has ended.
     pub fn ended(&self) -> bool {
         self.live.borrow_dependent().ended.is_some()
@@ -213,11 +225,11 @@ impl Stepper {
     /// built-in law. Returns whether the run goes on; once it has ended, [`Stepper::summary`] is
     /// the final one (and summary.json is written).
     pub fn step(&mut self, commands: &[(usize, Command)]) -> Result<bool, StepError> {
+        if let Some(done) = &self.live.borrow_dependent().ended {
+            return Err(StepError::Ended { t: done.duration_s, reason: done.stop_reason.clone() });
+        }
         self.check(commands)?;
         self.live.with_dependent_mut(|_, r| {
-            if let Some(done) = &r.ended {
-                return Err(StepError::Ended { t: done.duration_s, reason: done.stop_reason.clone() });
-            }
             for &(i, c) in commands {
                 r.rig.injected[i] = Some(c);
             }
@@ -249,10 +261,14 @@ impl Stepper {
     fn check(&self, commands: &[(usize, Command)]) -> Result<(), StepError> {
         let s = self.live.borrow_owner();
         let driven = self.driven();
+        let mut seen = vec![false; s.vehicles.len()];
         for &(i, c) in commands {
             let Some(v) = s.vehicles.get(i) else {
                 return Err(StepError::UnknownVehicle { index: i, vehicles: s.vehicles.len() });
             };
+            if std::mem::replace(&mut seen[i], true) {
+                return Err(StepError::Twice { id: v.id.to_string() });
+            }
             if !driven[i] {
                 return Err(StepError::NotDriven { id: v.id.to_string() });
             }
