@@ -12,9 +12,9 @@ use shoal::core::Vec3;
 use shoal::sim::external::Command;
 use shoal::sim::{StepOptions, Stepper};
 
-/// The fleet of `benches/python_step.py` (the same text): `n` vehicles 8 m apart on a grid,
-/// gathering into the same grid 5 m apart (their formation offsets: no hull ever touches), a
-/// ring graph, no obstacles, the consensus stop off, 10 h long.
+/// The fleet of `benches/python_step.py` (the same text): `n` vehicles 5 m apart on a grid, in
+/// formation from the start (their offsets are their places), so every tick costs the same and
+/// no hull touches another; a ring graph, no obstacles, the consensus stop off, 10 h long.
 pub fn fleet_text(n: usize) -> String {
     let mut t = String::from(
         "name = \"step-bench\"\nduration-s = 36000.0\nplant = \"rigid\"\n[rigid]\nphysics-rate-hz = 200.0\n\
@@ -25,8 +25,8 @@ pub fn fleet_text(n: usize) -> String {
         t += &format!(
             "[[vehicles]]\nid = \"v{i}\"\nposition-m = [{}.0, {}.0, -10.0]\noffset-m = [{}.0, {}.0, 0.0]\n\
              model = \"../models/bluerov2-heavy.toml\"\n",
-            8 * (i % 10),
-            8 * (i / 10),
+            5 * (i % 10),
+            5 * (i / 10),
             5 * (i % 10),
             5 * (i / 10)
         );

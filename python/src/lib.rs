@@ -399,6 +399,9 @@ struct PySim {
     stepper: Stepper,
     /// Reused per step: the commands handed in.
     commands: Vec<(usize, Command)>,
+    /// Wall time of the last step inside Rust (benches/python_step.py subtracts it from the
+    /// step's time seen from Python: the binding's overhead). Never part of a result.
+    last_step: Duration,
 }
 
 fn step_error(e: shoal_sim::StepError) -> PyErr {
@@ -490,7 +493,7 @@ impl PySim {
             }
         };
         let stepper = Self::start(&s, seed, out.clone())?;
-        Ok(Self { scenario: s, out, stepper, commands: Vec::new() })
+        Ok(Self { scenario: s, out, stepper, commands: Vec::new(), last_step: Duration::ZERO })
     }
 
     /// Starts the run again from t = 0 with `seed` (None: this run's seed). The run so far ends
@@ -524,7 +527,9 @@ impl PySim {
             })?;
         }
         let commands = std::mem::take(&mut self.commands);
+        let started = std::time::Instant::now();
         let stepped = self.stepper.step(&commands).map_err(step_error);
+        self.last_step = started.elapsed();
         self.commands = commands;
         stepped
     }
@@ -558,6 +563,12 @@ impl PySim {
     #[getter]
     fn steps_per_tick(&self) -> u64 {
         self.stepper.steps_per_tick()
+    }
+    /// Wall time the last `step` spent in the simulation (Rust), s: what a benchmark subtracts
+    /// from the step's time seen from Python. Never part of a result.
+    #[getter]
+    fn last_step_s(&self) -> f64 {
+        self.last_step.as_secs_f64()
     }
     /// Violations found so far (a verdict "fail" needs one, or a failed [assert] bound).
     #[getter]
