@@ -2,13 +2,7 @@
 
 use shoal::{RunOptions, Scenario, Verdict};
 
-use crate::util::{root, scenario, temp_dir};
-
-fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
-    let path = root().join("scenarios").join(name);
-    let text = std::fs::read_to_string(&path).expect("read");
-    Scenario::from_toml_str(&edit(text), &path).expect("edited scenario validates")
-}
+use crate::util::{edited, scenario, temp_dir};
 
 fn with_comms(name: &str, comms: &str) -> Scenario {
     edited(name, |t| t.replace("[consensus]", &format!("[comms]\n{comms}\n\n[consensus]")))

@@ -7,13 +7,7 @@ use shoal::plant::{Environment, RigidPlant, VehicleSetup};
 use shoal::sim::summary::ContactKind;
 use shoal::{RunOptions, Scenario};
 
-use crate::util::{root, scenario, temp_dir};
-
-fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
-    let path = root().join("scenarios").join(name);
-    let text = std::fs::read_to_string(&path).expect("read");
-    Scenario::from_toml_str(&edit(text), &path).expect("edited scenario validates")
-}
+use crate::util::{edited, root, scenario, temp_dir};
 
 #[test]
 fn flagship_gathers_without_vehicle_contacts_deterministically() {

@@ -8,13 +8,7 @@ use shoal::sim::external::{Answer, Command, External, Fault, TickState};
 use shoal::sim::{StepError, StepOptions, Stepper};
 use shoal::{RunOptions, Verdict};
 
-use crate::util::{root, temp_dir};
-
-fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
-    let path = root().join("scenarios").join(name);
-    let text = std::fs::read_to_string(&path).expect("read");
-    Scenario::from_toml_str(&edit(text), &path).expect("valid")
-}
+use crate::util::{edited, temp_dir};
 
 fn read(dir: &std::path::Path, name: &str) -> Vec<u8> {
     std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))

@@ -21,6 +21,13 @@ pub fn scenario(name: &str) -> Scenario {
 }
 
 /// A fresh, empty directory for one test's run directory.
+/// A shipped scenario with its text edited (it resolves its models where the original does).
+pub fn edited(name: &str, edit: impl Fn(String) -> String) -> Scenario {
+    let path = root().join("scenarios").join(name);
+    let text = std::fs::read_to_string(&path).expect("read");
+    Scenario::from_toml_str(&edit(text), &path).expect("edited scenario validates")
+}
+
 pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("shoal-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

@@ -128,7 +128,6 @@ class Client:
     def __init__(self, node, services, ports, setup: Setup, observer: bool):
         self._node, self._services, self._ports = node, services, ports
         self.setup, self.observer = setup, observer
-        self._subs = {k: p for k, p in ports.items() if k in ("state",)}
         self._ended = False
         n = len(setup.names)
         #: The vehicles this controller flies (indices).
@@ -233,36 +232,35 @@ class Client:
         before it is told of the end."""
         if self._ended:
             return None
-        n = self.setup.header.vehicles
         deadline = time.monotonic() + wait_s
         while True:
-            newest = None
-            while True:
-                smp = self._ports["state"].receive()
-                if smp is None:
-                    break
-                h = smp.user_header().contents
-                if h.flags & w.FLAG_FINAL:
-                    smp.delete()
-                    self._ended = True
-                    return newest
-                raw = ctypes.string_at(smp.payload().as_ptr(), n * ctypes.sizeof(w.VehicleState))
-                a = np.frombuffer(raw, dtype="<f8").reshape(n, STATE_DOUBLES)
-                newest = State(h.tick, h.t, a[:, 0:3].copy(), a[:, 3:7].copy(), a[:, 7:10].copy(), a[:, 10:13].copy())
-                smp.delete()
-            if newest is not None:
+            newest = self._drain()
+            if newest is not None or self._ended:
                 return newest
             if time.monotonic() > deadline:
                 return None
-            for event in self._ports["listener"].timed_wait(iox2.Duration.from_millis(100)):
-                if event.id.as_value == w.EVENT_END:
-                    self._ended = True
-            if self._ended:
+            events = self._ports["listener"].timed_wait(iox2.Duration.from_millis(100))
+            if any(e.id.as_value == w.EVENT_END for e in events):
                 # The final sample may follow the event: look once more.
-                self._ended = False
-                state = self.next_state(0.0)
+                newest = self._drain()
                 self._ended = True
-                return state
+                return newest
+
+    def _drain(self) -> Optional[State]:
+        """Every state received, the newest kept; the final sample marks the end."""
+        n = self.setup.header.vehicles
+        newest = None
+        while (smp := self._ports["state"].receive()) is not None:
+            h = smp.user_header().contents
+            if h.flags & w.FLAG_FINAL:
+                smp.delete()
+                self._ended = True
+                return newest
+            raw = ctypes.string_at(smp.payload().as_ptr(), n * ctypes.sizeof(w.VehicleState))
+            a = np.frombuffer(raw, dtype="<f8").reshape(n, STATE_DOUBLES)
+            newest = State(h.tick, h.t, a[:, 0:3].copy(), a[:, 3:7].copy(), a[:, 7:10].copy(), a[:, 10:13].copy())
+            smp.delete()
+        return newest
 
     def send(self, tick: int, velocities, vehicles=None, *, wrench: bool = False) -> None:
         """Answers ``tick``: velocities (k, 3) m/s world frame — or, with ``wrench=True``, body

@@ -436,11 +436,17 @@ impl<'s, 'o> Ctx<'s, 'o> {
         self.out.last_checkpoint = Instant::now();
         self.out.flush()?;
         if self.out.summary_path.is_some() {
-            let mut s = self.summary(Verdict::Interrupted);
-            s.stop_reason = format!("still running at t = {} s (or killed there)", summary::round_t(self.measured.t));
-            self.out.write_summary(&s)?;
+            self.out.write_summary(&self.checkpoint_summary())?;
         }
         Ok(())
+    }
+
+    /// The summary of a run still going: the figures so far, marked interrupted (what a
+    /// checkpoint writes, and what a stepped run says between ticks).
+    pub fn checkpoint_summary(&self) -> Summary {
+        let mut s = self.summary(Verdict::Interrupted);
+        s.stop_reason = format!("still running at t = {} s (or killed there)", summary::round_t(self.measured.t));
+        s
     }
 
     /// Rebuilds the obstacle field at an appear time and accounts for the jump of V.

@@ -21,7 +21,7 @@ mod stepper;
 
 pub use context::CHECKPOINT_EVERY;
 use context::Ctx;
-pub use stepper::{StepError, StepOptions, StepState, Stepper};
+pub use stepper::{StepError, StepOptions, Stepper};
 
 /// A run could not be made or its output could not be written.
 #[derive(Debug, thiserror::Error)]

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use shoal_core::{Quat, Vec3};
+use shoal_core::Vec3;
 use shoal_law::ObstacleField;
 use shoal_safety::{Hull, hull_clearance, point_clearance};
 use shoal_scenario::{PlantKind, Scenario};
@@ -17,7 +17,7 @@ use shoal_scenario::{PlantKind, Scenario};
 use super::context::Ctx;
 use super::rigid::RigidLoop;
 use super::{RunOptions, SimError};
-use crate::external::Command;
+use crate::external::{Command, TickState};
 use crate::summary::{Summary, Verdict, round_t};
 
 /// How to start a stepped run.
@@ -76,23 +76,6 @@ pub enum StepError {
     Sim(#[from] SimError),
 }
 
-/// The fleet between two control ticks, as the next tick's control will see it.
-#[derive(Debug, Clone, Copy)]
-pub struct StepState<'a> {
-    /// The control tick about to be flown (0 at the start).
-    pub tick: u64,
-    /// Simulated time, s.
-    pub t: f64,
-    /// Positions, world frame (x east, y north, z up), m.
-    pub position: &'a [Vec3],
-    /// Attitudes.
-    pub attitude: &'a [Quat],
-    /// Velocities, world frame, m/s.
-    pub velocity: &'a [Vec3],
-    /// The velocity each vehicle was commanded over the last tick (after the speed limit), m/s.
-    pub commanded: &'a [Vec3],
-}
-
 struct Running<'s> {
     ctx: Ctx<'s, 'static>,
     rig: RigidLoop<'static>,
@@ -100,6 +83,16 @@ struct Running<'s> {
     k: u64,
     /// The summary, once the run has ended.
     ended: Option<Summary>,
+}
+
+impl Running<'_> {
+    /// An error ended the run: the summary on disk says so ([`Ctx::abandon`]), and so does
+    /// the one kept.
+    fn abandon(&mut self, e: SimError) -> SimError {
+        self.ctx.abandon(&e);
+        self.ended = Some(self.ctx.summary(Verdict::Interrupted));
+        e
+    }
 }
 
 self_cell::self_cell!(
@@ -161,11 +154,12 @@ impl Stepper {
         &self.live.borrow_dependent().rig.driven
     }
 
-    /// The state the next control tick will see.
-    pub fn state(&self) -> StepState<'_> {
+    /// The state the next control tick will see (what an external controller is handed; its
+    /// `tick` is the one about to be flown).
+    pub fn state(&self) -> TickState<'_> {
         let r = self.live.borrow_dependent();
         let st = &r.rig.state;
-        StepState {
+        TickState {
             tick: r.k / r.rig.per_tick,
             t: r.ctx.measured.t,
             position: &st.x,
@@ -237,11 +231,7 @@ impl Stepper {
             let end = loop {
                 let end = match r.rig.step(&mut r.ctx, r.k) {
                     Ok(flow) => flow.is_break(),
-                    Err(e) => {
-                        r.ctx.abandon(&e);
-                        r.ended = Some(r.ctx.summary(Verdict::Interrupted));
-                        return Err(e.into());
-                    }
+                    Err(e) => return Err(r.abandon(e).into()),
                 };
                 r.k += 1;
                 if end || r.k >= r.rig.steps || r.k.is_multiple_of(per_tick) {
@@ -281,17 +271,12 @@ impl Stepper {
 
     /// The last steps of a whole run: the loop's end, the verdict, the summary written.
     fn conclude(r: &mut Running<'_>) -> Result<(), SimError> {
-        let finished = r.rig.finish(&mut r.ctx).and_then(|()| super::conclude(&mut r.ctx));
-        match finished {
+        match r.rig.finish(&mut r.ctx).and_then(|()| super::conclude(&mut r.ctx)) {
             Ok(summary) => {
                 r.ended = Some(summary);
                 Ok(())
             }
-            Err(e) => {
-                r.ctx.abandon(&e);
-                r.ended = Some(r.ctx.summary(Verdict::Interrupted));
-                Err(e)
-            }
+            Err(e) => Err(r.abandon(e)),
         }
     }
 
@@ -302,9 +287,7 @@ impl Stepper {
             Some(done) => done.clone(),
             None => {
                 r.rig.publish(&mut r.ctx);
-                let mut s = r.ctx.summary(Verdict::Interrupted);
-                s.stop_reason = format!("still running at t = {} s (or killed there)", round_t(r.ctx.measured.t));
-                s
+                r.ctx.checkpoint_summary()
             }
         })
     }
