@@ -15,5 +15,6 @@ mod render;
 mod rigid;
 mod safety;
 mod stepping;
+mod torpedo;
 mod util;
 mod verdicts;

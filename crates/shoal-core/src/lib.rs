@@ -17,7 +17,8 @@ use serde::{Deserialize, Serialize};
 mod model;
 mod violation;
 pub use model::{
-    AXES, AllocationPolicy, AutopilotGains, HydroModel, RigidModel, ThrusterSpec, YawMode, actuated_axes,
+    AXES, AllocationPolicy, AutopilotGains, CrossFlowSpec, FinRole, FinSpec, GuidanceSpec, HydroModel, PropellerSpec,
+    RigidModel, ThrusterSpec, TorpedoSpec, YawMode, actuated_axes,
     reached_wrenches, thruster_matrix,
 };
 pub use violation::ViolationKind;

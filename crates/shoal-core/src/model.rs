@@ -186,4 +186,146 @@ pub struct RigidModel {
     pub autopilot: AutopilotGains,
     /// How the allocator meets the thrusters' limits.
     pub allocation: AllocationPolicy,
+    /// A torpedo's propeller, fins and guidance (then `thrusters` is empty and the autopilot's
+    /// gains are unused).
+    pub torpedo: Option<TorpedoSpec>,
+}
+
+/// What a fin steers (the guidance drives each role from its own loop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FinRole {
+    /// A rudder: yaw.
+    Rudder,
+    /// A stern plane: pitch.
+    SternPlane,
+    /// A bow plane: pitch too (ahead of the CG, so it deflects the other way for the same moment).
+    BowPlane,
+}
+
+impl FinRole {
+    /// The name in model files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FinRole::Rudder => "rudder",
+            FinRole::SternPlane => "stern-plane",
+            FinRole::BowPlane => "bow-plane",
+        }
+    }
+}
+
+/// One control fin: a low-aspect-ratio foil turning about its span, its lift and drag from the
+/// local flow's angle of attack (deflection plus the flow angle the body's motion makes at the
+/// fin) and speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinSpec {
+    /// Its name in the model file, for reports.
+    pub name: Option<String>,
+    /// What it steers.
+    pub role: FinRole,
+    /// Centre of pressure, body frame, m.
+    pub position: Vec3,
+    /// Unit direction of its lift at zero flow angle for a positive deflection, body frame
+    /// (perpendicular to body x: +y for a rudder, +z for a stern plane).
+    pub lift_axis: Vec3,
+    /// Planform area, m².
+    pub area: f64,
+    /// Lift slope dC_L/dα below the stall, 1/rad.
+    pub lift_slope: f64,
+    /// Angle of attack at which the fin stalls, rad: beyond it the lift falls as a flat plate's.
+    pub stall_angle: f64,
+    /// Drag coefficient at zero lift.
+    pub drag_zero: f64,
+    /// Induced-drag factor k in C_D = C_D0 + k C_L² (1 / (π e AR)).
+    pub induced_drag: f64,
+    /// Largest deflection, rad.
+    pub max_angle: f64,
+    /// Largest deflection rate, rad/s.
+    pub max_rate: f64,
+    /// First-order time constant of the servo, s (0 = follows within its rate).
+    pub time_constant: f64,
+}
+
+/// The propeller: thrust and shaft torque from rpm with an open-water curve linear in the advance
+/// ratio, K_T(J) = K_T0 + K_T' J and K_Q(J) = K_Q0 + K_Q' J, J = V_a / (n D), V_a = (1 − w) u.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PropellerSpec {
+    /// Diameter D, m.
+    pub diameter: f64,
+    /// Thrust coefficient at J = 0.
+    pub kt0: f64,
+    /// dK_T/dJ.
+    pub kt_slope: f64,
+    /// Torque coefficient at J = 0.
+    pub kq0: f64,
+    /// dK_Q/dJ.
+    pub kq_slope: f64,
+    /// Wake fraction w: the propeller sees (1 − w) of the surge speed through the water.
+    pub wake_fraction: f64,
+    /// Thrust deduction t: the hull feels (1 − t) of the thrust.
+    pub thrust_deduction: f64,
+    /// Largest rpm ahead.
+    pub max_rpm: f64,
+    /// Largest rpm astern (a positive number; 0: the propeller never reverses).
+    pub max_reverse_rpm: f64,
+    /// Largest rate of change, rpm/s.
+    pub max_rate_rpm_s: f64,
+    /// First-order time constant of the motor, s.
+    pub time_constant: f64,
+}
+
+/// A slender hull's cross-flow drag by strip theory: each strip of the hull's length feels
+/// ½ ρ C_D D |v_n| v_n dx against its local normal velocity (sway and heave plus the rotation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrossFlowSpec {
+    /// Hull length, m (centred on the CG).
+    pub length: f64,
+    /// Hull diameter, m.
+    pub diameter: f64,
+    /// 2-D drag coefficient of a cross-section.
+    pub drag_coefficient: f64,
+}
+
+/// How a torpedo turns the law's velocity command into speed, heading and pitch, and what it does
+/// when the command is slower than it can fly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GuidanceSpec {
+    /// Slowest speed through the water the fins steer at, m/s: a command below it is flown at it.
+    pub min_speed: f64,
+    /// Fastest speed the guidance asks for, m/s.
+    pub max_speed: f64,
+    /// Largest flight-path (climb or dive) angle, rad.
+    pub max_flight_path: f64,
+    /// Largest pitch the pitch loop asks for, rad.
+    pub max_pitch: f64,
+    /// Radius of the loiter circle flown when the command is slower than `min_speed`, m.
+    pub loiter_radius: f64,
+    /// Heading loop: desired yaw rate per rad of heading error, 1/s.
+    pub heading_p: f64,
+    /// Yaw-rate loop: rudder moment as desired yaw acceleration per rad/s of rate error, 1/s.
+    pub yaw_rate_p: f64,
+    /// Yaw-rate loop integral, 1/s².
+    pub yaw_rate_i: f64,
+    /// Pitch loop: desired pitch acceleration per rad of pitch error, 1/s².
+    pub pitch_p: f64,
+    /// Pitch loop: per rad/s of pitch rate, 1/s.
+    pub pitch_d: f64,
+    /// Pitch loop integral, 1/s³.
+    pub pitch_i: f64,
+    /// Speed loop: rpm per m/s of speed error (on top of the steady-speed feed-forward).
+    pub speed_p_rpm: f64,
+    /// Speed loop integral, rpm per m of accumulated speed error.
+    pub speed_i_rpm: f64,
+}
+
+/// A torpedo's actuation: one propeller on the axis, fins, cross-flow drag and its guidance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorpedoSpec {
+    /// The propeller.
+    pub propeller: PropellerSpec,
+    /// The fins.
+    pub fins: Vec<FinSpec>,
+    /// The hull's cross-flow drag.
+    pub cross_flow: CrossFlowSpec,
+    /// The guidance and its autopilots.
+    pub guidance: GuidanceSpec,
 }

@@ -233,6 +233,7 @@ mod tests {
             thrusters: heavy(),
             autopilot: AutopilotGains::default(),
             allocation: AllocationPolicy::Priority,
+            torpedo: None,
         }
     }
 

@@ -5,10 +5,12 @@ use std::sync::mpsc;
 
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
-use shoal_core::{HullShape, Obstacle, Quat, RigidModel, ThrusterSpec, Vec3, VehicleState, YawMode};
+use shoal_core::{HullShape, Obstacle, Quat, RigidModel, ThrusterSpec, TorpedoSpec, Vec3, VehicleState, YawMode};
 
 use crate::autopilot::Reach;
 use crate::current::Current;
+use crate::guidance::{Guidance, Shortfall};
+use crate::torpedo::{self, Actuators};
 use crate::{Allocator, Autopilot, CurrentProfile, Environment, GaussMarkov, Hydro, Six, ThrusterBank};
 
 fn dv(v: &Vec3) -> DVec3 {
@@ -89,6 +91,8 @@ struct Shared {
     allocator: Allocator,
     /// The speeds the vehicle can reach along its axes (the autopilot clips its command to them).
     reach: Reach,
+    /// A torpedo's propeller, fins and guidance (then there are no thrusters).
+    torpedo: Option<TorpedoSpec>,
 }
 
 impl Shared {
@@ -97,6 +101,7 @@ impl Shared {
         self.hydro.model == model.hydro
             && self.allocator.specs() == model.thrusters.as_slice()
             && self.allocator.policy() == model.allocation
+            && self.torpedo == model.torpedo
     }
 }
 
@@ -107,6 +112,18 @@ struct Driven {
     command: Vec<f64>,
     /// The share of each priority group's demand the allocator produced in the last step.
     authority: [f64; 4],
+    /// A torpedo's guidance and servos (instead of autopilot, allocator and thrusters).
+    torpedo: Option<TorpedoDrive>,
+}
+
+/// A torpedo's moving parts.
+struct TorpedoDrive {
+    guidance: Guidance,
+    actuators: Actuators,
+    /// Fins past their stall in the last step.
+    stalled: usize,
+    /// Fixed servo commands (rpm, fin angles) instead of the guidance's (manoeuvres).
+    manual: Option<(f64, Vec<f64>)>,
 }
 
 /// One vehicle's contribution to a step.
@@ -134,14 +151,32 @@ impl Driven {
         let sh = &*self.shared;
         let frame = sh.hydro.frame(&q, current);
         let (mut saturated, mut energy) = (false, Some(0.0));
-        let tau = match wrench {
-            Some(w) => {
+        let tau = match (wrench, self.torpedo.as_mut(), sh.torpedo.as_ref()) {
+            (Some(w), _, _) => {
                 // The wrench replaces the thrusters: they idle, and report no thrust.
                 self.bank.thrust.iter_mut().for_each(|f| *f = 0.0);
                 self.authority = [1.0; 4];
                 w
             }
-            None => {
+            (None, Some(t), Some(spec)) => {
+                match &t.manual {
+                    Some((rpm, deltas)) => t.actuators.advance(spec, *rpm, deltas, dt),
+                    None => {
+                        let position = nv(b.translation());
+                        let act = &t.actuators;
+                        t.guidance.step(spec, &sh.hydro, &frame, &nu, &position, command, act, water_density, dt);
+                        let (rpm, deltas) = t.guidance.commands();
+                        t.actuators.advance(spec, rpm, deltas, dt);
+                    }
+                }
+                let (tau, stalled) = torpedo::wrench(spec, &t.actuators, &nu, &frame.current_body, water_density);
+                t.stalled = stalled;
+                saturated = t.actuators.rpm.abs() >= spec.propeller.max_rpm
+                    || t.actuators.deltas.iter().zip(&spec.fins).any(|(d, f)| d.abs() >= f.max_angle);
+                energy = None;
+                tau
+            }
+            _ => {
                 let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, &sh.reach, &self.authority, dt);
                 self.authority = sh.allocator.allocate_into(&desired, &mut self.command);
                 saturated = self.authority.iter().any(|a| *a < 1.0);
@@ -272,7 +307,8 @@ impl RigidPlant {
                         let hydro = Hydro::new(h.clone(), &env);
                         let allocator = Allocator::new(&model.thrusters, None, model.allocation);
                         let reach = Reach::of(&hydro, &allocator);
-                        let s = std::sync::Arc::new(Shared { hydro, allocator, reach });
+                        let torpedo = model.torpedo.clone();
+                        let s = std::sync::Arc::new(Shared { hydro, allocator, reach, torpedo });
                         shared_models.push(s.clone());
                         s
                     }
@@ -283,6 +319,12 @@ impl RigidPlant {
                     autopilot: Autopilot::new(model.autopilot.clone(), v.yaw_mode, &v.attitude),
                     command: Vec::with_capacity(model.thrusters.len()),
                     authority: [1.0; 4],
+                    torpedo: model.torpedo.as_ref().map(|spec| TorpedoDrive {
+                        guidance: Guidance::new(spec),
+                        actuators: Actuators::new(spec),
+                        stalled: 0,
+                        manual: None,
+                    }),
                 };
                 (body, Some(driven))
             };
@@ -367,6 +409,39 @@ impl RigidPlant {
     /// allocator produced in the last step (all 1 without thrusters or under a wrench command).
     pub fn authority(&self, i: usize) -> [f64; 4] {
         self.vehicles[i].driven.as_ref().map_or([1.0; 4], |d| d.authority)
+    }
+
+    /// Vehicle `i`'s torpedo servos (propeller rpm and fin angles), if it is a torpedo.
+    pub fn torpedo_actuators(&self, i: usize) -> Option<&Actuators> {
+        self.vehicles[i].driven.as_ref().and_then(|d| d.torpedo.as_ref()).map(|t| &t.actuators)
+    }
+
+    /// What torpedo `i` could not follow of its commands so far (None for other vehicles).
+    pub fn shortfall(&self, i: usize) -> Option<Shortfall> {
+        self.vehicles[i].driven.as_ref().and_then(|d| d.torpedo.as_ref()).map(|t| t.guidance.shortfall)
+    }
+
+    /// Torpedo `i`'s loiter centre while it loiters (its command slower than its minimum speed).
+    pub fn loiter_centre(&self, i: usize) -> Option<Vec3> {
+        self.vehicles[i].driven.as_ref().and_then(|d| d.torpedo.as_ref()).and_then(|t| t.guidance.loiter_centre())
+    }
+
+    /// Flies torpedo `i` on fixed servo commands — `rpm` and one angle per fin (rad), clamped to
+    /// their limits — instead of its guidance (`None`: the guidance again). Manoeuvres use it.
+    /// Returns false if vehicle `i` is not a torpedo.
+    pub fn hold_actuators(&mut self, i: usize, commands: Option<(f64, Vec<f64>)>) -> bool {
+        match self.vehicles[i].driven.as_mut().and_then(|d| d.torpedo.as_mut()) {
+            Some(t) => {
+                t.manual = commands;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// How many of torpedo `i`'s fins were past their stall in the last step (0 for others).
+    pub fn stalled_fins(&self, i: usize) -> usize {
+        self.vehicles[i].driven.as_ref().and_then(|d| d.torpedo.as_ref()).map_or(0, |t| t.stalled)
     }
 
     /// Vehicle `i`'s thrusters.

@@ -671,7 +671,8 @@ impl Scenario {
         };
         let mut problems = Vec::new();
         for (i, v) in self.vehicles.iter().enumerate() {
-            let Some(r) = v.model.rigid.as_ref().filter(|_| !v.model.anchored) else { continue };
+            // A torpedo flies the law's commands through its guidance, which says what it could not.
+            let Some(r) = v.model.rigid.as_ref().filter(|r| !v.model.anchored && r.torpedo.is_none()) else { continue };
             let actuated = shoal_core::actuated_axes(&r.thrusters);
             let missing: Vec<&str> = need.iter().filter(|&&k| !actuated[k]).map(|&k| shoal_core::AXES[k]).collect();
             if missing.is_empty() {

@@ -644,6 +644,202 @@ pub struct RawModel {
     /// Autopilot gains (default: shoal's defaults, see ARCHITECTURE.md).
     #[serde(default)]
     pub autopilot: Option<RawAutopilot>,
+    /// How it is driven: "thrusters" (default: fully actuated by its `[[thrusters]]` under the
+    /// autopilot) or "torpedo" (one propeller and fins under a guidance layer: `[propeller]`,
+    /// `[[fins]]`, `[cross-flow]`, `[guidance]`).
+    #[serde(default)]
+    pub kind: Option<RawKind>,
+    /// A torpedo's propeller.
+    #[serde(default)]
+    pub propeller: Option<RawPropeller>,
+    /// A torpedo's control fins.
+    #[serde(default)]
+    pub fins: Vec<RawFin>,
+    /// A torpedo hull's cross-flow drag (strip theory).
+    #[serde(default)]
+    pub cross_flow: Option<RawCrossFlow>,
+    /// A torpedo's guidance: speeds, turn, climb and its loops' gains.
+    #[serde(default)]
+    pub guidance: Option<RawGuidance>,
+}
+
+/// How a vehicle is driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawKind {
+    /// Fully actuated: thrusters under the velocity autopilot.
+    Thrusters,
+    /// One propeller, rudders and planes under the guidance: no hovering, no sidestep.
+    Torpedo,
+}
+
+/// A torpedo's propeller: K_T(J) = kt0 + kt-slope·J, K_Q(J) = kq0 + kq-slope·J, J = (1 − w) u /
+/// (n D); thrust ρ D⁴ K_T n² on the hull times (1 − t), shaft torque ρ D⁵ K_Q n² rolls the hull.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawPropeller {
+    /// Diameter, m.
+    #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
+    pub diameter_m: f64,
+    /// Thrust coefficient K_T at J = 0.
+    #[schemars(range(min = 1e-3, max = 10.0))]
+    pub kt0: f64,
+    /// dK_T/dJ (negative for a real propeller).
+    #[schemars(range(min = -10.0, max = 10.0))]
+    pub kt_slope: f64,
+    /// Torque coefficient K_Q at J = 0.
+    #[schemars(range(min = 0.0, max = 10.0))]
+    pub kq0: f64,
+    /// dK_Q/dJ.
+    #[schemars(range(min = -10.0, max = 10.0))]
+    pub kq_slope: f64,
+    /// Wake fraction w.
+    #[schemars(range(min = 0.0, max = 0.9))]
+    pub wake_fraction: f64,
+    /// Thrust deduction t.
+    #[schemars(range(min = 0.0, max = 0.9))]
+    pub thrust_deduction: f64,
+    /// Largest rpm ahead.
+    #[schemars(range(min = 1.0, max = 1e5))]
+    pub max_rpm: f64,
+    /// Largest rpm astern (default 0: it never reverses).
+    #[schemars(range(min = 0.0, max = 1e5))]
+    #[serde(default)]
+    pub max_reverse_rpm: Option<f64>,
+    /// Largest rate of change, rpm/s.
+    #[schemars(range(min = 1e-3, max = 1e6))]
+    pub max_rate_rpm_s: f64,
+    /// First-order time constant of the motor, s.
+    #[schemars(range(min = 0.0, max = 100.0))]
+    pub time_constant_s: f64,
+}
+
+/// What a fin steers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawFinRole {
+    /// Yaw.
+    Rudder,
+    /// Pitch, aft of the CG.
+    SternPlane,
+    /// Pitch, ahead of the CG.
+    BowPlane,
+}
+
+/// One control fin.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawFin {
+    /// Name (for reports).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// What it steers.
+    pub role: RawFinRole,
+    /// Centre of pressure relative to the CG, body frame, m.
+    #[schemars(inner(range(min = -MAX_BODY_M, max = MAX_BODY_M)))]
+    #[serde(deserialize_with = "crate::exact::array")]
+    pub position_m: [f64; 3],
+    /// Direction of its lift for a positive deflection in flow from ahead, body frame,
+    /// perpendicular to x (normalised on load): [0, 1, 0] for a rudder, [0, 0, 1] for a plane.
+    #[schemars(inner(range(min = -1e3, max = 1e3)))]
+    #[serde(deserialize_with = "crate::exact::array")]
+    pub lift_axis: [f64; 3],
+    /// Planform area, m².
+    #[schemars(range(min = 1e-6, max = 1e3))]
+    pub area_m2: f64,
+    /// Lift slope dC_L/dα below the stall, 1/rad.
+    #[schemars(range(min = 1e-3, max = 10.0))]
+    pub lift_slope_per_rad: f64,
+    /// Stall angle of attack, degrees.
+    #[schemars(range(min = 1.0, max = 60.0))]
+    pub stall_deg: f64,
+    /// Drag coefficient at zero lift (default 0).
+    #[schemars(range(min = 0.0, max = 2.0))]
+    #[serde(default)]
+    pub drag_zero: Option<f64>,
+    /// Induced-drag factor k in C_D = C_D0 + k C_L² (1/(π e AR)).
+    #[schemars(range(min = 0.0, max = 10.0))]
+    pub induced_drag: f64,
+    /// Largest deflection, degrees.
+    #[schemars(range(min = 0.1, max = 90.0))]
+    pub max_deg: f64,
+    /// Largest deflection rate, degrees/s.
+    #[schemars(range(min = 1e-3, max = 1e4))]
+    pub max_rate_deg_s: f64,
+    /// First-order time constant of the servo, s.
+    #[schemars(range(min = 0.0, max = 100.0))]
+    pub time_constant_s: f64,
+}
+
+/// A slender hull's cross-flow drag.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawCrossFlow {
+    /// Hull length, m (centred on the CG).
+    #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
+    pub length_m: f64,
+    /// Hull diameter, m.
+    #[schemars(range(min = 1e-3, max = MAX_BODY_M))]
+    pub diameter_m: f64,
+    /// 2-D drag coefficient of a cross-section (Hoerner: about 1.2 for a circle).
+    #[schemars(range(min = 0.0, max = 10.0))]
+    pub drag_coefficient: f64,
+}
+
+/// A torpedo's guidance and its loops.
+#[derive(Debug, Clone, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawGuidance {
+    /// Slowest speed through the water it flies at (the fins steer down to it), m/s.
+    #[schemars(range(min = 1e-3, max = 100.0))]
+    pub min_speed_m_s: f64,
+    /// Fastest speed it is asked for, m/s.
+    #[schemars(range(min = 1e-3, max = 100.0))]
+    pub max_speed_m_s: f64,
+    /// Radius of the loiter circle it flies when the command is slower than its minimum speed,
+    /// and the tightest turn the heading loop asks for, m.
+    #[schemars(range(min = 1e-2, max = 1e4))]
+    pub loiter_radius_m: f64,
+    /// Largest climb or dive angle, degrees (default 30).
+    #[schemars(range(min = 0.1, max = 80.0))]
+    #[serde(default)]
+    pub max_flight_path_deg: Option<f64>,
+    /// Largest pitch the pitch loop asks for, degrees (default 30).
+    #[schemars(range(min = 0.1, max = 80.0))]
+    #[serde(default)]
+    pub max_pitch_deg: Option<f64>,
+    /// Heading loop: yaw rate asked per rad of heading error, 1/s (default 0.5).
+    #[schemars(range(min = 1e-3, max = 100.0))]
+    #[serde(default)]
+    pub heading_p: Option<f64>,
+    /// Yaw-rate loop P: yaw acceleration per rad/s of rate error, 1/s (default 2).
+    #[schemars(range(min = 1e-3, max = 1e3))]
+    #[serde(default)]
+    pub yaw_rate_p: Option<f64>,
+    /// Yaw-rate loop I, 1/s² (default 0.5).
+    #[schemars(range(min = 0.0, max = 1e3))]
+    #[serde(default)]
+    pub yaw_rate_i: Option<f64>,
+    /// Pitch loop P: pitch acceleration per rad of error, 1/s² (default 1).
+    #[schemars(range(min = 1e-3, max = 1e3))]
+    #[serde(default)]
+    pub pitch_p: Option<f64>,
+    /// Pitch loop D: per rad/s of pitch rate, 1/s (default 2).
+    #[schemars(range(min = 0.0, max = 1e3))]
+    #[serde(default)]
+    pub pitch_d: Option<f64>,
+    /// Pitch loop I, 1/s³ (default 0.2).
+    #[schemars(range(min = 0.0, max = 1e3))]
+    #[serde(default)]
+    pub pitch_i: Option<f64>,
+    /// Speed loop P: rpm per m/s of speed error, on top of the steady-speed rpm (default 300).
+    #[schemars(range(min = 0.0, max = 1e6))]
+    #[serde(default)]
+    pub speed_p_rpm: Option<f64>,
+    /// Speed loop I: rpm per m of accumulated speed error (default 50).
+    #[schemars(range(min = 0.0, max = 1e6))]
+    #[serde(default)]
+    pub speed_i_rpm: Option<f64>,
 }
 
 /// Mass properties and Fossen coefficients, body frame x forward, y left, z up, origin at the

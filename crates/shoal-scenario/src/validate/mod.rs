@@ -19,6 +19,7 @@ mod model;
 mod plant;
 mod run;
 mod top;
+mod torpedo;
 
 use std::path::Path;
 

@@ -1,5 +1,5 @@
 //! Vehicle-model files: name, `[hull]` (with its mesh), anchoring, `[rigid-body]`,
-//! `[[thrusters]]` and `[autopilot]`.
+//! `[[thrusters]]` and `[autopilot]` (a torpedo's tables in `torpedo.rs`).
 
 use std::num::ParseFloatError;
 use std::path::Path;
@@ -7,7 +7,7 @@ use std::path::Path;
 use shoal_core::{AllocationPolicy, AutopilotGains, HullShape, HydroModel, RigidModel, ThrusterSpec, Vec3};
 
 use super::{Checker, parse_toml};
-use crate::raw::{RawAllocation, RawAutopilot, RawHull, RawModel, RawRigidBody, RawThruster};
+use crate::raw::{RawAllocation, RawAutopilot, RawHull, RawKind, RawModel, RawRigidBody, RawThruster};
 use crate::{ScenarioError, VehicleModel};
 
 /// Why a Wavefront OBJ file gave no vertices.
@@ -46,8 +46,9 @@ enum NoVolume {
 
 /// The vehicle models shipped in `models/`, built in (name, text): `model = "bluerov2-heavy"`
 /// finds one by name wherever the scenario is.
-pub const SHIPPED_MODELS: [(&str, &str); 3] = [
+pub const SHIPPED_MODELS: [(&str, &str); 4] = [
     ("bluerov2-heavy", include_str!("../../../../models/bluerov2-heavy.toml")),
+    ("remus100", include_str!("../../../../models/remus100.toml")),
     ("sphere-0.3m", include_str!("../../../../models/sphere-0.3m.toml")),
     ("station", include_str!("../../../../models/station.toml")),
 ];
@@ -161,6 +162,9 @@ fn spans_3d(points: &[[f64; 3]]) -> Result<(), NoVolume> {
 /// without a rigid body.
 fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
     let Some(rb) = &raw.rigid_body else {
+        if raw.kind == Some(RawKind::Torpedo) {
+            c.fail("rigid-body", "a torpedo needs a [rigid-body] table (mass, inertia, hydrodynamics)");
+        }
         if !raw.thrusters.is_empty() {
             c.fail("thrusters", "thrusters need a [rigid-body] table (mass, inertia, hydrodynamics)");
         }
@@ -174,8 +178,14 @@ fn rigid_model(c: &mut Checker<'_>, raw: &RawModel) -> Option<RigidModel> {
         Some(RawAllocation::DirectionKeeping) => AllocationPolicy::DirectionKeeping,
     };
     let autopilot = autopilot(c, raw_autopilot);
-    attitude_held(c, &hydro, &thrusters);
-    Some(RigidModel { hydro, thrusters, autopilot, allocation })
+    let torpedo = if raw.kind == Some(RawKind::Torpedo) {
+        super::torpedo::torpedo(c, raw)
+    } else {
+        super::torpedo::refuse_torpedo_parts(c, raw);
+        attitude_held(c, &hydro, &thrusters);
+        None
+    };
+    Some(RigidModel { hydro, thrusters, autopilot, allocation, torpedo })
 }
 
 /// `[rigid-body]`: positive mass, inertia and volume; a finite centre of buoyancy; coefficients
