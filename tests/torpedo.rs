@@ -1,66 +1,243 @@
-//! The torpedo plant (REMUS 100) against independent references.
+//! The torpedo plant (the shipped REMUS 100) against references written here, not taken from the
+//! plant: the propeller/drag balance in closed form, the roll the propeller's torque holds
+//! against the righting moment, and a turning circle integrated from the planar manoeuvring
+//! equations (Fossen 2021, §6–8) by this file's own RK4. And a torpedo told to hover or to
+//! sidestep says it could not.
 
-use shoal::core::{Quat, Vec3, YawMode};
+use shoal::core::{Quat, TorpedoSpec, Vec3, YawMode};
 use shoal::plant::{Environment, RigidPlant, VehicleSetup};
 
 use crate::util::root;
+
+const DT: f64 = 1.0 / 200.0;
 
 fn remus() -> shoal::scenario::VehicleModel {
     shoal::scenario::load_model(&root().join("models/remus100.toml")).expect("remus100 model")
 }
 
-fn plant_of(position: Vec3, attitude: Quat) -> RigidPlant {
+fn plant() -> RigidPlant {
     let m = remus();
     let setup = VehicleSetup {
         hull: m.hull.clone(),
         model: m.rigid.clone(),
         anchored: false,
-        position,
-        attitude,
+        position: Vec3::zeros(),
+        attitude: Quat::identity(),
         yaw_mode: YawMode::Hold,
     };
-    RigidPlant::new(std::slice::from_ref(&setup), &[], Environment::default(), 1.0 / 200.0).expect("plant")
+    RigidPlant::new(std::slice::from_ref(&setup), &[], Environment::default(), DT).expect("plant")
+}
+
+fn spec() -> (TorpedoSpec, shoal::core::HydroModel) {
+    let r = remus().rigid.expect("rigid");
+    (r.torpedo.expect("a torpedo"), r.hydro)
+}
+
+/// Steady surge speed at `rpm` from (1 − t) ρ D⁴ (K_T0 n² + K_T' (1 − w) u n / D) = X_u|u| u².
+fn closed_form_speed(rpm: f64) -> f64 {
+    let (t, h) = spec();
+    let p = &t.propeller;
+    let (rho, n) = (1025.0, rpm / 60.0);
+    let k = (1.0 - p.thrust_deduction) * rho * p.diameter.powi(4);
+    // X_uu u² − k K_T' (1 − w) n / D · u − k K_T0 n² = 0.
+    let (a, b, c) =
+        (h.quadratic_damping[0], -k * p.kt_slope * (1.0 - p.wake_fraction) * n / p.diameter, -k * p.kt0 * n * n);
+    (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
 }
 
 #[test]
-fn explore() {
-    let mut p = plant_of(Vec3::zeros(), Quat::identity());
-    p.hold_actuators(0, Some((1525.0, vec![0.0; 4])));
-    for k in 0..(60 * 200) {
+fn straight_line_speed_and_roll_meet_the_propeller_closed_forms() {
+    let (t, h) = spec();
+    for rpm in [1525.0, 1000.0] {
+        let mut p = plant();
+        assert!(p.hold_actuators(0, Some((rpm, vec![0.0; t.fins.len()]))));
+        for _ in 0..(60.0 / DT) as usize {
+            p.step(&[Vec3::zeros()]);
+        }
+        let s = p.state(0);
+        let u = closed_form_speed(rpm);
+        let speed = s.velocity.norm();
+        assert!((speed - u).abs() < 2e-3 * u, "{rpm} rpm: {speed} m/s, closed form {u} m/s");
+        if rpm == 1525.0 {
+            assert!((u - 2.5).abs() < 0.1, "the published top speed is 2.5 m/s at 1525 rpm: {u}");
+        }
+        // The shaft torque rolls the hull until the righting moment W·BG·sin φ holds it.
+        let pr = &t.propeller;
+        let n = rpm / 60.0;
+        let va = (1.0 - pr.wake_fraction) * u;
+        let q = 1025.0 * pr.diameter.powi(5) * (pr.kq0 * n * n + pr.kq_slope * (va / pr.diameter) * n);
+        let righting = h.mass * 9.81 * h.centre_of_buoyancy.z;
+        let phi = (q / righting).asin();
+        let (roll, pitch, _) = s.attitude.euler_angles();
+        assert!(
+            (roll - phi).abs() < 0.02 * phi,
+            "{rpm} rpm: roll {}°, closed form {}°",
+            roll.to_degrees(),
+            phi.to_degrees()
+        );
+        assert!(
+            pitch.abs() < 0.01f64.to_radians() && s.position.z.abs() < 0.05,
+            "level: {pitch} rad, z {}",
+            s.position.z
+        );
+        assert!(p.stalled_fins(0) == 0);
+    }
+}
+
+/// The planar (surge, sway, yaw) manoeuvring model of a torpedo, written out here: rigid and
+/// added mass with the Coriolis and Munk terms, the diagonal damping, the hull's cross-flow drag
+/// by a fine strip sum, the rudders' lift and drag at their local angle of attack, the propeller.
+struct Planar {
+    t: TorpedoSpec,
+    h: shoal::core::HydroModel,
+    rpm: f64,
+    rudder: f64,
+}
+
+impl Planar {
+    /// (u̇, v̇, ṙ) at (u, v, r).
+    fn rates(&self, u: f64, v: f64, r: f64) -> [f64; 3] {
+        let (h, t, rho) = (&self.h, &self.t, 1025.0);
+        let (m, xa, ya, iz, na) = (h.mass, h.added_mass[0], h.added_mass[1], h.inertia.z, h.added_mass[5]);
+        // Propeller.
+        let p = &t.propeller;
+        let n = self.rpm / 60.0;
+        let thrust = (1.0 - p.thrust_deduction)
+            * rho
+            * p.diameter.powi(4)
+            * (p.kt0 * n * n + p.kt_slope * ((1.0 - p.wake_fraction) * u / p.diameter) * n);
+        let mut x = thrust - h.quadratic_damping[0] * u * u.abs() - h.linear_damping[0] * u;
+        let mut y = -h.linear_damping[1] * v;
+        let mut nz = -h.linear_damping[5] * r;
+        // Cross-flow: ∫ −½ ρ C_D D |v + r ξ| (v + r ξ) dξ over the hull, and its moment.
+        let cf = &t.cross_flow;
+        let strips = 400;
+        let dxi = cf.length / strips as f64;
+        for k in 0..strips {
+            let xi = -0.5 * cf.length + (k as f64 + 0.5) * dxi;
+            let vn = v + r * xi;
+            let f = -0.5 * rho * cf.drag_coefficient * cf.diameter * vn.abs() * vn * dxi;
+            y += f;
+            nz += xi * f;
+        }
+        // Rudders: lift ½ ρ A V² C_L(α) across the local flow, drag along it.
+        for fin in t.fins.iter().filter(|f| f.lift_axis.y.abs() > 0.5) {
+            let (uf, vf) = (u, v + r * fin.position.x);
+            let speed2 = uf * uf + vf * vf;
+            let alpha = self.rudder - vf.atan2(uf);
+            let cl = fin.lift_slope * alpha;
+            assert!(alpha.abs() < fin.stall_angle, "the reference stays below the stall");
+            let cd = fin.drag_zero + fin.induced_drag * cl * cl;
+            let qa = 0.5 * rho * speed2 * fin.area;
+            let vmag = speed2.sqrt();
+            let (fx, fy) = (qa * (cl * (-vf) - cd * uf) / vmag, qa * (cl * uf - cd * vf) / vmag);
+            x += fx;
+            y += fy;
+            nz += fin.position.x * fy;
+        }
+        // Fossen's planar equations (positive added-mass magnitudes, origin at the CG).
+        [(x + (m + ya) * v * r) / (m + xa), (y - (m + xa) * u * r) / (m + ya), (nz - (ya - xa) * u * v) / (iz + na)]
+    }
+
+    /// RK4 from straight flight at the closed-form speed, `seconds` with the rudder set: the
+    /// final (u, v, r).
+    fn turn(&self, seconds: f64) -> [f64; 3] {
+        let mut s = [closed_form_speed(self.rpm), 0.0, 0.0];
+        let add = |s: [f64; 3], k: [f64; 3], h: f64| [s[0] + h * k[0], s[1] + h * k[1], s[2] + h * k[2]];
+        for _ in 0..(seconds / DT) as usize {
+            let k1 = self.rates(s[0], s[1], s[2]);
+            let a = add(s, k1, 0.5 * DT);
+            let k2 = self.rates(a[0], a[1], a[2]);
+            let b = add(s, k2, 0.5 * DT);
+            let k3 = self.rates(b[0], b[1], b[2]);
+            let c = add(s, k3, DT);
+            let k4 = self.rates(c[0], c[1], c[2]);
+            s = std::array::from_fn(|i| s[i] + DT / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        s
+    }
+}
+
+#[test]
+fn the_turning_circle_matches_an_independent_integration_of_the_planar_equations() {
+    let (t, h) = spec();
+    for deg in [5.0f64, 10.0] {
+        let rudder = deg.to_radians();
+        let reference = Planar { t: t.clone(), h: h.clone(), rpm: 1525.0, rudder }.turn(60.0);
+        let diameter_ref = 2.0 * (reference[0].hypot(reference[1])) / reference[2].abs();
+        // The plant: straight at full rpm, then the rudders set (the planes left at zero).
+        let mut p = plant();
+        let angles = |d: f64| t.fins.iter().map(|f| if f.lift_axis.y.abs() > 0.5 { d } else { 0.0 }).collect();
+        p.hold_actuators(0, Some((1525.0, angles(0.0))));
+        for _ in 0..(60.0 / DT) as usize {
+            p.step(&[Vec3::zeros()]);
+        }
+        p.hold_actuators(0, Some((1525.0, angles(rudder))));
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for k in 0..(90.0 / DT) as usize {
+            p.step(&[Vec3::zeros()]);
+            if k as f64 * DT > 45.0 {
+                let s = p.state(0);
+                xs.push(s.position.x);
+                ys.push(s.position.y);
+            }
+        }
+        let span = |v: &[f64]| v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+        let diameter = 0.5 * (span(&xs) + span(&ys));
+        let s = p.state(0);
+        let speed = s.velocity.norm();
+        let speed_ref = reference[0].hypot(reference[1]);
+        assert!(
+            (diameter - diameter_ref).abs() < 0.03 * diameter_ref,
+            "{deg}° rudder: steady turning diameter {diameter:.3} m, reference {diameter_ref:.3} m"
+        );
+        assert!((speed - speed_ref).abs() < 0.01 * speed_ref, "{deg}°: speed {speed} m/s, reference {speed_ref} m/s");
+        // A positive rudder (lift to port at the stern) turns the nose to starboard.
+        let r = s.attitude.transform_vector(&Vec3::z()).dot(&Vec3::z());
+        assert!(r > 0.99, "nearly level in the turn");
+        assert!(reference[2] < 0.0);
+    }
+}
+
+#[test]
+fn a_torpedo_told_to_hover_loiters_and_one_told_to_sidestep_turns_and_both_say_so() {
+    let (t, _) = spec();
+    let g = &t.guidance;
+    // Hover: commanded zero from the start. It cannot stop: it loiters at its minimum speed on a
+    // circle of its loiter radius, and the whole of that is reported as shortfall.
+    let mut p = plant();
+    for _ in 0..(240.0 / DT) as usize {
         p.step(&[Vec3::zeros()]);
-        if k % 1000 == 0 {
-            let s = p.state(0);
-            let (r, pi, y) = s.attitude.euler_angles();
-            eprintln!("t={:.0} pos={:.2?} v={:.3?} rpy=({:.2},{:.2},{:.2})", k as f64 / 200.0, s.position.as_slice(), s.velocity.as_slice(), r.to_degrees(), pi.to_degrees(), y.to_degrees());
-        }
     }
-    let d: f64 = std::env::var("DELTA").ok().and_then(|v| v.parse().ok()).unwrap_or(15.0f64).to_radians();
-    p.hold_actuators(0, Some((1525.0, vec![d, d, 0.0, 0.0])));
-    for k in 0..(120 * 200) {
-        p.step(&[Vec3::zeros()]);
-        if k % 200 == 0 && k < 2000 {
-            let s = p.state(0);
-            let (_, _, y) = s.attitude.euler_angles();
-            let vb = s.attitude.inverse_transform_vector(&s.velocity);
-            eprintln!("  t={:.1} yaw {:.2} v_body {:.3?}", k as f64 / 200.0, y.to_degrees(), vb.as_slice());
-        }
-        if k % 2000 == 0 {
-            let s = p.state(0);
-            let (r, pi, y) = s.attitude.euler_angles();
-            eprintln!("T t={:.0} pos={:.2?} v={:.3} rpy=({:.2},{:.2},{:.2})", k as f64 / 200.0, s.position.as_slice(), s.velocity.norm(), r.to_degrees(), pi.to_degrees(), y.to_degrees());
-        }
+    let s = p.state(0);
+    let centre = p.loiter_centre(0).expect("loitering");
+    let radius = (s.position - centre).xy().norm();
+    assert!((radius - g.loiter_radius).abs() < 0.15 * g.loiter_radius, "on its circle: {radius} m from the centre");
+    assert!((s.velocity.norm() - g.min_speed).abs() < 0.1 * g.min_speed, "at its minimum speed: {}", s.velocity.norm());
+    let f = p.shortfall(0).expect("a torpedo");
+    assert!(f.loiter_s > 239.0 && f.share(f.unrealised) > 0.9, "{f:?}");
+    assert!((f.below_min_speed - f.unrealised).abs() < 1e-9, "all of it below the minimum speed: {f:?}");
+
+    // Sidestep: cruising north-east... east at 1.5 m/s, then told to go north at 1.5 m/s. It
+    // turns (the turn-limited time is said), never slides sideways, and then follows.
+    let mut p = plant();
+    let east = Vec3::new(1.5, 0.0, 0.0);
+    for _ in 0..(60.0 / DT) as usize {
+        p.step(&[east]);
     }
-    // guidance
-    let mut p = plant_of(Vec3::zeros(), Quat::identity());
-    for k in 0..(120 * 200) {
-        let c = if k < 60*200 { Vec3::new(1.5, 0.0, 0.0) } else { Vec3::new(0.0, 1.5, -0.2) };
-        p.step(&[c]);
-        if k % 1000 == 0 {
-            let s = p.state(0);
-            let (r, pi, y) = s.attitude.euler_angles();
-            let a = p.torpedo_actuators(0).unwrap();
-            eprintln!("G t={:.0} pos={:.2?} v={:.3?} rpy=({:.2},{:.2},{:.2}) rpm {:.0} d {:.2?}", k as f64 / 200.0, s.position.as_slice(), s.velocity.as_slice(), r.to_degrees(), pi.to_degrees(), y.to_degrees(), a.rpm, a.deltas.iter().map(|d| d.to_degrees()).collect::<Vec<_>>());
-        }
+    let before = p.shortfall(0).expect("a torpedo");
+    let north = Vec3::new(0.0, 1.5, 0.0);
+    let mut max_slip: f64 = 0.0;
+    for _ in 0..(60.0 / DT) as usize {
+        p.step(&[north]);
+        let s = p.state(0);
+        let body = s.attitude.inverse_transform_vector(&s.velocity);
+        max_slip = max_slip.max(body.y.abs() / body.norm().max(1e-9));
     }
-    eprintln!("{:?}", p.shortfall(0));
+    let after = p.shortfall(0).expect("a torpedo");
+    assert!(after.turn_limited_s - before.turn_limited_s > 3.0, "the turn is reported: {after:?}");
+    assert!(after.turn_limited > before.turn_limited);
+    assert!(max_slip < 0.15, "it turned rather than slid: sideslip up to {max_slip}");
+    let s = p.state(0);
+    assert!((s.velocity - north).norm() < 0.05, "then it follows: {}", s.velocity);
 }

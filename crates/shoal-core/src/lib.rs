@@ -18,8 +18,7 @@ mod model;
 mod violation;
 pub use model::{
     AXES, AllocationPolicy, AutopilotGains, CrossFlowSpec, FinRole, FinSpec, GuidanceSpec, HydroModel, PropellerSpec,
-    RigidModel, ThrusterSpec, TorpedoSpec, YawMode, actuated_axes,
-    reached_wrenches, thruster_matrix,
+    RigidModel, ThrusterSpec, TorpedoSpec, YawMode, actuated_axes, reached_wrenches, thruster_matrix,
 };
 pub use violation::ViolationKind;
 

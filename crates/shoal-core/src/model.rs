@@ -299,6 +299,8 @@ pub struct GuidanceSpec {
     pub max_pitch: f64,
     /// Radius of the loiter circle flown when the command is slower than `min_speed`, m.
     pub loiter_radius: f64,
+    /// The tightest turn the heading loop asks for, m (the rate it asks is at most speed / it).
+    pub turn_radius: f64,
     /// Heading loop: desired yaw rate per rad of heading error, 1/s.
     pub heading_p: f64,
     /// Yaw-rate loop: rudder moment as desired yaw acceleration per rad/s of rate error, 1/s.

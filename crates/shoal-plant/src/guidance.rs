@@ -25,16 +25,17 @@ const LOITER_RADIAL_GAIN: f64 = 1.0;
 const LOITER_DEPTH_GAIN: f64 = 0.3;
 
 /// What a torpedo could not do of what it was commanded, integrated over time: ∫|c − v| dt
-/// against ∫|c| dt, and the same shortfall split by cause.
+/// against ∫max(|c|, |v|) dt (so 0 is a command followed exactly, and 1 a vehicle as far off as
+/// its own speed — loitering at 0.5 m/s when told to stop), and the same shortfall split by cause.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Shortfall {
-    /// ∫|c| dt, m: the commanded velocity's integral (the distance an ideal vehicle would fly).
-    pub commanded: f64,
+    /// ∫max(|c|, |v|) dt, m: what the shortfall is a share of.
+    pub reference: f64,
     /// ∫|c − v| dt, m, v the velocity over ground.
     pub unrealised: f64,
     /// The part of `unrealised` while loitering (the command slower than the minimum speed).
     pub below_min_speed: f64,
-    /// The part while the turn asked was tighter than the loiter radius allows, or the rudders
+    /// The part while the turn asked was tighter than the turn radius allows, or the rudders
     /// were at their limit (a command sideways or behind is one).
     pub turn_limited: f64,
     /// The part while the flight-path angle was clipped or the planes were at their limit.
@@ -71,6 +72,13 @@ struct Desired {
 fn wrap_pi(a: f64) -> f64 {
     let r = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
     if r == -std::f64::consts::PI { std::f64::consts::PI } else { r }
+}
+
+impl Shortfall {
+    /// `part` (one of the fields) as a share of the reference (0 before anything was flown).
+    pub fn share(&self, part: f64) -> f64 {
+        if self.reference > 0.0 { part / self.reference } else { 0.0 }
+    }
 }
 
 impl Guidance {
@@ -138,14 +146,16 @@ impl Guidance {
             None => through_water,
         };
         let desired = desire(&want, g.min_speed, g.max_speed, g.max_flight_path);
+        // On the loiter circle the turn is known: its rate is fed forward (counter-clockwise).
+        let rate_ff = if self.loiter.is_some() { g.min_speed / g.loiter_radius } else { 0.0 };
 
         // Heading: the rate toward the course, no tighter than the loiter circle at this speed.
         let u_r = nu.lin.x - frame.current_body.x;
         let forward = q.transform_vector(&Vec3::x());
         let heading = forward.y.atan2(forward.x);
         let e_heading = wrap_pi(desired.course - heading);
-        let max_rate = u_r.max(g.min_speed) / g.loiter_radius;
-        let rate_asked = g.heading_p * e_heading;
+        let max_rate = u_r.max(g.min_speed) / g.turn_radius;
+        let rate_asked = g.heading_p * e_heading + rate_ff;
         let rate_d = rate_asked.clamp(-max_rate, max_rate);
         let mass = hydro.effective_mass();
         let yaw_rate = q.transform_vector(&nu.ang).z;
@@ -216,7 +226,7 @@ impl Guidance {
         // What it could not follow, and why.
         let s = &mut self.shortfall;
         let gap = (command - velocity_world).norm() * dt;
-        s.commanded += command.norm() * dt;
+        s.reference += command.norm().max(velocity_world.norm()) * dt;
         s.unrealised += gap;
         let turn_limited = rate_asked.abs() > max_rate || rudder_sat;
         let climb_limited = desired.climb_clipped || pitch_asked.abs() > g.max_pitch || plane_sat;

@@ -22,10 +22,7 @@ pub fn propeller(spec: &PropellerSpec, rpm: f64, u: f64, rho: f64) -> (f64, f64)
     // stays finite through n = 0. Astern (n < 0) only the bollard coefficient applies, as in
     // Fossen's remus100 model: the curve is fitted for J >= 0.
     let (kt_term, kq_term) = if n > 0.0 {
-        (
-            spec.kt0 * n * n + spec.kt_slope * (va / d) * n,
-            spec.kq0 * n * n + spec.kq_slope * (va / d) * n,
-        )
+        (spec.kt0 * n * n + spec.kt_slope * (va / d) * n, spec.kq0 * n * n + spec.kq_slope * (va / d) * n)
     } else {
         (-spec.kt0 * n * n, -spec.kq0 * n * n)
     };
@@ -240,10 +237,13 @@ pub(crate) mod tests {
         let cl = |deg: f64| lift_coefficient(&fin, deg.to_radians());
         assert!(cl(25.0) < cl(20.0) && cl(20.0) > cl(15.0));
         assert!(cl(90.0).abs() < 1e-12);
-        assert!((drag_coefficient(&fin, 90f64.to_radians()) - drag_coefficient(&fin, 20f64.to_radians())
-            - 2.0 * (1.0 - 20f64.to_radians().sin().powi(2)))
-        .abs()
-            < 1e-12);
+        assert!(
+            (drag_coefficient(&fin, 90f64.to_radians())
+                - drag_coefficient(&fin, 20f64.to_radians())
+                - 2.0 * (1.0 - 20f64.to_radians().sin().powi(2)))
+            .abs()
+                < 1e-12
+        );
     }
 
     #[test]

@@ -796,10 +796,13 @@ pub struct RawGuidance {
     /// Fastest speed it is asked for, m/s.
     #[schemars(range(min = 1e-3, max = 100.0))]
     pub max_speed_m_s: f64,
-    /// Radius of the loiter circle it flies when the command is slower than its minimum speed,
-    /// and the tightest turn the heading loop asks for, m.
+    /// Radius of the loiter circle it flies when the command is slower than its minimum speed, m
+    /// (at least the turn radius).
     #[schemars(range(min = 1e-2, max = 1e4))]
     pub loiter_radius_m: f64,
+    /// The tightest turn the heading loop asks for, m: a turn the rudders make with margin.
+    #[schemars(range(min = 1e-2, max = 1e4))]
+    pub turn_radius_m: f64,
     /// Largest climb or dive angle, degrees (default 30).
     #[schemars(range(min = 0.1, max = 80.0))]
     #[serde(default)]
@@ -836,7 +839,7 @@ pub struct RawGuidance {
     #[schemars(range(min = 0.0, max = 1e6))]
     #[serde(default)]
     pub speed_p_rpm: Option<f64>,
-    /// Speed loop I: rpm per m of accumulated speed error (default 50).
+    /// Speed loop I: rpm per m of accumulated speed error (default 10).
     #[schemars(range(min = 0.0, max = 1e6))]
     #[serde(default)]
     pub speed_i_rpm: Option<f64>,

@@ -131,11 +131,20 @@ fn guidance(c: &mut Checker<'_>, g: &RawGuidance) -> GuidanceSpec {
     if min_speed >= max_speed {
         c.fail("guidance.min-speed-m-s", format!("must be below max-speed-m-s ({max_speed} m/s)"));
     }
+    let loiter_radius = c.num("guidance.loiter-radius-m", g.loiter_radius_m);
+    let turn_radius = c.num("guidance.turn-radius-m", g.turn_radius_m);
+    if turn_radius > loiter_radius {
+        c.fail(
+            "guidance.loiter-radius-m",
+            format!("must be at least turn-radius-m ({turn_radius} m): the loiter circle is flown with the rudders"),
+        );
+    }
     let deg = |c: &mut Checker<'_>, key: &str, v: Option<f64>, def: f64| c.num(key, v.unwrap_or(def)).to_radians();
     GuidanceSpec {
         min_speed,
         max_speed,
-        loiter_radius: c.num("guidance.loiter-radius-m", g.loiter_radius_m),
+        loiter_radius,
+        turn_radius,
         max_flight_path: deg(c, "guidance.max-flight-path-deg", g.max_flight_path_deg, 30.0),
         max_pitch: deg(c, "guidance.max-pitch-deg", g.max_pitch_deg, 30.0),
         heading_p: c.num("guidance.heading-p", g.heading_p.unwrap_or(0.5)),
@@ -145,6 +154,6 @@ fn guidance(c: &mut Checker<'_>, g: &RawGuidance) -> GuidanceSpec {
         pitch_d: c.num("guidance.pitch-d", g.pitch_d.unwrap_or(2.0)),
         pitch_i: c.num("guidance.pitch-i", g.pitch_i.unwrap_or(0.2)),
         speed_p_rpm: c.num("guidance.speed-p-rpm", g.speed_p_rpm.unwrap_or(300.0)),
-        speed_i_rpm: c.num("guidance.speed-i-rpm", g.speed_i_rpm.unwrap_or(50.0)),
+        speed_i_rpm: c.num("guidance.speed-i-rpm", g.speed_i_rpm.unwrap_or(10.0)),
     }
 }
