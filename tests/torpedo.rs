@@ -241,3 +241,115 @@ fn a_torpedo_told_to_hover_loiters_and_one_told_to_sidestep_turns_and_both_say_s
     let s = p.state(0);
     assert!((s.velocity - north).norm() < 0.05, "then it follows: {}", s.velocity);
 }
+
+#[test]
+fn a_steep_dive_is_flown_at_the_flight_path_limit_without_pitching_past_it() {
+    let (t, _) = spec();
+    let g = &t.guidance;
+    let mut p = plant();
+    let cruise = Vec3::new(1.5, 0.0, 0.0);
+    for _ in 0..(30.0 / DT) as usize {
+        p.step(&[cruise]);
+    }
+    // Straight down at 1.5 m/s, then level again.
+    let (mut max_pitch, mut min_vz): (f64, f64) = (0.0, 0.0);
+    for (seconds, c) in [(40.0, Vec3::new(0.0, 0.0, -1.5)), (40.0, cruise)] {
+        for _ in 0..(seconds / DT) as usize {
+            p.step(&[c]);
+            let s = p.state(0);
+            let forward = s.attitude.transform_vector(&Vec3::x());
+            max_pitch = max_pitch.max(forward.z.abs().asin());
+            min_vz = min_vz.min(s.velocity.z);
+            if std::env::var("DEBUG").is_ok() && p.shortfall(0).map_or(0, |f| (f.reference * 100.0) as i64) % 150 == 0 {
+                let b = s.attitude.inverse_transform_vector(&s.velocity);
+                let a = p.torpedo_actuators(0).expect("t");
+                eprintln!(
+                    "elev {:.1} aoa {:.1} planes {:.1} rpm {:.0} v {:.2}",
+                    forward.z.asin().to_degrees(),
+                    b.z.atan2(b.x).to_degrees(),
+                    a.deltas[2].to_degrees(),
+                    a.rpm,
+                    s.velocity.norm()
+                );
+            }
+        }
+    }
+    eprintln!("max pitch {}°, fastest descent {} m/s", max_pitch.to_degrees(), min_vz);
+    assert!(max_pitch < g.max_pitch + 3f64.to_radians(), "pitched {}°", max_pitch.to_degrees());
+    let s = p.state(0);
+    let forward = s.attitude.transform_vector(&Vec3::x());
+    assert!(
+        forward.z.abs() < 2f64.to_radians().sin() && (s.velocity - cruise).norm() < 0.1,
+        "level again: {}",
+        s.velocity
+    );
+}
+
+/// ∫|c − v| / ∫max(|c|, |v|) of one vehicle from trajectory.csv's rows (the output rate).
+fn shortfall_from_rows(dir: &std::path::Path, vehicle: &str) -> f64 {
+    let text = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (id, v, u) = (col("vehicle"), col("vx_m_s"), col("ux_m_s"));
+    let (mut gap, mut reference) = (0.0, 0.0);
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[id] != vehicle {
+            continue;
+        }
+        let num = |k: usize| f[k].parse::<f64>().expect("number");
+        let vel = Vec3::new(num(v), num(v + 1), num(v + 2));
+        let cmd = Vec3::new(num(u), num(u + 1), num(u + 2));
+        gap += (cmd - vel).norm();
+        reference += cmd.norm().max(vel.norm());
+    }
+    gap / reference
+}
+
+#[test]
+fn the_remus_fleet_gathers_and_its_tight_reaction_twin_enters_the_barrier() {
+    let dir = crate::util::temp_dir("remus-fleet");
+    let s = crate::util::scenario("fleet-5-remus100.toml");
+    let pass = shoal::run(&s, shoal::RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    assert_eq!(pass.verdict, shoal::Verdict::Pass, "{:?}", pass.violations);
+    assert!(pass.consensus.time_to_consensus_s.is_some());
+    let rigid = pass.rigid.as_ref().expect("rigid");
+    assert_eq!(rigid.torpedoes.len(), 5);
+    for t in &rigid.torpedoes {
+        // The summary's share (every physics step) against the trajectory's rows (10 Hz).
+        let rows = shortfall_from_rows(&dir, &t.vehicle);
+        assert!(
+            (t.unrealised_share - rows).abs() < 0.05,
+            "{}: summary {} vs rows {rows}",
+            t.vehicle,
+            t.unrealised_share
+        );
+        let parts = t.below_min_speed_share + t.turn_limited_share + t.climb_limited_share;
+        assert!(parts <= t.unrealised_share + 1e-9 && t.unrealised_share < 1.5, "{t:?}");
+    }
+    let a = rigid.attitude.iter().map(|a| a.max_pitch_deg).fold(0.0, f64::max);
+    assert!(a < 31.0, "pitch within the guidance's 30°: {a}°");
+    let fail =
+        shoal::run(&crate::util::scenario("must-fail-remus100-tight-reaction.toml"), Default::default()).expect("run");
+    assert_eq!(fail.verdict, shoal::Verdict::Fail);
+    let v = &fail.violations[0];
+    assert_eq!(
+        (v.kind, v.vehicle.as_str(), v.other.as_str()),
+        (shoal::core::ViolationKind::Margin, "auv1", "obstacle-3")
+    );
+    assert!((v.t - 57.0).abs() < 1.0, "{}", v.t);
+    // The paper's zones ×10 (obstacle-3's band 15 m, wider than the turn) are not enough either:
+    // the law turns a vehicle away only close to the collision radius.
+    let paper = crate::util::edited("fleet-5-remus100.toml", |t| {
+        t.replace(
+            "collision-radius-m = 10.0\ndiagnostic-radius-m = 50.0",
+            "collision-radius-m = 10.0\ndiagnostic-radius-m = 25.0",
+        )
+    });
+    let paper = shoal::run(&paper, Default::default()).expect("run");
+    assert_eq!(paper.violations.first().map(|v| v.kind), Some(shoal::core::ViolationKind::Margin));
+    let mixed = shoal::run(&crate::util::scenario("fleet-mixed.toml"), Default::default()).expect("run");
+    assert_eq!(mixed.verdict, shoal::Verdict::Pass, "{:?}", mixed.violations);
+    assert_eq!(mixed.rigid.as_ref().expect("rigid").torpedoes.len(), 2);
+}

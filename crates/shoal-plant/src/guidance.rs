@@ -6,7 +6,7 @@
 //! radius at minimum speed around a centre that moves as the law's command would move the
 //! vehicle. What the vehicle cannot follow is measured per step ([`Shortfall`]), not hidden.
 
-use shoal_core::{FinRole, TorpedoSpec, Vec3};
+use shoal_core::{FinRole, Quat, TorpedoSpec, Vec3};
 
 use crate::torpedo::{Actuators, rpm_for_thrust};
 use crate::{Frame, Hydro, Six};
@@ -23,6 +23,12 @@ const FLIGHT_PATH_GAIN: f64 = 1.0;
 const LOITER_RADIAL_GAIN: f64 = 1.0;
 /// Depth held around the loiter centre: vertical speed per m of depth error, 1/s.
 const LOITER_DEPTH_GAIN: f64 = 0.3;
+/// How fast the pitch the loop steers to may move, rad/s (6°/s): a torpedo's Munk moment grows
+/// with its angle of attack faster than the planes' moment, so a pitch asked all at once
+/// overshoots (by 11° on a REMUS 100 asked to dive 30° at 1.5 m/s).
+const PITCH_SLEW: f64 = 0.1;
+/// The pitch integral's clamp, as an angular acceleration, rad/s².
+const PITCH_INTEGRAL_LIMIT: f64 = 0.2;
 
 /// What a torpedo could not do of what it was commanded, integrated over time: ∫|c − v| dt
 /// against ∫max(|c|, |v|) dt (so 0 is a command followed exactly, and 1 a vehicle as far off as
@@ -57,6 +63,10 @@ pub struct Guidance {
     loiter: Option<Vec3>,
     deltas: Vec<f64>,
     rpm: f64,
+    /// The pitch the loop steers to now (slewing toward the one asked), rad, nose up.
+    pitch_ref: Option<f64>,
+    /// The attitude the loops steer toward: level in roll, the pitch and course asked.
+    target: Quat,
     /// What it could not follow so far.
     pub shortfall: Shortfall,
 }
@@ -91,6 +101,8 @@ impl Guidance {
             loiter: None,
             deltas: vec![0.0; spec.fins.len()],
             rpm: 0.0,
+            pitch_ref: None,
+            target: Quat::identity(),
             shortfall: Shortfall::default(),
         }
     }
@@ -98,6 +110,12 @@ impl Guidance {
     /// The loiter circle's centre, if it is loitering.
     pub fn loiter_centre(&self) -> Option<Vec3> {
         self.loiter
+    }
+
+    /// The attitude the loops steered toward in the last step: no roll, the pitch and the course
+    /// asked (the course the heading loop turns to, not the heading it may reach this step).
+    pub fn target(&self) -> Quat {
+        self.target
     }
 
     /// The commanded rpm and fin angles of the last step.
@@ -167,10 +185,21 @@ impl Guidance {
         let v_w = velocity_world - current_world;
         let gamma = v_w.z.atan2(v_w.xy().norm());
         let pitch_asked = desired.flight_path + FLIGHT_PATH_GAIN * (desired.flight_path - gamma);
-        let pitch_d = pitch_asked.clamp(-g.max_pitch, g.max_pitch);
+        let asked = pitch_asked.clamp(-g.max_pitch, g.max_pitch);
+        let from = self.pitch_ref.unwrap_or(elevation);
+        let pitch_d = from + (asked - from).clamp(-PITCH_SLEW * dt, PITCH_SLEW * dt);
+        self.pitch_ref = Some(pitch_d);
         let e_pitch = pitch_d - elevation;
-        let m_desired =
-            -mass[4] * (g.pitch_p * e_pitch + g.pitch_d * nu.ang.y + self.pitch_integral) - frame.restoring.ang.y;
+        // Positive rotation about body y is nose down.
+        self.target = Quat::from_euler_angles(0.0, -pitch_d, desired.course);
+        // Fed forward: the restoring moment and the Coriolis and Munk moments at this motion
+        // (the Munk moment grows with the angle of attack and would pitch the nose further).
+        let nu_r = Six::new(nu.lin - frame.current_body, nu.ang);
+        let (c_rb, c_a) = hydro.coriolis(nu, &nu_r);
+        let m_desired = -mass[4] * (g.pitch_p * e_pitch + g.pitch_d * nu.ang.y + self.pitch_integral)
+            - frame.restoring.ang.y
+            + c_rb.ang.y
+            + c_a.ang.y;
 
         // Moments into fin angles: least squares over the fins of each loop, each fin's
         // effectiveness its lift slope at the present flow.
@@ -217,7 +246,8 @@ impl Guidance {
             self.yaw_rate_integral += g.yaw_rate_i * (rate_d - yaw_rate) * dt;
         }
         if !plane_sat {
-            self.pitch_integral += g.pitch_i * e_pitch * dt;
+            let i = self.pitch_integral + g.pitch_i * e_pitch * dt;
+            self.pitch_integral = i.clamp(-PITCH_INTEGRAL_LIMIT, PITCH_INTEGRAL_LIMIT);
         }
         if !rpm_sat {
             self.speed_integral += g.speed_i_rpm * e_speed * dt;

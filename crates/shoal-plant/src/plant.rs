@@ -124,6 +124,8 @@ struct TorpedoDrive {
     stalled: usize,
     /// Fixed servo commands (rpm, fin angles) instead of the guidance's (manoeuvres).
     manual: Option<(f64, Vec<f64>)>,
+    /// The propeller's thrust on the hull in the last step, N.
+    thrust: f64,
 }
 
 /// One vehicle's contribution to a step.
@@ -171,6 +173,13 @@ impl Driven {
                 }
                 let (tau, stalled) = torpedo::wrench(spec, &t.actuators, &nu, &frame.current_body, water_density);
                 t.stalled = stalled;
+                t.thrust = torpedo::propeller(
+                    &spec.propeller,
+                    t.actuators.rpm,
+                    nu.lin.x - frame.current_body.x,
+                    water_density,
+                )
+                .0;
                 saturated = t.actuators.rpm.abs() >= spec.propeller.max_rpm
                     || t.actuators.deltas.iter().zip(&spec.fins).any(|(d, f)| d.abs() >= f.max_angle);
                 energy = None;
@@ -324,6 +333,7 @@ impl RigidPlant {
                         actuators: Actuators::new(spec),
                         stalled: 0,
                         manual: None,
+                        thrust: 0.0,
                     }),
                 };
                 (body, Some(driven))
@@ -400,9 +410,13 @@ impl RigidPlant {
         self.vehicles[i].driven.as_ref().map_or(&[], |d| &d.command)
     }
 
-    /// Vehicle `i`'s attitude target (level at its autopilot's heading; None without one).
+    /// Vehicle `i`'s attitude target (level at its autopilot's heading, or a torpedo's
+    /// guidance's pitch and course; None without either).
     pub fn attitude_target(&self, i: usize) -> Option<Quat> {
-        self.vehicles[i].driven.as_ref().map(|d| d.autopilot.target())
+        self.vehicles[i].driven.as_ref().map(|d| match &d.torpedo {
+            Some(t) => t.guidance.target(),
+            None => d.autopilot.target(),
+        })
     }
 
     /// The share of each priority group's demand ([`crate::PRIORITY_GROUPS`]) vehicle `i`'s
@@ -437,6 +451,11 @@ impl RigidPlant {
             }
             None => false,
         }
+    }
+
+    /// Torpedo `i`'s propeller thrust on the hull in the last step, N (None for other vehicles).
+    pub fn propeller_thrust(&self, i: usize) -> Option<f64> {
+        self.vehicles[i].driven.as_ref().and_then(|d| d.torpedo.as_ref()).map(|t| t.thrust)
     }
 
     /// How many of torpedo `i`'s fins were past their stall in the last step (0 for others).

@@ -823,11 +823,11 @@ pub struct RawGuidance {
     #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub yaw_rate_i: Option<f64>,
-    /// Pitch loop P: pitch acceleration per rad of error, 1/s² (default 1).
+    /// Pitch loop P: pitch acceleration per rad of error, 1/s² (default 4: ω_n = 2 rad/s).
     #[schemars(range(min = 1e-3, max = 1e3))]
     #[serde(default)]
     pub pitch_p: Option<f64>,
-    /// Pitch loop D: per rad/s of pitch rate, 1/s (default 2).
+    /// Pitch loop D: per rad/s of pitch rate, 1/s (default 4: ζ = 1).
     #[schemars(range(min = 0.0, max = 1e3))]
     #[serde(default)]
     pub pitch_d: Option<f64>,

@@ -594,6 +594,37 @@ pub struct RigidSummary {
     /// Per driven vehicle, how many physics steps each priority group of its allocation got less
     /// than its demand (roll-pitch, yaw, heave, horizontal translation).
     pub authority_lost: Vec<AuthorityLost>,
+    /// Per torpedo, what of the law's commands it could not fly (absent without torpedoes).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub torpedoes: Vec<TorpedoSummary>,
+}
+
+/// What one torpedo could not fly of its commands over the run. The shares are of
+/// ∫max(|c|, |v|) dt (c the command, v the velocity over ground): `unrealised_share` is
+/// ∫|c − v| dt over it — 0 a command followed exactly, 1 a vehicle as far off as its own speed —
+/// and the three causes split it (the rest is the loops' lag).
+#[derive(Debug, Clone, Serialize)]
+pub struct TorpedoSummary {
+    /// Vehicle id.
+    pub vehicle: String,
+    /// ∫|c − v| dt / ∫max(|c|, |v|) dt.
+    pub unrealised_share: f64,
+    /// The part while the command was slower than its minimum speed (it loitered).
+    pub below_min_speed_share: f64,
+    /// The part while the turn asked was tighter than its turn radius or the rudders were at
+    /// their limit (a command sideways or behind it is such a turn).
+    pub turn_limited_share: f64,
+    /// The part while the climb or dive asked was steeper than it flies or the planes were at
+    /// their limit.
+    pub climb_limited_share: f64,
+    /// Seconds it loitered.
+    pub loiter_s: f64,
+    /// Seconds turn-limited.
+    pub turn_limited_s: f64,
+    /// Seconds climb-limited.
+    pub climb_limited_s: f64,
+    /// Physics steps in which a fin was past its stall.
+    pub stalled_fin_steps: u64,
 }
 
 /// One vehicle's attitude over a run.

@@ -25,7 +25,7 @@ use crate::external::{Command, TickState};
 use crate::record::{Sample, ThrusterSample};
 use crate::streams::stream;
 use crate::summary::{
-    AuthorityLost, ContactKind, ContactRecord, RigidSummary, VehicleAttitude, VehicleSpeed, Violation,
+    AuthorityLost, ContactKind, ContactRecord, RigidSummary, TorpedoSummary, VehicleAttitude, VehicleSpeed, Violation,
 };
 
 /// Runs the rigid plant from t = 0 to the end or a stop rule.
@@ -84,6 +84,8 @@ pub(super) struct RigidLoop<'o> {
     /// and the steps each allocation group lost authority.
     attitude: Vec<(f64, f64, f64, u64)>,
     authority_lost: Vec<[u64; 4]>,
+    /// Per vehicle, physics steps with a torpedo fin past its stall.
+    stalled_steps: Vec<u64>,
     summary: RigidSummary,
 }
 
@@ -184,6 +186,7 @@ impl<'o> RigidLoop<'o> {
             ticks: 0,
             attitude: vec![(0.0, 0.0, 0.0, 0); n],
             authority_lost: vec![[0; 4]; n],
+            stalled_steps: vec![0; n],
             summary: RigidSummary {
                 physics_rate_hz: cfg.physics_rate_hz,
                 control_rate_hz: cfg.control_rate_hz,
@@ -200,6 +203,7 @@ impl<'o> RigidLoop<'o> {
                 contacts: Vec::new(),
                 attitude: Vec::new(),
                 authority_lost: Vec::new(),
+                torpedoes: Vec::new(),
             },
             plant,
         };
@@ -423,6 +427,7 @@ impl<'o> RigidLoop<'o> {
             for (lost, share) in self.authority_lost[i].iter_mut().zip(self.plant.authority(i)) {
                 *lost += u64::from(share < 1.0);
             }
+            self.stalled_steps[i] += u64::from(self.plant.stalled_fins(i) > 0);
         }
     }
 
@@ -509,6 +514,22 @@ impl<'o> RigidLoop<'o> {
                 }
             })
             .collect();
+        self.summary.torpedoes = (0..self.attitude.len())
+            .filter_map(|i| {
+                let f = self.plant.shortfall(i)?;
+                Some(TorpedoSummary {
+                    vehicle: ctx.setup.ids[i].clone(),
+                    unrealised_share: f.share(f.unrealised),
+                    below_min_speed_share: f.share(f.below_min_speed),
+                    turn_limited_share: f.share(f.turn_limited),
+                    climb_limited_share: f.share(f.climb_limited),
+                    loiter_s: f.loiter_s,
+                    turn_limited_s: f.turn_limited_s,
+                    climb_limited_s: f.climb_limited_s,
+                    stalled_fin_steps: self.stalled_steps[i],
+                })
+            })
+            .collect();
         let m = &mut ctx.measured;
         m.rigid = Some(self.summary.clone());
         m.comms = self.comms.as_ref().map(Comms::summary);
@@ -518,7 +539,8 @@ impl<'o> RigidLoop<'o> {
     fn write_rows(&mut self, ctx: &mut Ctx<'_, '_>, t: f64) -> Result<(), SimError> {
         let st = &mut self.state;
         for (i, thrust) in st.thrust.iter_mut().enumerate() {
-            *thrust = self.plant.thrust(i).iter().map(|f| f.abs()).sum();
+            *thrust =
+                self.plant.propeller_thrust(i).unwrap_or_else(|| self.plant.thrust(i).iter().map(|f| f.abs()).sum());
             st.saturated[i] = self.plant.saturated(i);
         }
         let r =
