@@ -55,6 +55,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cli::compare::compare(a),
         Command::Validate(a) => Ok(cli::files::validate(a)),
         Command::Model(a) => Ok(cli::model::model(a)),
+        Command::Maneuver(a) => Ok(cli::maneuver::maneuver(a)),
         Command::Schema(a) => Ok(cli::files::schema(a)),
     };
     match code {

@@ -353,3 +353,52 @@ fn the_remus_fleet_gathers_and_its_tight_reaction_twin_enters_the_barrier() {
     assert_eq!(mixed.verdict, shoal::Verdict::Pass, "{:?}", mixed.violations);
     assert_eq!(mixed.rigid.as_ref().expect("rigid").torpedoes.len(), 2);
 }
+
+#[test]
+fn shoal_maneuver_writes_the_imo_terms_that_match_the_independent_turn() {
+    let (t, h) = spec();
+    let dir = crate::util::temp_dir("maneuver");
+    let out = crate::util::shoal()
+        .args(["maneuver", "remus100", "--kind", "turning-circle", "--rudder-deg", "10", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("shoal maneuver");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("maneuver.json")).expect("maneuver.json"))
+            .expect("json");
+    let terms = &json["terms"];
+    let reference = Planar { t, h, rpm: 1525.0, rudder: 10f64.to_radians() }.turn(60.0);
+    let diameter = 2.0 * reference[0].hypot(reference[1]) / reference[2].abs();
+    let steady = terms["steady_diameter_m"].as_f64().expect("steady diameter");
+    assert!((steady - diameter).abs() < 0.03 * diameter, "steady diameter {steady} m, reference {diameter} m");
+    // IMO's ordering: the tactical diameter is about the steady one plus the drift at the start,
+    // the advance a little more than half of it, the transfer a little less.
+    let (advance, transfer, tactical) = (
+        terms["advance_m"].as_f64().expect("advance"),
+        terms["transfer_m"].as_f64().expect("transfer"),
+        terms["tactical_diameter_m"].as_f64().expect("tactical"),
+    );
+    assert!(transfer < tactical && transfer > 0.3 * tactical && advance > 0.5 * steady, "{terms}");
+    for f in ["maneuver.csv", "maneuver.svg", "maneuver.png"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    // A fully actuated vehicle has no rudder to hold: refused, exit 2, saying why.
+    let out = crate::util::shoal()
+        .args(["maneuver", "bluerov2-heavy", "--kind", "turning-circle", "--out"])
+        .arg(dir.join("rov"))
+        .output()
+        .expect("shoal maneuver");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no fins"), "{}", String::from_utf8_lossy(&out.stderr));
+    // …but its speed run is flown.
+    let out = crate::util::shoal()
+        .args(["maneuver", "bluerov2-heavy", "--kind", "speed", "--speed-m-s", "0.5", "--json", "--out"])
+        .arg(dir.join("rov"))
+        .output()
+        .expect("shoal maneuver");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let terms: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json terms on stdout");
+    let v = terms["steady_speed_m_s"].as_f64().expect("steady");
+    assert!((v - 0.5).abs() < 0.01, "{v}");
+}

@@ -41,15 +41,66 @@ pub enum Command {
     /// Check and characterise a vehicle model file: actuated axes, thrust limits per axis,
     /// buoyancy, restoring, terminal speeds, simulated step responses (exit 2 if invalid).
     Model(ModelArgs),
+    /// Fly a standard manoeuvre with one vehicle model in still water (IMO MSC.137(76) terms):
+    /// maneuver.json, maneuver.csv, a figure and a table (exit 2 if it does not apply).
+    Maneuver(ManeuverArgs),
     /// Print the JSON Schema of the scenario format (or of the vehicle-model format).
     Schema(SchemaArgs),
+}
+
+/// A standard manoeuvre.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum ManeuverKindArg {
+    /// Rudder held from a straight run: advance, transfer, tactical and steady diameter, speed.
+    TurningCircle,
+    /// Rudder reversed at each heading change: the overshoot angles.
+    Zigzag,
+    /// From rest to steady speed: rise times against the closed form.
+    Speed,
+    /// A step of the command: a torpedo's course, a fully actuated vehicle's surge speed.
+    Step,
+}
+
+#[derive(clap::Args)]
+pub struct ManeuverArgs {
+    /// The vehicle model file (or a shipped model's name, e.g. remus100).
+    pub model: String,
+    /// Which manoeuvre.
+    #[arg(long)]
+    pub kind: ManeuverKindArg,
+    /// Rudder angle, degrees, positive to starboard (turning circle, zig-zag).
+    #[arg(long, default_value_t = 15.0, allow_negative_numbers = true)]
+    pub rudder_deg: f64,
+    /// Heading change that reverses the rudder, degrees (zig-zag).
+    #[arg(long, default_value_t = 10.0)]
+    pub heading_deg: f64,
+    /// Propeller speed, rpm (torpedo; default its largest).
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// Speed, m/s: a torpedo's cruise before its course step (default 1.5), a fully actuated
+    /// vehicle's surge command (speed and step; default 0.5).
+    #[arg(long)]
+    pub speed_m_s: Option<f64>,
+    /// Course step, degrees (step, torpedo).
+    #[arg(long, default_value_t = 30.0)]
+    pub step_deg: f64,
+    /// Output directory (default runs/maneuver-<model>-<kind>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print maneuver.json's terms on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Water density, kg/m³.
+    #[arg(long, default_value_t = 1025.0)]
+    pub water_density: f64,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum PlantArg {
     /// Exact single-integrator kinematics (the paper's model).
     Ideal,
-    /// Rigid bodies with hydrodynamics and thrusters under a PD autopilot.
+    /// Rigid bodies with hydrodynamics: thrusters under a PID autopilot, or a torpedo's
+    /// propeller and fins under its guidance.
     Rigid,
 }
 

@@ -11,6 +11,7 @@ pub mod check;
 pub mod cluster;
 pub mod compare;
 pub mod files;
+pub mod maneuver;
 pub mod model;
 pub mod progress;
 pub mod run;

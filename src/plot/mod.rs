@@ -14,7 +14,9 @@ use shoal_sim::{TrajectoryError, TrajectoryReader};
 
 use crate::{RunDirError, Scenario};
 
+mod maneuver;
 mod sweep;
+pub use maneuver::maneuver_figure;
 pub use sweep::{Format, sweep_figure, sweep_format};
 
 /// Why the figures could not be drawn.

@@ -10,6 +10,7 @@ pub mod characterise;
 mod current;
 mod guidance;
 mod hydro;
+pub mod maneuver;
 mod plant;
 mod thrusters;
 pub mod torpedo;

@@ -63,7 +63,7 @@ pub(super) fn refuse_torpedo_parts(c: &mut Checker<'_>, raw: &RawModel) {
 }
 
 fn propeller(c: &mut Checker<'_>, p: &RawPropeller) -> PropellerSpec {
-    let spec = PropellerSpec {
+    PropellerSpec {
         diameter: c.num("propeller.diameter-m", p.diameter_m),
         kt0: c.num("propeller.kt0", p.kt0),
         kt_slope: c.num("propeller.kt-slope", p.kt_slope),
@@ -75,8 +75,7 @@ fn propeller(c: &mut Checker<'_>, p: &RawPropeller) -> PropellerSpec {
         max_reverse_rpm: c.num("propeller.max-reverse-rpm", p.max_reverse_rpm.unwrap_or(0.0)),
         max_rate_rpm_s: c.num("propeller.max-rate-rpm-s", p.max_rate_rpm_s),
         time_constant: c.num("propeller.time-constant-s", p.time_constant_s),
-    };
-    spec
+    }
 }
 
 fn fin(c: &mut Checker<'_>, i: usize, f: &RawFin) -> FinSpec {
