@@ -1,6 +1,8 @@
 //! µs per co-simulation step of the rigid plant, nothing touching (hydrodynamics + thruster allocation and lag +
 //! autopilot + one rapier step, and the law at 10 Hz amortised over the 20 physics steps of a
-//! control period) for N BlueROV2 Heavy, beside the bare rapier step of the same bodies.
+//! control period) for N BlueROV2 Heavy, beside the bare rapier step of the same bodies; and the
+//! same step for N REMUS 100 torpedoes (guidance, propeller, fins, cross-flow instead of the
+//! autopilot and thrusters).
 //!
 //! `cargo bench --bench rigid_step` — numbers go in BENCHMARKS.md.
 
@@ -88,60 +90,75 @@ impl Bare {
     }
 }
 
+/// One co-simulation step of N vehicles of `model` at `positions`: formation offsets = the grid
+/// itself, plus a common `cruise`, clipped to `limit`: the fleet moves and the law runs, but no
+/// two hulls ever meet, so the step measures what it says — nothing touching (without offsets the
+/// ring gathers the vehicles into a pile within seconds).
+fn co_sim(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    model: &shoal::scenario::VehicleModel,
+    positions: &[Vec3],
+    cruise: Vec3,
+    limit: f64,
+) {
+    let n = positions.len();
+    let setups: Vec<VehicleSetup> = positions
+        .iter()
+        .map(|p| VehicleSetup {
+            hull: model.hull.clone(),
+            model: model.rigid.clone(),
+            anchored: false,
+            position: *p,
+            attitude: Quat::identity(),
+            yaw_mode: YawMode::Hold,
+        })
+        .collect();
+    let mut plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
+    let law = ConsensusLaw::new(
+        LawParams { w_p: 0.8, w_c: 4.0 },
+        Graph::ring(n.max(3)).expect("ring"),
+        Some(positions.to_vec()),
+    );
+    let field = ObstacleField::default();
+    let mut x = positions.to_vec();
+    let mut u = vec![Vec3::zeros(); n];
+    let mut k = 0usize;
+    group.bench_function(BenchmarkId::new(name, n), |b| {
+        b.iter(|| {
+            if k.is_multiple_of(STEPS_PER_TICK) {
+                for (i, xi) in x.iter_mut().enumerate() {
+                    *xi = plant.state(i).position;
+                }
+                law.fleet_command(&x, &field, &mut u).expect("no obstacles");
+                for ui in u.iter_mut() {
+                    *ui += cruise;
+                    if ui.norm() > limit {
+                        *ui *= limit / ui.norm();
+                    }
+                }
+            }
+            k += 1;
+            let stats = plant.step(&u);
+            assert!(stats.contacts.is_empty(), "the benchmark fleet must not touch");
+            black_box(stats);
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
-    let model = shoal::scenario::load_model(&Path::new(env!("CARGO_MANIFEST_DIR")).join("models/bluerov2-heavy.toml"))
-        .expect("model");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bluerov2 = shoal::scenario::load_model(&root.join("models/bluerov2-heavy.toml")).expect("model");
+    let remus = shoal::scenario::load_model(&root.join("models/remus100.toml")).expect("model");
     let mut group = c.benchmark_group("rigid_step");
     group.sample_size(20);
     for n in [5usize, 100, 1000, 10_000] {
         let positions = grid(n);
         group.throughput(Throughput::Elements(n as u64));
-        // The co-simulation step.
-        let setups: Vec<VehicleSetup> = positions
-            .iter()
-            .map(|p| VehicleSetup {
-                hull: model.hull.clone(),
-                model: model.rigid.clone(),
-                anchored: false,
-                position: *p,
-                attitude: Quat::identity(),
-                yaw_mode: YawMode::Hold,
-            })
-            .collect();
-        let mut plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
-        // Formation offsets = the grid itself, plus a common 0.3 m/s cruise: the fleet moves and
-        // the law runs, but no two hulls ever meet, so the step measures what it says — nothing
-        // touching (without offsets the ring gathers the vehicles into a pile within seconds).
-        let law = ConsensusLaw::new(
-            LawParams { w_p: 0.8, w_c: 4.0 },
-            Graph::ring(n.max(3)).expect("ring"),
-            Some(positions.clone()),
-        );
-        let cruise = Vec3::new(0.3, 0.0, 0.0);
-        let field = ObstacleField::default();
-        let mut x = positions.clone();
-        let mut u = vec![Vec3::zeros(); n];
-        let mut k = 0usize;
-        group.bench_function(BenchmarkId::new("co-sim", n), |b| {
-            b.iter(|| {
-                if k.is_multiple_of(STEPS_PER_TICK) {
-                    for (i, xi) in x.iter_mut().enumerate() {
-                        *xi = plant.state(i).position;
-                    }
-                    law.fleet_command(&x, &field, &mut u).expect("no obstacles");
-                    for ui in u.iter_mut() {
-                        *ui += cruise;
-                        if ui.norm() > 0.6 {
-                            *ui *= 0.6 / ui.norm();
-                        }
-                    }
-                }
-                k += 1;
-                let stats = plant.step(&u);
-                assert!(stats.contacts.is_empty(), "the benchmark fleet must not touch");
-                black_box(stats);
-            })
-        });
+        co_sim(&mut group, "co-sim", &bluerov2, &positions, Vec3::new(0.3, 0.0, 0.0), 0.6);
+        if n <= 1000 {
+            co_sim(&mut group, "torpedo-co-sim", &remus, &positions, Vec3::new(1.5, 0.0, 0.0), 1.5);
+        }
         // Bare rapier, the parameters the plant uses (1 substep, no CCD).
         let fast =
             IntegrationParameters { dt: DT, num_solver_iterations: 1, max_ccd_substeps: 0, ..Default::default() };

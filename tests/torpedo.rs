@@ -402,3 +402,44 @@ fn shoal_maneuver_writes_the_imo_terms_that_match_the_independent_turn() {
     let v = terms["steady_speed_m_s"].as_f64().expect("steady");
     assert!((v - 0.5).abs() < 0.01, "{v}");
 }
+
+#[test]
+fn the_foxglove_scene_draws_a_torpedo_as_its_capsule_in_its_attitude() {
+    let s = crate::util::edited("fleet-5-remus100.toml", |t| {
+        t.replace("[output]\nrate-hz = 10.0", "[output]\nrate-hz = 1.0\nmcap = true")
+            .replace("duration-s = 900.0", "duration-s = 20.0")
+    });
+    let dir = crate::util::temp_dir("remus-mcap");
+    shoal::run(&s, shoal::RunOptions { out_dir: Some(dir.clone()), ..Default::default() }).expect("run");
+    let bytes = std::fs::read(dir.join("trajectory.mcap")).expect("mcap");
+    let mut seen = 0;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a message");
+        if m.channel.topic != "/scene" {
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+        let auv = v["entities"].as_array().expect("entities").iter().find(|e| e["id"] == "auv1").expect("auv1").clone();
+        // In auv1's own frame (its transform carries the attitude): a 1.41 m cylinder of 0.19 m
+        // along body x (Foxglove's cylinders run along their z: turned +90° about y) and two end
+        // spheres at ±0.705 m.
+        let c = &auv["cylinders"][0];
+        assert_eq!((c["size"]["x"].as_f64(), c["size"]["z"].as_f64()), (Some(0.19), Some(1.41)), "{c}");
+        let o = &c["pose"]["orientation"];
+        let half = std::f64::consts::FRAC_PI_4;
+        assert!(
+            (o["y"].as_f64().expect("y") - half.sin()).abs() < 1e-12
+                && (o["w"].as_f64().expect("w") - half.cos()).abs() < 1e-12
+        );
+        let ends: Vec<f64> = auv["spheres"]
+            .as_array()
+            .expect("spheres")
+            .iter()
+            .map(|s| s["pose"]["position"]["x"].as_f64().expect("x"))
+            .collect();
+        assert_eq!(ends, vec![0.705, -0.705]);
+        assert!(auv["cubes"].as_array().expect("cubes").is_empty());
+        seen += 1;
+    }
+    assert!(seen >= 20, "{seen} scenes");
+}

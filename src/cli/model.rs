@@ -22,7 +22,10 @@ pub fn kind(m: &VehicleModel) -> String {
     match &m.rigid {
         _ if m.anchored => "an anchored station".into(),
         None => "no rigid body: the ideal plant only".into(),
-        Some(r) => format!("{} thrusters, {} allocation", r.thrusters.len(), r.allocation.as_str()),
+        Some(r) => match &r.torpedo {
+            Some(t) => format!("a torpedo: one propeller, {} fins", t.fins.len()),
+            None => format!("{} thrusters, {} allocation", r.thrusters.len(), r.allocation.as_str()),
+        },
     }
 }
 
@@ -82,6 +85,9 @@ pub fn model(a: ModelArgs) -> u8 {
         return EXIT_PASS;
     };
     let env = Environment { water_density: a.water_density, ..Environment::default() };
+    if let Some(t) = &rigid.torpedo {
+        return torpedo(&a, &m, rigid, t, &env);
+    }
     let report = characterise(rigid, &m.hull, &env);
     if a.json {
         match serde_json::to_string_pretty(&report) {
@@ -97,5 +103,72 @@ pub fn model(a: ModelArgs) -> u8 {
             a.file.display()
         ));
     }
+    EXIT_PASS
+}
+
+/// A torpedo in a few lines: its propeller's top speed in closed form, its speed band and turns,
+/// its restoring frequencies; the manoeuvres (`shoal maneuver`) say the rest.
+fn torpedo(
+    a: &ModelArgs,
+    m: &VehicleModel,
+    rigid: &shoal::core::RigidModel,
+    t: &shoal::core::TorpedoSpec,
+    env: &Environment,
+) -> u8 {
+    let p = &t.propeller;
+    let h = &rigid.hydro;
+    let rho = env.water_density;
+    let top = shoal::plant::torpedo::steady_speed(p, h.linear_damping[0], h.quadratic_damping[0], p.max_rpm, rho);
+    let g = &t.guidance;
+    let report = serde_json::json!({
+        "model": m.name,
+        "kind": "torpedo",
+        "fins": t.fins.iter().map(|f| serde_json::json!({
+            "name": f.name, "role": f.role.as_str(), "max_deg": f.max_angle.to_degrees(),
+        })).collect::<Vec<_>>(),
+        "max_rpm": p.max_rpm,
+        "top_speed_m_s": top,
+        "min_speed_m_s": g.min_speed,
+        "max_speed_m_s": g.max_speed,
+        "turn_radius_m": g.turn_radius,
+        "loiter_radius_m": g.loiter_radius,
+        "roll_restoring_rad_s": h.restoring_frequency(3, rho, env.gravity),
+        "pitch_restoring_rad_s": h.restoring_frequency(4, rho, env.gravity),
+        "net_buoyancy_n": (rho * h.displaced_volume - h.mass) * env.gravity,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report).unwrap_or_default());
+        return EXIT_PASS;
+    }
+    println!("model      {} ({})", m.name, kind(m));
+    let fins: Vec<String> = t
+        .fins
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            format!(
+                "{} ({}, ±{:.0}°)",
+                f.name.clone().unwrap_or_else(|| format!("fin {i}")),
+                f.role.as_str(),
+                f.max_angle.to_degrees()
+            )
+        })
+        .collect();
+    println!("fins       {}", fins.join(", "));
+    println!(
+        "propeller  {:.3} m, at most {:.0} rpm: top speed {top:.3} m/s in still water (thrust against drag, closed form)",
+        p.diameter, p.max_rpm
+    );
+    println!(
+        "guidance   {:.2}–{:.2} m/s, turns down to {:.1} m radius, loiters on {:.1} m below {:.2} m/s",
+        g.min_speed, g.max_speed, g.turn_radius, g.loiter_radius, g.min_speed
+    );
+    println!("buoyancy   {:+.3} N net (buoyancy − weight)", (rho * h.displaced_volume - h.mass) * env.gravity);
+    println!(
+        "restoring  roll {}, pitch {}",
+        opt(h.restoring_frequency(3, rho, env.gravity), "rad/s"),
+        opt(h.restoring_frequency(4, rho, env.gravity), "rad/s")
+    );
+    println!("manoeuvres shoal maneuver {} --kind turning-circle | zigzag | speed | step", a.file.display());
     EXIT_PASS
 }

@@ -444,16 +444,9 @@ fn speed_run(
     let steady = s.last().map_or(0.0, |p| p.speed_m_s);
     let first = |frac: f64| s.iter().find(|p| p.speed_m_s >= frac * steady).map_or(f64::NAN, |p| p.t_s);
     let peak = s.iter().map(|p| p.speed_m_s).fold(0.0, f64::max);
+    let h = &model.hydro;
     let closed_form = model.torpedo.as_ref().map(|t| {
-        let p = &t.propeller;
-        let (n, rho) = (rpm / 60.0, env.water_density);
-        let k = (1.0 - p.thrust_deduction) * rho * p.diameter.powi(4);
-        let (a, b, c) = (
-            model.hydro.quadratic_damping[0],
-            model.hydro.linear_damping[0] - k * p.kt_slope * (1.0 - p.wake_fraction) * n / p.diameter,
-            -k * p.kt0 * n * n,
-        );
-        (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
+        crate::torpedo::steady_speed(&t.propeller, h.linear_damping[0], h.quadratic_damping[0], rpm, env.water_density)
     });
     ManeuverTerms::Speed {
         steady_speed_m_s: steady,

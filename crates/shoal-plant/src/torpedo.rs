@@ -47,6 +47,17 @@ pub fn rpm_for_thrust(spec: &PropellerSpec, u: f64, drag: f64, rho: f64) -> f64 
     60.0 * n.max(0.0)
 }
 
+/// The steady surge speed at `rpm` in still water with the fins centred: the positive root of
+/// (1 − t) ρ D⁴ (K_T0 n² + K_T' (1 − w) u n / D) = X_u u + X_u|u| u², from the model's surge
+/// damping `linear` and `quadratic`.
+pub fn steady_speed(spec: &PropellerSpec, linear: f64, quadratic: f64, rpm: f64, rho: f64) -> f64 {
+    let n = rpm / 60.0;
+    let k = (1.0 - spec.thrust_deduction) * rho * spec.diameter.powi(4);
+    let b = linear - k * spec.kt_slope * (1.0 - spec.wake_fraction) * n / spec.diameter;
+    let c = -k * spec.kt0 * n * n;
+    if quadratic > 0.0 { (-b + (b * b - 4.0 * quadratic * c).sqrt()) / (2.0 * quadratic) } else { -c / b }
+}
+
 /// A fin's lift coefficient at angle of attack `alpha` (rad): the lift slope up to the stall,
 /// then a flat plate's sin 2α scaled to meet it there (so it falls to zero broadside). Periodic
 /// in π, so flow from behind is a flat plate too.

@@ -44,10 +44,19 @@ fn pose(p: &Vec3, q: &Quat) -> Value {
     json!({"position": {"x": p.x, "y": p.y, "z": p.z}, "orientation": {"x": c.i, "y": c.j, "z": c.k, "w": c.w}})
 }
 
-fn entity(ts: &Value, frame: &str, id: &str, cubes: Vec<Value>, spheres: Vec<Value>, arrows: Vec<Value>) -> Value {
+/// A scene entity's primitives.
+#[derive(Default)]
+struct Shapes {
+    cubes: Vec<Value>,
+    spheres: Vec<Value>,
+    cylinders: Vec<Value>,
+    arrows: Vec<Value>,
+}
+
+fn entity(ts: &Value, frame: &str, id: &str, s: Shapes) -> Value {
     json!({
         "timestamp": ts, "frame_id": frame, "id": id, "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true,
-        "metadata": [], "arrows": arrows, "cubes": cubes, "spheres": spheres, "cylinders": [], "lines": [],
+        "metadata": [], "arrows": s.arrows, "cubes": s.cubes, "spheres": s.spheres, "cylinders": s.cylinders, "lines": [],
         "triangles": [], "texts": [], "models": []
     })
 }
@@ -105,21 +114,42 @@ impl McapLog {
         let mut entities = Vec::new();
         for (i, id) in ids.iter().enumerate() {
             let col = colour(i);
-            let (cubes, spheres) = match &self.hulls[i] {
-                HullShape::Cuboid { half_extents: [a, b, c] } => (
-                    vec![json!({"pose": origin, "size": {"x": 2.0 * a, "y": 2.0 * b, "z": 2.0 * c}, "color": col})],
-                    vec![],
-                ),
+            let mut shapes = match &self.hulls[i] {
+                HullShape::Cuboid { half_extents: [a, b, c] } => Shapes {
+                    cubes: vec![
+                        json!({"pose": origin, "size": {"x": 2.0 * a, "y": 2.0 * b, "z": 2.0 * c}, "color": col}),
+                    ],
+                    ..Shapes::default()
+                },
+                // A torpedo's capsule along body x: a cylinder (Foxglove's are along their z, so
+                // turned 90° about y) between two spheres.
+                HullShape::Capsule { radius, length } => {
+                    let along_x = Quat::from_axis_angle(&Vec3::y_axis(), std::f64::consts::FRAC_PI_2);
+                    let d = 2.0 * radius;
+                    let end = |x: f64| json!({"pose": pose(&Vec3::new(x, 0.0, 0.0), &Quat::identity()), "size": {"x": d, "y": d, "z": d}, "color": col});
+                    Shapes {
+                        cylinders: vec![
+                            json!({"pose": pose(&Vec3::zeros(), &along_x), "size": {"x": d, "y": d, "z": length},
+                            "bottom_scale": 1.0, "top_scale": 1.0, "color": col}),
+                        ],
+                        spheres: vec![end(0.5 * length), end(-0.5 * length)],
+                        ..Shapes::default()
+                    }
+                }
                 h => {
                     let d = 2.0 * h.bounding_radius().max(0.1);
-                    (vec![], vec![json!({"pose": origin, "size": {"x": d, "y": d, "z": d}, "color": col})])
+                    Shapes {
+                        spheres: vec![json!({"pose": origin, "size": {"x": d, "y": d, "z": d}, "color": col})],
+                        ..Shapes::default()
+                    }
                 }
             };
             // The heading mark: an arrow along the body's x axis.
             let len = 2.0 * self.hulls[i].bounding_radius().max(0.2);
             let arrow = json!({"pose": origin, "shaft_length": 0.7 * len, "shaft_diameter": 0.05 * len,
                 "head_length": 0.3 * len, "head_diameter": 0.12 * len, "color": col});
-            entities.push(entity(&ts, id, id, cubes, spheres, vec![arrow]));
+            shapes.arrows.push(arrow);
+            entities.push(entity(&ts, id, id, shapes));
         }
         for o in self.obstacles.iter().filter(|o| o.is_present(t)) {
             let p = pose(&o.centre, &Quat::identity());
@@ -128,7 +158,7 @@ impl McapLog {
                 json!({"pose": p, "size": {"x": r, "y": r, "z": r}, "color": {"r": 0.8, "g": 0.15, "b": 0.1, "a": 1.0}}),
                 json!({"pose": p, "size": {"x": big_r, "y": big_r, "z": big_r}, "color": {"r": 1.0, "g": 0.6, "b": 0.1, "a": 0.15}}),
             ];
-            entities.push(entity(&ts, "world", o.id.as_str(), vec![], spheres, vec![]));
+            entities.push(entity(&ts, "world", o.id.as_str(), Shapes { spheres, ..Shapes::default() }));
         }
         self.write(self.scene, ns, &json!({"deletions": [], "entities": entities}))
     }
