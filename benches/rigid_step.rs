@@ -18,6 +18,8 @@ use shoal::plant::{Environment, RigidPlant, VehicleSetup};
 
 const DT: f64 = 1.0 / 200.0;
 const STEPS_PER_TICK: usize = 20;
+/// Steps between fresh fleets (100 s at 200 Hz).
+const RESTART_STEPS: usize = 20_000;
 
 fn grid(n: usize) -> Vec<Vec3> {
     let side = (n as f64).cbrt().ceil() as usize;
@@ -139,8 +141,14 @@ fn co_sim(
                 }
             }
             k += 1;
+            // A fresh fleet every 100 s of simulated time: criterion flies millions of steps, and
+            // a torpedo formation under the law drifts into contact within minutes (EXPERIMENTS.md
+            // §9); the rebuild costs < 1 % of the steps it starts.
+            if k.is_multiple_of(RESTART_STEPS) {
+                plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
+            }
             let stats = plant.step(&u);
-            assert!(stats.contacts.is_empty(), "the benchmark fleet must not touch");
+            assert!(stats.contacts.is_empty(), "the benchmark fleet must not touch: {:?} at step {k}", stats.contacts);
             black_box(stats);
         })
     });
