@@ -187,11 +187,14 @@ fn the_turning_circle_matches_an_independent_integration_of_the_planar_equations
         let s = p.state(0);
         let speed = s.velocity.norm();
         let speed_ref = reference[0].hypot(reference[1]);
+        eprintln!(
+            "{deg}° rudder: diameter {diameter:.3} m (reference {diameter_ref:.3} m), speed {speed:.4} m/s (reference {speed_ref:.4} m/s)"
+        );
         assert!(
-            (diameter - diameter_ref).abs() < 0.03 * diameter_ref,
+            (diameter - diameter_ref).abs() < 0.01 * diameter_ref,
             "{deg}° rudder: steady turning diameter {diameter:.3} m, reference {diameter_ref:.3} m"
         );
-        assert!((speed - speed_ref).abs() < 0.01 * speed_ref, "{deg}°: speed {speed} m/s, reference {speed_ref} m/s");
+        assert!((speed - speed_ref).abs() < 2e-3 * speed_ref, "{deg}°: speed {speed} m/s, reference {speed_ref} m/s");
         // A positive rudder (lift to port at the stern) turns the nose to starboard.
         let r = s.attitude.transform_vector(&Vec3::z()).dot(&Vec3::z());
         assert!(r > 0.99, "nearly level in the turn");
