@@ -126,6 +126,8 @@ fn co_sim(
     let mut x = positions.to_vec();
     let mut u = vec![Vec3::zeros(); n];
     let mut k = 0usize;
+    // SHOAL_BENCH_RESTART_STEPS overrides the restart period (to watch a formation drift).
+    let restart = std::env::var("SHOAL_BENCH_RESTART_STEPS").ok().and_then(|v| v.parse().ok()).unwrap_or(RESTART_STEPS);
     group.bench_function(BenchmarkId::new(name, n), |b| {
         b.iter(|| {
             if k.is_multiple_of(STEPS_PER_TICK) {
@@ -144,7 +146,7 @@ fn co_sim(
             // A fresh fleet every 100 s of simulated time: criterion flies millions of steps, and
             // a torpedo formation under the law drifts into contact within minutes (EXPERIMENTS.md
             // §9); the rebuild costs < 1 % of the steps it starts.
-            if k.is_multiple_of(RESTART_STEPS) {
+            if k.is_multiple_of(restart) {
                 plant = RigidPlant::new(&setups, &[], Environment::default(), DT).expect("plant");
             }
             let stats = plant.step(&u);

@@ -195,10 +195,12 @@ fn the_turning_circle_matches_an_independent_integration_of_the_planar_equations
             "{deg}° rudder: steady turning diameter {diameter:.3} m, reference {diameter_ref:.3} m"
         );
         assert!((speed - speed_ref).abs() < 2e-3 * speed_ref, "{deg}°: speed {speed} m/s, reference {speed_ref} m/s");
-        // A positive rudder (lift to port at the stern) turns the nose to starboard.
-        let r = s.attitude.transform_vector(&Vec3::z()).dot(&Vec3::z());
-        assert!(r > 0.99, "nearly level in the turn");
-        assert!(reference[2] < 0.0);
+        // A positive rudder (lift to port at the stern) turns the nose to starboard, in the plant
+        // as in the reference: the yaw rate is negative and the circle lies to starboard.
+        let up = s.attitude.transform_vector(&Vec3::z()).dot(&Vec3::z());
+        assert!(up > 0.99, "nearly level in the turn");
+        assert!(reference[2] < 0.0, "the reference turns to starboard: {} rad/s", reference[2]);
+        assert!(ys.iter().all(|y| *y < 0.0), "the plant's circle lies to starboard of the approach");
     }
 }
 
@@ -221,7 +223,21 @@ fn a_torpedo_told_to_hover_loiters_and_one_told_to_sidestep_turns_and_both_say_s
     assert!(f.loiter_s > 239.0 && f.share(f.unrealised) > 0.9, "{f:?}");
     assert!((f.below_min_speed - f.unrealised).abs() < 1e-9, "all of it below the minimum speed: {f:?}");
 
-    // Sidestep: cruising north-east... east at 1.5 m/s, then told to go north at 1.5 m/s. It
+    // In a 0.2 m/s current the circle is still flown over ground around a centre that stays put
+    // (the command is zero), the current taken out through the water.
+    let mut p = plant();
+    p.set_current(Vec3::new(0.2, 0.0, 0.0));
+    let mut worst: f64 = 0.0;
+    for k in 0..(400.0 / DT) as usize {
+        p.step(&[Vec3::zeros()]);
+        if k as f64 * DT > 200.0 {
+            let centre = p.loiter_centre(0).expect("loitering");
+            worst = worst.max(((p.state(0).position - centre).xy().norm() - g.loiter_radius).abs());
+        }
+    }
+    assert!(worst < 0.2 * g.loiter_radius, "on its circle in the current: {worst} m off");
+
+    // Sidestep: cruising east at 1.5 m/s, then told to go north at 1.5 m/s. It
     // turns (the turn-limited time is said), never slides sideways, and then follows.
     let mut p = plant();
     let east = Vec3::new(1.5, 0.0, 0.0);

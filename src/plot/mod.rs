@@ -97,6 +97,8 @@ struct Run {
     ids: Vec<String>,
     t: Vec<f64>,
     x: Vec<Vec<Vec3>>,
+    /// Attitudes (w, x, y, z) as written.
+    q: Vec<Vec<[f64; 4]>>,
     u: Vec<Vec<Vec3>>,
     thrust: Vec<Vec<f64>>,
     saturated: Vec<Vec<f64>>,
@@ -110,6 +112,7 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
         ids: Vec::new(),
         t: Vec::new(),
         x: Vec::new(),
+        q: Vec::new(),
         u: Vec::new(),
         thrust: Vec::new(),
         saturated: Vec::new(),
@@ -129,6 +132,7 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
                 by.insert(row.vehicle.clone(), run.ids.len());
                 run.ids.push(row.vehicle);
                 run.x.push(Vec::new());
+                run.q.push(Vec::new());
                 run.u.push(Vec::new());
                 run.thrust.push(Vec::new());
                 run.saturated.push(Vec::new());
@@ -139,6 +143,7 @@ fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
             run.t.push(row.t);
         }
         run.x[i].push(row.position);
+        run.q[i].push(row.attitude);
         run.u[i].push(row.command);
         run.thrust[i].push(row.thrust);
         run.saturated[i].push(if row.saturated { 1.0 } else { 0.0 });
@@ -255,6 +260,7 @@ fn draw_projection<DB: DrawingBackend<ErrorType: 'static>>(
     names: (&str, &str),
 ) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(e)?;
+    let scenario = s;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten());
     let (a0, a1) = bounds(pts.clone().map(|p| p[axes.0]).chain(s.obstacles.iter().map(|o| o.centre[axes.0])));
     let (b0, b1) = bounds(pts.map(|p| p[axes.1]).chain(s.obstacles.iter().map(|o| o.centre[axes.1])));
@@ -286,10 +292,80 @@ fn draw_projection<DB: DrawingBackend<ErrorType: 'static>>(
             if let Some(p) = x.first() {
                 chart.draw_series([Circle::new((p[axes.0], p[axes.1]), 4, colour(i).filled())]).map_err(e)?;
             }
+            // The hull at its true size in its attitude, at the start and at the end.
+            let hull = scenario.vehicles.iter().find(|v| v.id.as_str() == r.ids[i]).map(|v| &v.model.hull);
+            for k in [0, x.len().saturating_sub(1)] {
+                let (Some(hull), Some(p), Some(q)) = (hull, x.get(k), r.q[i].get(k)) else { continue };
+                let outline = hull_outline(hull, p, q, axes);
+                if outline.len() >= 3 {
+                    chart.draw_series([Polygon::new(outline, colour(i).mix(0.6).filled())]).map_err(e)?;
+                }
+            }
         }
     }
     chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     root.present().map_err(e)
+}
+
+/// The outline of `hull` at position `p` and attitude `q` (w, x, y, z) projected on `axes`: the
+/// 2-D convex hull of points on its surface (corners, or circles on its spheres).
+fn hull_outline(hull: &shoal_core::HullShape, p: &Vec3, q: &[f64; 4], axes: (usize, usize)) -> Vec<(f64, f64)> {
+    use shoal_core::HullShape;
+    let rot = shoal_core::Quat::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let ball = |c: Vec3, r: f64| {
+        (0..24).flat_map(move |k| {
+            let a = k as f64 * std::f64::consts::TAU / 24.0;
+            let (s, co) = a.sin_cos();
+            [Vec3::new(co, s, 0.0), Vec3::new(co, 0.0, s), Vec3::new(0.0, co, s)].map(|d| c + r * d)
+        })
+    };
+    let body: Vec<Vec3> = match hull {
+        HullShape::Point => Vec::new(),
+        HullShape::Sphere { radius } => ball(Vec3::zeros(), *radius).collect(),
+        HullShape::Capsule { radius, length } => {
+            let h = Vec3::new(0.5 * length, 0.0, 0.0);
+            ball(h, *radius).chain(ball(-h, *radius)).collect()
+        }
+        HullShape::Cuboid { half_extents: [a, b, c] } => (0..8)
+            .map(|k| {
+                let sign = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                Vec3::new(sign(1) * a, sign(2) * b, sign(4) * c)
+            })
+            .collect(),
+        HullShape::ConvexHull { points } => points.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect(),
+    };
+    let pts: Vec<(f64, f64)> = body
+        .iter()
+        .map(|b| {
+            let w = p + rot * b;
+            (w[axes.0], w[axes.1])
+        })
+        .collect();
+    convex_hull_2d(pts)
+}
+
+/// Andrew's monotone chain: the convex hull of `pts`, counter-clockwise.
+fn convex_hull_2d(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let chain = |it: &mut dyn Iterator<Item = (f64, f64)>| {
+        let mut h: Vec<(f64, f64)> = Vec::new();
+        for p in it {
+            while h.len() >= 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+                h.pop();
+            }
+            h.push(p);
+        }
+        h.pop();
+        h
+    };
+    let mut lower = chain(&mut pts.iter().copied());
+    lower.extend(chain(&mut pts.iter().rev().copied()));
+    lower
 }
 
 fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
@@ -464,4 +540,27 @@ pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
         false,
     )?;
     Ok(FIGURES.iter().map(|f| out.join(f)).collect())
+}
+
+#[cfg(test)]
+mod hull_tests {
+    use super::*;
+
+    #[test]
+    fn a_capsule_seen_from_above_is_its_stadium_and_turns_with_its_heading() {
+        let capsule = shoal_core::HullShape::Capsule { radius: 0.095, length: 1.41 };
+        let level = hull_outline(&capsule, &Vec3::new(10.0, 0.0, 0.0), &[1.0, 0.0, 0.0, 0.0], (0, 1));
+        let span = |o: &[(f64, f64)], k: usize| {
+            let v: Vec<f64> = o.iter().map(|p| if k == 0 { p.0 } else { p.1 }).collect();
+            v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+        };
+        assert!((span(&level, 0) - 1.6).abs() < 1e-9 && (span(&level, 1) - 0.19).abs() < 1e-9, "{level:?}");
+        // Turned 90° to port: long across y.
+        let h = std::f64::consts::FRAC_PI_4;
+        let turned = hull_outline(&capsule, &Vec3::zeros(), &[h.cos(), 0.0, 0.0, h.sin()], (0, 1));
+        assert!((span(&turned, 1) - 1.6).abs() < 1e-9 && (span(&turned, 0) - 0.19).abs() < 1e-9);
+        // The convex hull of a square and its centre is the square, counter-clockwise.
+        let sq = convex_hull_2d(vec![(0.0, 0.0), (1.0, 0.0), (0.5, 0.5), (1.0, 1.0), (0.0, 1.0)]);
+        assert_eq!(sq, vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]);
+    }
 }

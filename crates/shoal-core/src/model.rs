@@ -231,7 +231,8 @@ pub struct FinSpec {
     pub area: f64,
     /// Lift slope dC_L/dα below the stall, 1/rad.
     pub lift_slope: f64,
-    /// Angle of attack at which the fin stalls, rad: beyond it the lift falls as a flat plate's.
+    /// Angle of attack at which the fin stalls, rad: beyond it the lift falls (a cosine taper to
+    /// zero broadside) and the drag rises as a flat plate's.
     pub stall_angle: f64,
     /// Drag coefficient at zero lift.
     pub drag_zero: f64,

@@ -20,7 +20,7 @@ const LOITER_EXIT: f64 = 1.25;
 /// Gain of the flight-path correction: pitch asked per rad of flight-path error.
 const FLIGHT_PATH_GAIN: f64 = 1.0;
 /// Gain of the loiter circle's radial correction (per loiter radius of radial error).
-const LOITER_RADIAL_GAIN: f64 = 1.0;
+const LOITER_RADIAL_GAIN: f64 = 2.0;
 /// Depth held around the loiter centre: vertical speed per m of depth error, 1/s.
 const LOITER_DEPTH_GAIN: f64 = 0.3;
 /// How fast the pitch the loop steers to may move, rad/s (6°/s): a torpedo's Munk moment grows
@@ -155,22 +155,28 @@ impl Guidance {
             Some(_) if speed_cmd > LOITER_EXIT * g.min_speed => self.loiter = None,
             _ => {}
         }
+        let forward = q.transform_vector(&Vec3::x());
+        let heading = forward.y.atan2(forward.x);
         let want = match self.loiter.as_mut() {
             Some(centre) => {
-                // The centre moves as the law's command would move the vehicle.
+                // The centre moves as the law's command would move the vehicle; the circle is
+                // flown over ground around it, so through the water the command and the current
+                // are taken out.
+                // Over ground it circles at its minimum speed plus the current's, so that through
+                // the water it never flies slower than its minimum.
                 *centre += command * dt;
-                loiter_velocity(g.loiter_radius, g.min_speed, g.max_flight_path, centre, position)
+                let speed = g.min_speed + current_world.xy().norm();
+                loiter_velocity(g.loiter_radius, speed, g.max_flight_path, centre, position) + command - current_world
             }
             None => through_water,
         };
-        let desired = desire(&want, g.min_speed, g.max_speed, g.max_flight_path);
+        let desired = desire(&want, g.min_speed, g.max_speed, g.max_flight_path, heading);
         // On the loiter circle the turn is known: its rate is fed forward (counter-clockwise).
-        let rate_ff = if self.loiter.is_some() { g.min_speed / g.loiter_radius } else { 0.0 };
+        let rate_ff =
+            if self.loiter.is_some() { (g.min_speed + current_world.xy().norm()) / g.loiter_radius } else { 0.0 };
 
         // Heading: the rate toward the course, no tighter than the loiter circle at this speed.
         let u_r = nu.lin.x - frame.current_body.x;
-        let forward = q.transform_vector(&Vec3::x());
-        let heading = forward.y.atan2(forward.x);
         let e_heading = wrap_pi(desired.course - heading);
         let max_rate = u_r.max(g.min_speed) / g.turn_radius;
         let rate_asked = g.heading_p * e_heading + rate_ff;
@@ -274,13 +280,13 @@ impl Guidance {
 }
 
 /// The desired speed (within [min, max]), course and flight path (within ±max) of `want`
-/// (through the water).
-fn desire(want: &Vec3, min_speed: f64, max_speed: f64, max_flight_path: f64) -> Desired {
+/// (through the water); a command with no horizontal part keeps the present `heading`.
+fn desire(want: &Vec3, min_speed: f64, max_speed: f64, max_flight_path: f64, heading: f64) -> Desired {
     let horizontal = want.xy().norm();
     let gamma = want.z.atan2(horizontal);
     Desired {
         speed: want.norm().clamp(min_speed, max_speed),
-        course: if horizontal > 1e-9 { want.y.atan2(want.x) } else { 0.0 },
+        course: if horizontal > 1e-9 { want.y.atan2(want.x) } else { heading },
         flight_path: gamma.clamp(-max_flight_path, max_flight_path),
         climb_clipped: gamma.abs() > max_flight_path,
     }
@@ -320,9 +326,10 @@ mod tests {
 
     #[test]
     fn a_command_beyond_the_flight_path_limit_is_clipped_and_said() {
-        let d = desire(&Vec3::new(0.0, 0.0, 1.0), 0.5, 2.0, 0.5);
+        let d = desire(&Vec3::new(0.0, 0.0, 1.0), 0.5, 2.0, 0.5, 1.25);
         assert!(d.climb_clipped && (d.flight_path - 0.5).abs() < 1e-12 && (d.speed - 1.0).abs() < 1e-12);
-        let d = desire(&Vec3::new(0.1, 0.0, 0.0), 0.5, 2.0, 0.5);
+        assert_eq!(d.course, 1.25, "straight up keeps the heading");
+        let d = desire(&Vec3::new(0.1, 0.0, 0.0), 0.5, 2.0, 0.5, 1.25);
         assert!(!d.climb_clipped && (d.speed - 0.5).abs() < 1e-12);
     }
 }

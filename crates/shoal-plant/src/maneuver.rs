@@ -383,7 +383,7 @@ fn zigzag(f: &mut Flight, rudder: f64, heading: f64, rpm: f64) -> Result<Maneuve
     let approach_speed = f.plant.state(0).velocity.norm();
     // Positive rudder turns to starboard: the heading change to starboard is −yaw.
     let starboard = |f: &Flight| -f.heading_change();
-    let mut side = 1.0;
+    let mut side = rudder.signum();
     f.hold(rpm, rudder);
     let (mut reversals, mut extreme, mut overshoots, mut first_reversal, mut cycle) =
         (0, 0.0f64, Vec::new(), None, None);
@@ -478,9 +478,11 @@ fn step(f: &mut Flight, torpedo: bool, speed: f64, step_deg: f64) -> ManeuverTer
         ("surge", speed, |p| p.speed_m_s)
     };
     let s = &f.samples;
-    let first = |frac: f64| s.iter().find(|p| value(p) >= frac * size).map(|p| p.t_s);
+    // Measured along the step's sign, so a step down reads as one up.
+    let sign = size.signum();
+    let first = |frac: f64| s.iter().find(|p| sign * value(p) >= frac * size.abs()).map(|p| p.t_s);
     let rise = first(0.1).zip(first(0.9)).map(|(a, b)| b - a);
-    let peak = s.iter().map(value).fold(f64::MIN, f64::max);
+    let peak = sign * s.iter().map(|p| sign * value(p)).fold(f64::MIN, f64::max);
     let settling = s.iter().rposition(|p| (value(p) - size).abs() > 0.02 * size.abs()).and_then(|k| {
         let next = s.get(k + 1)?;
         Some(next.t_s)
@@ -489,7 +491,7 @@ fn step(f: &mut Flight, torpedo: bool, speed: f64, step_deg: f64) -> ManeuverTer
         quantity: quantity.to_string(),
         size,
         rise_s: rise,
-        overshoot: ((peak - size) / size.abs().max(1e-12)).max(0.0),
+        overshoot: (sign * (peak - size) / size.abs().max(1e-12)).max(0.0),
         settling_s: if s.iter().all(|p| (value(p) - size).abs() <= 0.02 * size.abs()) { Some(0.0) } else { settling },
     }
 }

@@ -59,15 +59,16 @@ pub fn steady_speed(spec: &PropellerSpec, linear: f64, quadratic: f64, rpm: f64,
 }
 
 /// A fin's lift coefficient at angle of attack `alpha` (rad): the lift slope up to the stall,
-/// then a flat plate's sin 2α scaled to meet it there (so it falls to zero broadside). Periodic
-/// in π, so flow from behind is a flat plate too.
+/// then falling, as a cosine taper, to zero broadside. Periodic in π, so flow from behind is
+/// treated as flow from ahead on the other face.
 pub fn lift_coefficient(fin: &FinSpec, alpha: f64) -> f64 {
     let a = wrap_half_turn(alpha);
     if a.abs() <= fin.stall_angle {
         fin.lift_slope * a
     } else {
         let at_stall = fin.lift_slope * fin.stall_angle;
-        at_stall * (2.0 * a).sin() / (2.0 * fin.stall_angle).sin()
+        let past = (a.abs() - fin.stall_angle) / (std::f64::consts::FRAC_PI_2 - fin.stall_angle);
+        a.signum() * at_stall * (past * std::f64::consts::FRAC_PI_2).cos()
     }
 }
 
@@ -269,7 +270,8 @@ pub(crate) mod tests {
         let r = 0.3;
         let f = cross_flow(&spec, &Six::new(Vec3::zeros(), Vec3::new(0.0, 0.0, r)), rho);
         let exact = -0.5 * rho * 1.2 * 0.19 * r * r * 1.6f64.powi(4) / 32.0;
-        assert!((f.ang.z - exact).abs() < 2e-3 * exact.abs(), "{} vs {exact}", f.ang.z);
+        // The midpoint rule on 24 strips is 0.35 % short of it here.
+        assert!((f.ang.z - exact).abs() < 5e-3 * exact.abs(), "{} vs {exact}", f.ang.z);
         assert!(f.lin.y.abs() < 1e-9);
     }
 
