@@ -83,7 +83,7 @@ fn table(model: &str, r: &ManeuverReport) {
     }
 }
 
-fn write(dir: &Path, model: &str, r: &ManeuverReport) -> anyhow::Result<Vec<PathBuf>> {
+fn write(dir: &Path, model: &str, hull: &shoal::core::HullShape, r: &ManeuverReport) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot make the folder", dir.display()))?;
     let json = serde_json::json!({ "model": model, "maneuver": r.maneuver, "terms": r.terms });
     let path = dir.join("maneuver.json");
@@ -95,7 +95,7 @@ fn write(dir: &Path, model: &str, r: &ManeuverReport) -> anyhow::Result<Vec<Path
         w.serialize(s)?;
     }
     w.flush()?;
-    let figures = shoal::plot::maneuver_figure(&dir.join("maneuver.svg"), model, r)?;
+    let figures = shoal::plot::maneuver_figure(&dir.join("maneuver.svg"), model, hull, r)?;
     Ok([vec![path, csv_path], figures].concat())
 }
 
@@ -155,7 +155,7 @@ pub fn maneuver(a: ManeuverArgs) -> u8 {
     };
     let dir =
         a.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("maneuver-{}-{}", m.name, maneuver.name())));
-    let written = match write(&dir, &m.name, &report) {
+    let written = match write(&dir, &m.name, &m.hull, &report) {
         Ok(w) => w,
         Err(e) => return bad_input(super::chain(&e)),
     };

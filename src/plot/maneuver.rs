@@ -13,18 +13,24 @@ use super::{PlotError, bounds, e, fonts};
 type Line = (&'static str, fn(&ManeuverSample) -> f64);
 
 /// Draws `report` as `path` (SVG) and beside it as PNG; the paths written.
-pub fn maneuver_figure(path: &Path, model: &str, report: &ManeuverReport) -> Result<Vec<PathBuf>, PlotError> {
+pub fn maneuver_figure(
+    path: &Path,
+    model: &str,
+    hull: &shoal_core::HullShape,
+    report: &ManeuverReport,
+) -> Result<Vec<PathBuf>, PlotError> {
     const SIZE: (u32, u32) = (1200, 560);
     fonts()?;
-    draw(SVGBackend::new(path, SIZE).into_drawing_area(), model, report)?;
+    draw(SVGBackend::new(path, SIZE).into_drawing_area(), model, hull, report)?;
     let png = path.with_extension("png");
-    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), model, report)?;
+    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), model, hull, report)?;
     Ok(vec![path.to_path_buf(), png])
 }
 
 fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     model: &str,
+    hull: &shoal_core::HullShape,
     r: &ManeuverReport,
 ) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(e)?;
@@ -47,6 +53,16 @@ fn draw<DB: DrawingBackend<ErrorType: 'static>>(
     track.configure_mesh().x_desc("x along the original course (m)").y_desc("y to port (m)").draw().map_err(e)?;
     track.draw_series(LineSeries::new(s.iter().map(|p| (p.x_m, p.y_m)), BLUE.stroke_width(2))).map_err(e)?;
     track.draw_series(std::iter::once(Circle::new((0.0, 0.0), 5, BLACK.filled()))).map_err(e)?;
+    // The hull at its true size and heading, at a dozen instants along the track.
+    let every = (s.len() / 12).max(1);
+    for p in s.iter().step_by(every) {
+        let yaw = -p.heading_change_deg.to_radians();
+        let q = [(0.5 * yaw).cos(), 0.0, 0.0, (0.5 * yaw).sin()];
+        let outline = super::hull_outline(hull, &shoal_core::Vec3::new(p.x_m, p.y_m, p.z_m), &q, (0, 1));
+        if outline.len() >= 3 {
+            track.draw_series([Polygon::new(outline, BLUE.mix(0.35).filled())]).map_err(e)?;
+        }
+    }
     // Against time.
     let ((label, value), second): (Line, Option<Line>) = match &r.terms {
         ManeuverTerms::TurningCircle { .. } | ManeuverTerms::Zigzag { .. } => {
