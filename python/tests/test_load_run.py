@@ -91,12 +91,19 @@ def test_ctrl_c_interrupts_a_run_which_leaves_its_summary_saying_so(tmp_path):
     # Hours of simulated time (minutes of wall time), the consensus stop rule off.
     long.write_text(shortened(FLAGSHIP, 36000.0).replace("stop = true", "stop = false"))
     out = tmp_path / "run"
+    # Python turns SIGINT into KeyboardInterrupt only if SIGINT was not ignored when it started;
+    # a job started in the background without job control (nohup …  &) inherits it ignored.
+    # The test says what Ctrl-C does where it reaches the interpreter, so it installs that.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, lambda: signal.raise_signal(signal.SIGINT))
     timer.start()
     t0 = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        shoal.run(long, out=out)
-    timer.cancel()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            shoal.run(long, out=out)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - t0 < 30
     s = json.loads((out / "summary.json").read_text())
     assert s["verdict"] == "interrupted" and "interrupted by a signal" in s["stop_reason"]
