@@ -171,19 +171,13 @@ impl Driven {
                         t.actuators.advance(spec, rpm, deltas, dt);
                     }
                 }
-                let (tau, stalled) = torpedo::wrench(spec, &t.actuators, &nu, &frame.current_body, water_density);
-                t.stalled = stalled;
-                t.thrust = torpedo::propeller(
-                    &spec.propeller,
-                    t.actuators.rpm,
-                    nu.lin.x - frame.current_body.x,
-                    water_density,
-                )
-                .0;
+                let w = torpedo::wrench(spec, &t.actuators, &nu, &frame.current_body, water_density);
+                t.stalled = w.stalled;
+                t.thrust = w.thrust;
                 saturated = t.actuators.rpm.abs() >= spec.propeller.max_rpm
                     || t.actuators.deltas.iter().zip(&spec.fins).any(|(d, f)| d.abs() >= f.max_angle);
                 energy = None;
-                tau
+                w.wrench
             }
             _ => {
                 let desired = self.autopilot.wrench_in(&sh.hydro, &frame, &nu, command, &sh.reach, &self.authority, dt);

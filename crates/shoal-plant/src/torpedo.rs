@@ -184,9 +184,20 @@ impl Actuators {
     }
 }
 
+/// What a torpedo's actuators and hull do to the body in one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TorpedoWrench {
+    /// Propeller, fins and cross-flow together, body frame.
+    pub wrench: Six,
+    /// Fins past their stall.
+    pub stalled: usize,
+    /// The propeller's thrust on the hull, N.
+    pub thrust: f64,
+}
+
 /// The wrench the propeller, fins and cross-flow put on the body at `actuators`, body velocity
-/// `nu` and the current in the body frame `current_body`; and how many fins are stalled.
-pub fn wrench(spec: &TorpedoSpec, act: &Actuators, nu: &Six, current_body: &Vec3, rho: f64) -> (Six, usize) {
+/// `nu` and the current in the body frame `current_body`.
+pub fn wrench(spec: &TorpedoSpec, act: &Actuators, nu: &Six, current_body: &Vec3, rho: f64) -> TorpedoWrench {
     let nu_r = Six::new(nu.lin - current_body, nu.ang);
     let (thrust, torque) = propeller(&spec.propeller, act.rpm, nu_r.lin.x, rho);
     let mut tau = Six::new(Vec3::new(thrust, 0.0, 0.0), Vec3::new(torque, 0.0, 0.0));
@@ -198,7 +209,7 @@ pub fn wrench(spec: &TorpedoSpec, act: &Actuators, nu: &Six, current_body: &Vec3
         stalled += usize::from(f.stalled);
         tau = tau + Six::new(f.force, f.moment);
     }
-    (tau, stalled)
+    TorpedoWrench { wrench: tau, stalled, thrust }
 }
 
 #[cfg(test)]
