@@ -60,7 +60,7 @@ fn thousand() -> Look {
             ObstacleLook { centre: c, collision_radius: 0.5, reaction_radius: 1.0, appear_at: 0.0 }
         })
         .collect();
-    Look { title: "1000 vehicles".into(), vehicles, obstacles, start }
+    Look { title: "1000 vehicles".into(), vehicles, obstacles, start, events: vec![], verdict: None }
 }
 
 /// High quality (4× MSAA, x264 veryfast), or draft with SHOAL_DRAFT=1 (one sample per pixel,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use shoal_core::{Quat, Vec3};
 use shoal_render::video::{Output, Quality, Video, VideoStats};
-use shoal_render::{Camera, FrameClock, Look, ObstacleLook, RenderError, Settings, VehicleLook};
+use shoal_render::{Camera, Event, FrameClock, Look, ObstacleLook, RenderError, Settings, VehicleLook};
 use shoal_scenario::{CameraSpec, PlantKind, Scenario};
 use shoal_sim::{TrajectoryError, TrajectoryReader, TrajectoryRow};
 
@@ -43,7 +43,32 @@ pub fn look(s: &Scenario) -> Look {
             })
             .collect(),
         start: s.initial_positions(),
+        events: Vec::new(),
+        verdict: None,
     }
+}
+
+/// A recorded run's violations as the video's events, and its verdict, from its summary.json
+/// (none when it cannot be read: the video is still drawn, without them).
+pub fn recorded_events(summary: &serde_json::Value, s: &Scenario) -> (Vec<Event>, Option<String>) {
+    let vehicle = |id: &str| s.vehicles.iter().position(|v| v.id.as_str() == id);
+    let obstacle = |id: &str| s.obstacles.iter().position(|o| o.id.as_str() == id);
+    let list = summary["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
+    let mut events: Vec<Event> = list
+        .iter()
+        .filter_map(|v| {
+            let t = v["t"].as_f64().filter(|t| t.is_finite())?;
+            let who = v["vehicle"].as_str()?;
+            let other = v["obstacle"].as_str().unwrap_or_default();
+            let kind = v["kind"].as_str().unwrap_or("violation");
+            let vehicles: Vec<usize> = [vehicle(who), vehicle(other)].into_iter().flatten().collect();
+            let label = if other.is_empty() { format!("{who} ({kind})") } else { format!("{who} x {other} ({kind})") };
+            Some(Event { t, vehicles, obstacle: obstacle(other), label })
+        })
+        .collect();
+    events.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let verdict = summary["verdict"].as_str().map(str::to_string);
+    (events, verdict)
 }
 
 /// Why a video cannot be made: a bad option, the renderer, or a recording that cannot be replayed.
@@ -74,6 +99,9 @@ pub enum VideoError {
     /// `--fps` out of (0, 1000].
     #[error("--fps {0}: must be within (0, 1000]")]
     Fps(f64),
+    /// `--speed` out of [0.01, 10 000].
+    #[error("--speed {0}: must be within 0.01–10000 (simulated seconds per second of video)")]
+    Speed(f64),
     /// The renderer or the encoder failed.
     #[error(transparent)]
     Render(#[from] RenderError),
@@ -162,6 +190,8 @@ pub struct Overrides {
     pub fps: Option<f64>,
     /// Draft quality.
     pub draft: bool,
+    /// Simulated seconds per second of video (a time-lapse above 1).
+    pub speed: Option<f64>,
 }
 
 /// The renderer's settings, the frame rate and the quality: the scenario's `[video]`, then the
@@ -209,9 +239,21 @@ pub fn settings(s: &Scenario, o: &Overrides) -> Result<(Settings, f64, Quality),
     if !(fps > 0.0 && fps <= 1000.0) {
         return Err(VideoError::Fps(fps));
     }
+    let speed = o.speed.unwrap_or(1.0);
+    if !(0.01..=1e4).contains(&speed) {
+        return Err(VideoError::Speed(speed));
+    }
     let quality = if v.draft || o.draft { Quality::Draft } else { Quality::High };
-    let settings =
-        Settings { width, height, camera, fov_deg: v.fov_deg, trail_s: v.trail_s, antialias: quality.antialias() };
+    let settings = Settings {
+        width,
+        height,
+        camera,
+        fov_deg: v.fov_deg,
+        // Trails are simulated time: a time-lapse keeps them as long on screen.
+        trail_s: v.trail_s * speed,
+        antialias: quality.antialias(),
+        speed,
+    };
     Ok((settings, fps, quality))
 }
 
@@ -227,8 +269,13 @@ pub struct VideoFeed {
 impl VideoFeed {
     /// Opens the adapter and the outputs (errors here mean nothing started).
     pub fn start(s: &Scenario, settings: Settings, out: Output) -> Result<Self, RenderError> {
-        let clock = FrameClock::new(out.fps);
-        Ok(Self { clock, video: Video::start(look(s), settings, out)?, stopped: false })
+        Self::start_with(look(s), settings, out)
+    }
+
+    /// The same for a look of its own (a recorded run's, with its events).
+    pub fn start_with(look: Look, settings: Settings, out: Output) -> Result<Self, RenderError> {
+        let clock = FrameClock::with_speed(out.fps, settings.speed);
+        Ok(Self { clock, video: Video::start(look, settings, out)?, stopped: false })
     }
 
     /// The adapter drawing the frames.
@@ -361,7 +408,13 @@ pub fn render_run(
             path.display()
         );
     }
-    let mut video = VideoFeed::start(s, settings, out)?;
+    let mut look = look(s);
+    if let Ok(text) = std::fs::read_to_string(dir.join("summary.json"))
+        && let Ok(summary) = serde_json::from_str::<serde_json::Value>(&text)
+    {
+        (look.events, look.verdict) = recorded_events(&summary, s);
+    }
+    let mut video = VideoFeed::start_with(look, settings, out)?;
     let mut replay = Replay::new(&path, s);
     for row in rows {
         if replay.take(row?)? {

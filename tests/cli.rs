@@ -353,17 +353,30 @@ fn plot_writes_every_figure_for_the_paper_scenarios_and_each_svg_parses() {
         assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
         let out = shoal().arg("plot").arg(&dir).output().expect("plot");
         assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-        for f in shoal::plot::FIGURES {
-            let path = dir.join("figures").join(f);
+        // The ideal plant has its certificate and no attitude or thrusters.
+        let figures = dir.join("figures");
+        for f in shoal::plot::FIGURES.iter().chain(&shoal::plot::CERTIFICATE_FIGURES) {
+            let path = figures.join(format!("{f}.svg"));
             let svg = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert_eq!(doc.root_element().tag_name().name(), "svg");
             // Something was drawn: lines (polylines/paths) beyond the frame.
             let lines = doc.descendants().filter(|n| n.has_tag_name("polyline") || n.has_tag_name("path")).count();
             assert!(lines >= 5, "{}: {lines} lines", path.display());
+            // Every vehicle is named in the legend by its id alone.
+            let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+            if *f != "spread" && *f != "lyapunov" {
+                for id in ["auv1", "auv5"] {
+                    assert!(texts.contains(&id), "{}: no legend entry {id}: {texts:?}", path.display());
+                }
+            }
             let png = std::fs::read(path.with_extension("png")).expect("the PNG beside it");
             assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "{}", path.display());
         }
+        for f in shoal::plot::RIGID_FIGURES {
+            assert!(!figures.join(format!("{f}.svg")).exists(), "{f} drawn for the ideal plant");
+        }
+        assert!(figures.join(shoal::plot::REPORT).exists());
     }
     // A compare directory is drawn overlaid; a directory without a run is bad input.
     let dir = temp_dir("plot-compare");
@@ -425,7 +438,7 @@ fn the_mcap_log_reads_back_with_one_transform_per_vehicle_per_recorded_tick() {
 }
 
 #[test]
-fn sweep_plot_draws_an_svg_or_a_png_by_its_extension() {
+fn sweep_plot_draws_an_svg_a_png_or_a_pdf_by_its_extension() {
     let dir = temp_dir("cli-sweep-plot");
     let sweep = |csv: &str, plot: &str| {
         shoal()
@@ -452,11 +465,14 @@ fn sweep_plot_draws_an_svg_or_a_png_by_its_extension() {
     let info = reader.next_frame(&mut pixels).expect("its pixels");
     assert_eq!((info.width, info.height), (900, 700));
     assert!(pixels.iter().any(|&b| b < 128), "something is drawn on the white");
-    // Any other extension is bad input, before anything runs.
-    let out = sweep("x.csv", "w.pdf");
+    // A .pdf is a PDF; any other extension is bad input, before anything runs.
+    let out = sweep("d.csv", "w.pdf");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(dir.join("w.pdf")).expect("pdf").starts_with(b"%PDF-"));
+    let out = sweep("x.csv", "w.jpeg");
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--plot") && err.contains(".svg or .png"), "{err}");
+    assert!(err.contains("--plot") && err.contains(".svg, .png or .pdf"), "{err}");
     assert!(!dir.join("x.csv").exists(), "nothing ran");
 }
 

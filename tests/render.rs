@@ -74,7 +74,8 @@ fn fixed_scene() -> (Look, Settings, Vec<Snapshot>) {
         },
     ];
     let start = vec![Vec3::new(-4.0, -2.0, 0.5), Vec3::new(4.0, -3.0, -0.5), Vec3::new(0.0, 6.0, 1.0)];
-    let look = Look { title: "golden scene".into(), vehicles, obstacles, start: start.clone() };
+    let look =
+        Look { title: "golden scene".into(), vehicles, obstacles, start: start.clone(), events: vec![], verdict: None };
     let settings = Settings {
         width: 640,
         height: 360,
@@ -82,6 +83,7 @@ fn fixed_scene() -> (Look, Settings, Vec<Snapshot>) {
         fov_deg: 50.0,
         trail_s: 10.0,
         antialias: shoal_render::Antialias::Msaa4,
+        speed: 1.0,
     };
     let snaps = (0..=20)
         .map(|k| {
@@ -155,6 +157,8 @@ fn an_obstacles_centre_lands_where_the_camera_math_says() {
         vehicles: vec![VehicleLook { name: "a".into(), hull: cuboid(), offset: Vec3::zeros(), face_motion: false }],
         obstacles: vec![ObstacleLook { centre, collision_radius: 0.6, reaction_radius: 0.62, appear_at: 0.0 }],
         start: vec![Vec3::new(-8.0, 0.0, -2.0)],
+        events: vec![],
+        verdict: None,
     };
     let settings = Settings {
         width: 800,
@@ -371,4 +375,103 @@ fn a_render_that_fails_keeps_the_previous_video() {
     assert!(err.contains(&format!("row {}", k + 1)) && err.contains("x_m is not a finite number"), "{err}");
     assert!(std::fs::read(run.join("video.mp4")).expect("video") == good, "the good video was replaced");
     assert!(!run.join("video.mp4.part").exists(), "the unfinished file was left behind");
+}
+
+#[test]
+fn a_violation_flashes_its_vehicle_and_its_obstacle_when_it_happens() {
+    // One box at the origin and a sphere beside it, seen from the front; a violation at 1 s.
+    let centre = Vec3::new(3.0, 0.0, 0.0);
+    let look = Look {
+        title: String::new(),
+        vehicles: vec![VehicleLook {
+            name: "a".into(),
+            hull: HullShape::Sphere { radius: 0.8 },
+            offset: Vec3::zeros(),
+            face_motion: false,
+        }],
+        obstacles: vec![ObstacleLook { centre, collision_radius: 1.0, reaction_radius: 1.02, appear_at: 0.0 }],
+        start: vec![Vec3::zeros()],
+        events: vec![shoal_render::Event { t: 1.0, vehicles: vec![0], obstacle: Some(0), label: "a x rock (hull)".into() }],
+        verdict: Some("fail".into()),
+    };
+    let settings = Settings {
+        width: 480,
+        height: 270,
+        camera: Camera::Fixed { eye: Vec3::new(1.5, -12.0, 0.0), target: Some(Vec3::new(1.5, 0.0, 0.0)) },
+        trail_s: 0.0,
+        ..Settings::default()
+    };
+    let Some(mut r) = renderer(look, settings) else { return };
+    let mut at = |t: f64| {
+        let snap = Snapshot { t, positions: vec![Vec3::zeros()], attitudes: vec![Quat::identity()] };
+        let frame = r.capture(&snap).expect("frame");
+        let view = r.view();
+        let px = |p: &Vec3| {
+            let [x, y] = view.project(p).expect("in front");
+            frame.pixel(x as u32, y as u32)
+        };
+        (px(&Vec3::zeros()), px(&centre))
+    };
+    let white = |p: [u8; 4]| p[0] > 200 && p[1] > 200 && p[2] > 200;
+    let yellow = |p: [u8; 4]| p[0] > 180 && p[1] > 150 && p[2] < 120;
+    let (before, lit, dark, after) = (at(0.5), at(1.05), at(1.2), at(3.5));
+    // Before it and two seconds after it, the palette's colours; at it, white and yellow; the
+    // flash blinks (off 1/6 s in).
+    assert!(!white(before.0) && !yellow(before.1), "before: {before:?}");
+    assert!(white(lit.0) && yellow(lit.1), "at the violation: {lit:?}");
+    assert!(!white(dark.0) && !yellow(dark.1), "blinked off: {dark:?}");
+    assert!(!white(after.0) && !yellow(after.1), "after: {after:?}");
+}
+
+/// `shoal render` of the failing flagship into a file of this test's own.
+fn render_flagship(out: &Path, args: &[&str]) -> Command {
+    let (run, _) = crate::util::failing_flagship();
+    let mut cmd = shoal();
+    cmd.arg("render").arg(run).arg("--out").arg(out).args(["--size", "320x180", "--draft"]).args(args);
+    cmd
+}
+
+#[test]
+fn a_time_lapse_has_speed_times_fewer_frames_and_says_its_progress_in_plain_lines() {
+    if !can_make_videos() {
+        return;
+    }
+    let (_, summary) = crate::util::failing_flagship();
+    let dir = temp_dir("video-speed");
+    let mp4 = dir.join("lapse.mp4");
+    // stderr is a pipe here, as under CI and Slurm: plain lines, no bar.
+    let out = render_flagship(&mp4, &["--speed", "8", "--fps", "10"]).output().expect("render");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let t = summary["duration_s"].as_f64().expect("duration");
+    // A frame every 0.8 s of simulated time.
+    let frames = (t / 0.8 + 1e-9).floor() as u64 + 1;
+    assert_eq!(ffprobe(&mp4), format!("h264,320,180,yuv420p,{frames}"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("render: t = ")).collect();
+    assert!(!lines.is_empty(), "no progress lines: {err}");
+    assert!(lines.iter().all(|l| l.contains("elapsed") && (l.contains("left") || l.contains("unknown"))), "{err}");
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "a bar's control characters: {err:?}");
+}
+
+#[test]
+fn sigterm_closes_a_playable_video_as_ctrl_c_does() {
+    if !can_make_videos() {
+        return;
+    }
+    let dir = temp_dir("video-sigterm");
+    let mp4 = dir.join("cut.mp4");
+    let child = render_flagship(&mp4, &["--fps", "30", "--quiet"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("render");
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let probe = ffprobe(&mp4);
+    let frames: u64 = probe.rsplit(',').next().and_then(|n| n.parse().ok()).expect("a frame count");
+    assert!(probe.starts_with("h264,320,180,yuv420p,") && frames > 0, "{probe}");
+    assert!(!dir.join("cut.mp4.part").exists(), "the unfinished file was left behind");
 }

@@ -7,6 +7,7 @@ mod cli;
 mod cluster;
 mod comms;
 mod determinism;
+mod figures;
 mod files;
 mod input;
 mod paper;

@@ -52,3 +52,23 @@ pub fn toml_files(dir: &Path) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// The flagship (`scenarios/fleet-5-bluerov2.toml`: its hulls touch two obstacles, verdict
+/// fail) run once for every test that reads a failing run: its run directory and summary.
+/// Readers copy what they write elsewhere (their own figures folder, their own video).
+pub fn failing_flagship() -> &'static (PathBuf, serde_json::Value) {
+    static RUN: std::sync::OnceLock<(PathBuf, serde_json::Value)> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = temp_dir("failing-flagship");
+        let run = shoal()
+            .arg("run")
+            .arg(root().join("scenarios/fleet-5-bluerov2.toml"))
+            .args(["--quiet", "--out"])
+            .arg(&dir)
+            .output()
+            .expect("run");
+        assert_eq!(run.status.code(), Some(1), "{}", String::from_utf8_lossy(&run.stderr));
+        let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary");
+        (dir, serde_json::from_str(&text).expect("json"))
+    })
+}

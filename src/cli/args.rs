@@ -32,7 +32,8 @@ pub enum Command {
     /// Merge a planned sweep's finished tasks into the CSV a local sweep writes; list the
     /// missing ones and the sbatch line that reruns only those.
     SweepCollect(SweepCollectArgs),
-    /// Draw the figures of a run directory (or a `shoal compare` directory, overlaid) as SVG.
+    /// Draw the figures of a run directory (or a `shoal compare` directory, overlaid) as SVG, PNG
+    /// and/or PDF, and report.html: the verdict, the summary and the key figures on one page.
     Plot(PlotArgs),
     /// Run a scenario on both plants from the same initial state and compare (compare.json).
     Compare(CompareArgs),
@@ -143,12 +144,16 @@ pub struct VideoArgs {
     /// Frame size, e.g. 1920x1080 (default 1280x720).
     #[arg(long, value_name = "WIDTHxHEIGHT")]
     pub size: Option<String>,
-    /// Frames per second of simulated time (default 30).
+    /// Frames per second of video (default 30).
     #[arg(long)]
     pub fps: Option<f64>,
     /// Draft quality: no anti-aliasing and the fastest encoder (about 2.7× faster on lavapipe).
     #[arg(long)]
     pub draft: bool,
+    /// Simulated seconds per second of video: 10 makes a 90 s run a 9 s time-lapse (frames
+    /// still fall on simulated time; trails keep their length on screen). Default 1.
+    #[arg(long, value_name = "N")]
+    pub speed: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -313,9 +318,32 @@ pub struct SweepCollectArgs {
 pub struct PlotArgs {
     /// The run directory (summary.json, trajectory.csv) or compare directory.
     pub run_dir: PathBuf,
-    /// Where the figures go (default: RUN_DIR/figures).
+    /// Where the figures and report.html go (default: RUN_DIR/figures).
     #[arg(long, short)]
     pub out: Option<PathBuf>,
+    /// The formats, comma-separated: svg, png, pdf (each figure in each).
+    #[arg(long, default_value = "svg,png", value_parser = formats)]
+    pub format: Formats,
+    /// Every figure's size, WIDTHxHEIGHT in CSS pixels (1/96 in); default each figure's own.
+    #[arg(long, value_name = "WxH", value_parser = shoal::plot::parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// The PNGs' resolution, dots per inch (96: one pixel per CSS pixel; 192 doubles them).
+    #[arg(long, default_value_t = 96.0, value_parser = dpi)]
+    pub dpi: f32,
+}
+
+/// The figure formats of `--format`.
+#[derive(Debug, Clone)]
+pub struct Formats(pub Vec<shoal::plot::Format>);
+
+fn formats(s: &str) -> Result<Formats, String> {
+    shoal::plot::parse_formats(s).map(Formats)
+}
+
+/// `--dpi`: 24 to 1200.
+fn dpi(s: &str) -> Result<f32, String> {
+    let v: f32 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if (24.0..=1200.0).contains(&v) { Ok(v) } else { Err(format!("{v} is outside 24–1200 dpi")) }
 }
 
 #[derive(clap::Args)]

@@ -45,9 +45,10 @@ pub fn schema(a: SchemaArgs) -> u8 {
 /// `shoal plot RUN_DIR`.
 pub fn plot(a: PlotArgs) -> u8 {
     let out = a.out.unwrap_or_else(|| a.run_dir.join("figures"));
-    match shoal::plot::plot(&a.run_dir, &out) {
+    let opts = shoal::plot::Options { formats: a.format.0, size: a.size, dpi: a.dpi };
+    match shoal::plot::plot_with(&a.run_dir, &out, &opts) {
         Ok(files) => {
-            println!("{} figures in {}", files.len(), out.display());
+            println!("{} files in {} (the one-page report: {})", files.len(), out.display(), out.join(shoal::plot::REPORT).display());
             EXIT_PASS
         }
         Err(e) => bad_input(e),

@@ -20,7 +20,7 @@ pub struct Live {
 
 #[cfg(feature = "render")]
 fn overrides(a: &VideoArgs) -> shoal::video::Overrides {
-    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps, draft: a.draft }
+    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps, draft: a.draft, speed: a.speed }
 }
 
 #[cfg(feature = "render")]
@@ -117,7 +117,7 @@ pub fn render(a: RenderArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
     let frames_dir = a.frames.then(|| dir.join("frames"));
     let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
     let duration = summary["duration_s"].as_f64().unwrap_or(s.duration);
-    let mut progress = super::progress::Progress::new(duration, !a.quiet);
+    let mut progress = super::progress::Progress::named("render", duration, !a.quiet);
     let mut cb = |t: f64| progress.update(t);
     let r = shoal::video::render_run(dir, &s, settings, output, &mut cb, &interrupt);
     progress.finish();

@@ -21,10 +21,8 @@ pub fn maneuver_figure(
 ) -> Result<Vec<PathBuf>, PlotError> {
     const SIZE: (u32, u32) = (1200, 560);
     fonts()?;
-    draw(SVGBackend::new(path, SIZE).into_drawing_area(), model, hull, report)?;
-    let png = path.with_extension("png");
-    draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), model, hull, report)?;
-    Ok(vec![path.to_path_buf(), png])
+    let svg = super::svg_of(SIZE, |area| draw(area, model, hull, report))?;
+    super::output::write(path, &svg, &super::Options::default())
 }
 
 fn draw<DB: DrawingBackend<ErrorType: 'static>>(

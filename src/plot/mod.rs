@@ -1,23 +1,36 @@
-//! `shoal plot RUN_DIR`: the figures of a run, as SVG and PNG (plotters): the paper's Figures 3–6
-//! analogues — 3-D trajectories with the obstacles, X–Y and Y–Z projections, positions and
-//! control inputs against time — plus the clearance to each obstacle, the fleet's spread (log
-//! scale), V(t) and h(t) of the law, and the thrust. A `shoal compare` directory (ideal/ and
-//! rigid/) is drawn overlaid: ideal dashed, rigid solid.
+//! `shoal plot RUN_DIR`: the figures of a run, in SVG, PNG and PDF (plotters draws each once
+//! as SVG; `output.rs` makes the rest), and `report.html`. The paper's Figures 3–6 analogues —
+//! 3-D trajectories with the obstacles, X–Y and Y–Z projections, positions and control inputs
+//! against time — and what a reviewer looks for: the hull clearance to the nearest obstacles
+//! with the bounds and the violations marked, each vehicle's closest other hull, the spread and
+//! each vehicle's formation error; on the rigid plant roll and pitch, thruster saturation and
+//! thrust; V(t) and h(t) only where the run has its certificate. A `shoal compare` directory
+//! (ideal/ and rigid/) is drawn overlaid: ideal dashed and thin, rigid solid. Every vehicle has
+//! shoal-core's palette colour (the video's and the Foxglove scene's) and its id in a legend
+//! beside the data.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use shoal_core::Vec3;
-use shoal_law::{ConsensusLaw, ObstacleField};
-use shoal_sim::{TrajectoryError, TrajectoryReader};
+use shoal_sim::TrajectoryError;
 
 use crate::{RunDirError, Scenario};
 
+mod figures;
 mod maneuver;
+pub(crate) mod output;
+mod report;
+mod run;
 mod sweep;
+pub use figures::{CERTIFICATE_FIGURES, FIGURES, RIGID_FIGURES, plot, plot_with};
 pub use maneuver::maneuver_figure;
-pub use sweep::{Format, sweep_figure, sweep_format};
+pub use output::{Format, Options, parse_formats, parse_size};
+pub use report::REPORT;
+pub use sweep::{sweep_figure, sweep_format};
+
+use run::Run;
 
 /// Why the figures could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +55,22 @@ pub enum PlotError {
         /// Why.
         source: std::io::Error,
     },
+    /// A figure cannot be written.
+    #[error("{}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A PNG larger than shoal draws.
+    #[error("a {w} × {h} px PNG is larger than {} px a side (lower --dpi or --size)", output::MAX_PNG_SIDE)]
+    TooLarge {
+        /// Width, pixels.
+        w: u32,
+        /// Height, pixels.
+        h: u32,
+    },
     /// A sweep figure needs one numeric axis.
     #[error(transparent)]
     NotNumeric(#[from] shoal_sweep::NotNumeric),
@@ -49,39 +78,15 @@ pub enum PlotError {
     #[error("nothing to plot")]
     Empty,
     /// A figure format shoal does not write.
-    #[error("{0}: a sweep figure is .svg or .png")]
+    #[error("{0}: a sweep figure is .svg, .png or .pdf")]
     Format(String),
     /// plotters could not draw or write a figure.
     #[error("{0}")]
     Draw(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
-/// The figures written, by file name (each also as `.png`).
-pub const FIGURES: [&str; 9] = [
-    "trajectories-3d.svg",
-    "xy.svg",
-    "yz.svg",
-    "positions.svg",
-    "controls.svg",
-    "clearance.svg",
-    "spread.svg",
-    "lyapunov.svg",
-    "thrust.svg",
-];
-
-/// Draws one figure twice, as `path` (SVG) and beside it as PNG, with the same drawing
-/// function (generic over plotters' backend).
-macro_rules! figure {
-    ($path:expr, $size:expr, $draw:ident($($arg:expr),* $(,)?)) => {{
-        let path: &Path = $path;
-        $draw(SVGBackend::new(path, $size).into_drawing_area(), $($arg),*)?;
-        let png = path.with_extension("png");
-        $draw(BitMapBackend::new(&png, $size).into_drawing_area(), $($arg),*)?;
-    }};
-}
-
-/// DejaVu Sans (assets/fonts, Bitstream Vera licence): plotters lays out and draws the text of
-/// every figure with it, so figures look the same on every machine.
+/// DejaVu Sans (assets/fonts, Bitstream Vera licence): plotters lays out the text of every
+/// figure with it and resvg / svg2pdf draw it, so figures look the same on every machine.
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the figures' font with plotters, once (every figure with text needs it first).
@@ -91,84 +96,37 @@ fn fonts() -> Result<(), PlotError> {
     if *ok { Ok(()) } else { Err(PlotError::Font) }
 }
 
-/// One recorded run: per vehicle, its samples (t, x, u, thrust).
-struct Run {
-    label: String,
-    ids: Vec<String>,
-    t: Vec<f64>,
-    x: Vec<Vec<Vec3>>,
-    /// Attitudes (w, x, y, z) as written.
-    q: Vec<Vec<[f64; 4]>>,
-    u: Vec<Vec<Vec3>>,
-    thrust: Vec<Vec<f64>>,
-    saturated: Vec<Vec<f64>>,
-}
-
-fn read_run(dir: &Path, label: &str) -> Result<Run, PlotError> {
-    let path = dir.join("trajectory.csv");
-    let mut by: BTreeMap<String, usize> = BTreeMap::new();
-    let mut run = Run {
-        label: label.into(),
-        ids: Vec::new(),
-        t: Vec::new(),
-        x: Vec::new(),
-        q: Vec::new(),
-        u: Vec::new(),
-        thrust: Vec::new(),
-        saturated: Vec::new(),
-    };
-    let reader = TrajectoryReader::open(&path)?;
-    if reader.torn_tail() {
-        eprintln!(
-            "warning: {}: its last line is incomplete (the run was killed while writing it); it is left out",
-            path.display()
-        );
-    }
-    for row in reader {
-        let row = row?;
-        let i = match by.get(&row.vehicle) {
-            Some(&i) => i,
-            None => {
-                by.insert(row.vehicle.clone(), run.ids.len());
-                run.ids.push(row.vehicle);
-                run.x.push(Vec::new());
-                run.q.push(Vec::new());
-                run.u.push(Vec::new());
-                run.thrust.push(Vec::new());
-                run.saturated.push(Vec::new());
-                run.ids.len() - 1
-            }
-        };
-        if i == 0 {
-            run.t.push(row.t);
-        }
-        run.x[i].push(row.position);
-        run.q[i].push(row.attitude);
-        run.u[i].push(row.command);
-        run.thrust[i].push(row.thrust);
-        run.saturated[i].push(if row.saturated { 1.0 } else { 0.0 });
-    }
-    if run.t.is_empty() {
-        return Err(PlotError::NoRows(path));
-    }
-    let n = run.t.len();
-    for x in &mut run.x {
-        x.truncate(n);
-    }
-    Ok(run)
-}
-
-/// One series of a time panel: per vehicle of a run, its values at the run's sample times.
-type Series<'a> = dyn Fn(&Run, usize) -> Vec<f64> + 'a;
-
-fn colour(i: usize) -> RGBColor {
-    let (r, g, b) = Palette99::pick(i).to_rgba().rgb();
-    RGBColor(r, g, b)
+/// A figure drawn by `draw` on an SVG canvas of `size` CSS pixels: the SVG document.
+fn svg_of(
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), PlotError>,
+) -> Result<String, PlotError> {
+    let mut svg = String::new();
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+    Ok(svg)
 }
 
 /// plotters' error, kept as the cause.
 fn e<E: std::error::Error + Send + Sync + 'static>(x: E) -> PlotError {
     PlotError::Draw(Box::new(x))
+}
+
+/// Vehicle `i` of `n`'s colour: shoal-core's palette.
+fn colour(i: usize, n: usize) -> RGBColor {
+    let [r, g, b] = shoal_core::palette::vehicle_rgb(i, n);
+    RGBColor(r, g, b)
+}
+
+/// `c` blended with white, `a` of it kept.
+fn lighter(c: RGBColor, a: f64) -> RGBColor {
+    let m = |v: u8| (f64::from(v) * a + 255.0 * (1.0 - a)).round() as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
+}
+
+/// The obstacles' colour.
+fn obstacle_colour() -> RGBColor {
+    let [r, g, b] = shoal_core::palette::OBSTACLE_RGB;
+    RGBColor(r, g, b)
 }
 
 fn bounds(vals: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -181,67 +139,262 @@ fn bounds(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Lines against time in one panel per series: `series(run, vehicle) -> values`.
-/// A figure of time panels, one per series, as SVG and PNG.
-fn time_panels(
-    path: &Path,
-    title: &str,
-    runs: &[Run],
-    panels: &[(&str, &Series<'_>)],
-    log_y: bool,
+/// A log axis' tick: plain decimals from 0.001 to 10^5, else 1e-7 style (never `9999999e-5`).
+fn log_tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() {
+        return format!("{v}");
+    }
+    if (1e-3..1e5).contains(&a) {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        return s.to_string();
+    }
+    let exp = a.log10().round() as i32;
+    let mantissa = v / 10f64.powi(exp);
+    if (mantissa.abs() - 1.0).abs() < 1e-6 { format!("1e{exp}") } else { format!("{mantissa:.1}e{exp}") }
+}
+
+/// How a line is drawn in a figure and its legend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stroke {
+    Solid(u32),
+    Dashed(u32),
+}
+
+/// One legend row: a line or a marker, and its label.
+struct Key {
+    label: String,
+    colour: RGBColor,
+    stroke: Stroke,
+    marker: bool,
+}
+
+/// The vehicles' legend rows: each id, or past twenty vehicles each colour group's first and
+/// last id (so every vehicle is in it).
+fn vehicle_keys(ids: &[String]) -> Vec<Key> {
+    let n = ids.len();
+    (0..shoal_core::palette::group_count(n))
+        .map(|g| {
+            let m = shoal_core::palette::group_members(g, n);
+            let label = match m.len() {
+                1 => ids[m.start].clone(),
+                k => format!("{}–{} ({k})", ids[m.start], ids[m.end - 1]),
+            };
+            Key { label, colour: colour(m.start, n), stroke: Stroke::Solid(2), marker: false }
+        })
+        .collect()
+}
+
+const KEY_ROW: i32 = 20;
+const KEY_FONT: u32 = 14;
+
+/// The legend's width for `keys` in an area `height` pixels high: one column, or more when the
+/// rows do not fit.
+fn legend_width(keys: &[Key], height: u32) -> u32 {
+    if keys.is_empty() {
+        return 0;
+    }
+    let rows = ((height as i32 - 40) / KEY_ROW).max(1) as usize;
+    let cols = keys.len().div_ceil(rows);
+    let chars = keys.iter().map(|k| k.label.chars().count()).max().unwrap_or(0) as u32;
+    cols as u32 * (chars * 8 + 48)
+}
+
+/// The legend in its own column beside the data (never over it).
+fn draw_legend<DB: DrawingBackend<ErrorType: 'static>>(
+    area: &DrawingArea<DB, Shift>,
+    keys: &[Key],
 ) -> Result<(), PlotError> {
-    figure!(path, (1100, 300 * panels.len() as u32), draw_time_panels(title, runs, panels, log_y));
+    let (_, h) = area.dim_in_pixel();
+    let rows = ((h as i32 - 40) / KEY_ROW).max(1) as usize;
+    let col_w = if keys.is_empty() { 0 } else { legend_width(keys, h) as i32 / keys.len().div_ceil(rows) as i32 };
+    let font = ("sans-serif", KEY_FONT).into_font().color(&BLACK);
+    for (k, key) in keys.iter().enumerate() {
+        let (c, r) = ((k / rows) as i32, (k % rows) as i32);
+        let (x, y) = (8 + c * col_w, 30 + r * KEY_ROW);
+        let mid = y + KEY_ROW / 2 - 3;
+        if key.marker {
+            area.draw(&Cross::new((x + 14, mid), 5, key.colour.stroke_width(2))).map_err(e)?;
+        } else {
+            match key.stroke {
+                Stroke::Solid(w) => {
+                    area.draw(&PathElement::new([(x, mid), (x + 28, mid)], key.colour.stroke_width(w.max(2))))
+                        .map_err(e)?;
+                }
+                Stroke::Dashed(w) => {
+                    for s in [0, 11, 22] {
+                        area.draw(&PathElement::new([(x + s, mid), (x + s + 6, mid)], key.colour.stroke_width(w.max(2))))
+                            .map_err(e)?;
+                    }
+                }
+            }
+        }
+        area.draw(&Text::new(key.label.clone(), (x + 36, y), font.clone())).map_err(e)?;
+    }
     Ok(())
 }
 
-fn draw_time_panels<DB: DrawingBackend<ErrorType: 'static>>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+/// Splits a figure into the data (left) and its legend (right), after the title.
+fn with_legend<DB: DrawingBackend<ErrorType: 'static>>(
+    root: &DrawingArea<DB, Shift>,
     title: &str,
-    runs: &[Run],
-    panels: &[(&str, &Series<'_>)],
-    log_y: bool,
-) -> Result<(), PlotError> {
+    keys: &[Key],
+) -> Result<DrawingArea<DB, Shift>, PlotError> {
     root.fill(&WHITE).map_err(e)?;
-    let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
-    let areas = root.split_evenly((panels.len(), 1));
-    let t1 = runs.iter().filter_map(|r| r.t.last().copied()).fold(0.0, f64::max).max(1e-9);
-    for ((label, f), area) in panels.iter().zip(&areas) {
-        let all: Vec<(usize, usize, Vec<f64>)> =
-            runs.iter().enumerate().flat_map(|(k, r)| (0..r.ids.len()).map(move |i| (k, i, f(r, i)))).collect();
-        let vals = all.iter().flat_map(|a| a.2.iter().copied()).filter(|v| !log_y || *v > 0.0);
-        let (lo, hi) = bounds(vals);
+    let inner = root.titled(title, ("sans-serif", 20)).map_err(e)?;
+    let (w, h) = inner.dim_in_pixel();
+    let lw = legend_width(keys, h).min(w / 2);
+    let (data, legend) = inner.split_horizontally(w - lw);
+    draw_legend(&legend, keys)?;
+    Ok(data)
+}
+
+/// One line of a time panel.
+struct Trace<'a> {
+    t: &'a [f64],
+    v: Vec<f64>,
+    colour: RGBColor,
+    stroke: Stroke,
+}
+
+/// A horizontal reference line (a bound, a tolerance, contact) with its label.
+struct Ref {
+    y: f64,
+    label: String,
+    colour: RGBColor,
+}
+
+/// A marked event (a violation): where, and what to write beside it.
+struct Mark {
+    t: f64,
+    y: f64,
+    label: String,
+}
+
+/// One panel of a figure against time.
+#[derive(Default)]
+struct Panel<'a> {
+    y_desc: String,
+    traces: Vec<Trace<'a>>,
+    refs: Vec<Ref>,
+    marks: Vec<Mark>,
+    log: bool,
+    /// The y range shown (None: all the data); data outside are cut at its edges.
+    y_range: Option<(f64, f64)>,
+}
+
+/// The runs of points inside `lo..=hi` of the line (t, v), cut where it leaves the range
+/// (interpolated to the edge) and at non-finite values.
+fn clipped(t: &[f64], v: &[f64], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let inside = |y: f64| y.is_finite() && y >= lo && y <= hi;
+    let edge = |y0: f64, y1: f64| if y1 > hi || y0 > hi { hi } else { lo };
+    for k in 0..t.len().min(v.len()) {
+        let (tk, vk) = (t[k], v[k]);
+        let prev = (k > 0).then(|| (t[k - 1], v[k - 1]));
+        match (prev, inside(vk)) {
+            (Some((tp, vp)), true) if !inside(vp) && vp.is_finite() => {
+                let y = edge(vp, vk);
+                cur.push((tp + (tk - tp) * (y - vp) / (vk - vp), y));
+                cur.push((tk, vk));
+            }
+            (_, true) => cur.push((tk, vk)),
+            (Some((tp, vp)), false) if inside(vp) && vk.is_finite() => {
+                let y = edge(vp, vk);
+                cur.push((tp + (tk - tp) * (y - vp) / (vk - vp), y));
+                out.push(std::mem::take(&mut cur));
+            }
+            _ => {
+                if !cur.is_empty() {
+                    out.push(std::mem::take(&mut cur));
+                }
+            }
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// A figure of time panels, one above the other, sharing the time axis and one legend.
+fn draw_time_figure<DB: DrawingBackend<ErrorType: 'static>>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel<'_>],
+    keys: &[Key],
+) -> Result<(), PlotError> {
+    let data = with_legend(&root, title, keys)?;
+    let areas = data.split_evenly((panels.len().max(1), 1));
+    let t1 = panels.iter().flat_map(|p| p.traces.iter().filter_map(|tr| tr.t.last().copied())).fold(1e-9, f64::max);
+    for (panel, area) in panels.iter().zip(&areas) {
+        let vals = panel.traces.iter().flat_map(|tr| tr.v.iter().copied()).filter(|v| !panel.log || *v > 0.0);
+        let refs = panel.refs.iter().map(|r| r.y).filter(|y| !panel.log || *y > 0.0);
+        let (lo, hi) = match panel.y_range {
+            Some(r) => r,
+            None if panel.log => {
+                // A quarter of a decade beyond the data each way: never an axis running to
+                // 1e-10 for data above 1e-2.
+                let (lo, hi) = vals
+                    .chain(refs)
+                    .filter(|v| v.is_finite())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+                let (lo, hi) = if lo.is_finite() { (lo.max(hi * 1e-12), hi) } else { (0.1, 10.0) };
+                let hi = hi.max(lo * 10.0);
+                (lo / 10f64.powf(0.25), hi * 10f64.powf(0.25))
+            }
+            None => bounds(vals.chain(refs)),
+        };
         let mut b = ChartBuilder::on(area);
-        b.margin(10).x_label_area_size(35).y_label_area_size(70);
+        b.margin(10).margin_right(20).x_label_area_size(40).y_label_area_size(80);
         macro_rules! draw {
             ($chart:expr) => {{
                 let mut chart = $chart.map_err(e)?;
-                chart.configure_mesh().x_desc("t (s)").y_desc(*label).draw().map_err(e)?;
-                for (k, i, v) in all.iter().filter(|a| a.2.iter().any(|y| y.is_finite())) {
-                    let r = &runs[*k];
-                    let style = colour(*i).stroke_width(if runs.len() > 1 && *k == 0 { 1 } else { 2 });
-                    let pts =
-                        r.t.iter()
-                            .zip(v)
-                            .filter(|(_, y)| y.is_finite() && (!log_y || **y > 0.0))
-                            .map(|(t, y)| (*t, *y));
-                    let s = chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
-                    // A fleet-level series (drawn once, as vehicle 0's) is labelled as the fleet.
-                    let fleet = all.iter().filter(|a| a.0 == *k && a.2.iter().any(|y| y.is_finite())).count() == 1;
-                    if *k + 1 == runs.len() {
-                        s.label(if fleet { "fleet".to_string() } else { r.ids[*i].clone() })
-                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour(*i)));
+                let mut mesh = chart.configure_mesh();
+                mesh.x_desc("t (s)").y_desc(panel.y_desc.as_str()).label_style(("sans-serif", 13));
+                if panel.log {
+                    mesh.y_label_formatter(&|v| log_tick(*v));
+                }
+                mesh.draw().map_err(e)?;
+                for r in &panel.refs {
+                    if r.y < lo || r.y > hi {
+                        continue;
+                    }
+                    for k in 0..60 {
+                        let (a, b) = (t1 * k as f64 / 60.0, t1 * (k as f64 + 0.5) / 60.0);
+                        chart.draw_series([PathElement::new([(a, r.y), (b, r.y)], r.colour.stroke_width(2))]).map_err(e)?;
+                    }
+                    let font = ("sans-serif", 13).into_font().color(&r.colour);
+                    chart.draw_series([Text::new(r.label.clone(), (t1 * 0.01, r.y), font)]).map_err(e)?;
+                }
+                for tr in &panel.traces {
+                    for seg in clipped(tr.t, &tr.v, lo, hi) {
+                        match tr.stroke {
+                            Stroke::Solid(w) => {
+                                chart.draw_series(LineSeries::new(seg, tr.colour.stroke_width(w))).map_err(e)?;
+                            }
+                            Stroke::Dashed(w) => {
+                                chart
+                                    .draw_series(DashedLineSeries::new(seg, 6, 4, tr.colour.stroke_width(w)))
+                                    .map_err(e)?;
+                            }
+                        }
                     }
                 }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(e)?;
+                for (k, m) in panel.marks.iter().enumerate() {
+                    let y = m.y.clamp(lo, hi);
+                    chart.draw_series([Cross::new((m.t, y), 7, BLACK.stroke_width(3))]).map_err(e)?;
+                    // Label the first few; the rest are marked.
+                    if k < 6 {
+                        let font = ("sans-serif", 13).into_font().color(&BLACK);
+                        chart.draw_series([Text::new(m.label.clone(), (m.t, y), font)]).map_err(e)?;
+                    }
+                }
             }};
         }
-        if log_y {
-            let lo = lo.max(hi * 1e-12).max(1e-300);
+        if panel.log {
             draw!(b.build_cartesian_2d(0.0..t1, (lo..hi).log_scale()));
         } else {
             draw!(b.build_cartesian_2d(0.0..t1, lo..hi));
@@ -250,60 +403,68 @@ fn draw_time_panels<DB: DrawingBackend<ErrorType: 'static>>(
     root.present().map_err(e)
 }
 
-/// A projection on two axes with the obstacles' collision (solid) and diagnostic (thin) circles.
+/// A projection on two axes with the obstacles' collision (solid) and diagnostic (thin) circles
+/// and each vehicle's hull at its true size at the start and at the end.
 fn draw_projection<DB: DrawingBackend<ErrorType: 'static>>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: DrawingArea<DB, Shift>,
     title: &str,
     runs: &[Run],
     s: &Scenario,
     axes: (usize, usize),
     names: (&str, &str),
 ) -> Result<(), PlotError> {
-    root.fill(&WHITE).map_err(e)?;
-    let scenario = s;
+    let ids = &runs[runs.len() - 1].ids;
+    let mut keys = vehicle_keys(ids);
+    keys.push(Key { label: "collision sphere".into(), colour: obstacle_colour(), stroke: Stroke::Solid(2), marker: false });
+    keys.push(Key {
+        label: "reaction zone".into(),
+        colour: lighter(obstacle_colour(), 0.5),
+        stroke: Stroke::Solid(1),
+        marker: false,
+    });
+    let data = with_legend(&root, title, &keys)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten());
     let (a0, a1) = bounds(pts.clone().map(|p| p[axes.0]).chain(s.obstacles.iter().map(|o| o.centre[axes.0])));
     let (b0, b1) = bounds(pts.map(|p| p[axes.1]).chain(s.obstacles.iter().map(|o| o.centre[axes.1])));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
+    let mut chart = ChartBuilder::on(&data)
         .margin(15)
         .x_label_area_size(40)
-        .y_label_area_size(50)
+        .y_label_area_size(60)
         .build_cartesian_2d(a0..a1, b0..b1)
         .map_err(e)?;
-    chart.configure_mesh().x_desc(names.0).y_desc(names.1).draw().map_err(e)?;
+    chart.configure_mesh().x_desc(names.0).y_desc(names.1).label_style(("sans-serif", 13)).draw().map_err(e)?;
     for o in &s.obstacles {
         for (r, w, a) in [(o.collision_radius, 2, 1.0), (o.diagnostic_radius, 1, 0.5)] {
             let circle = (0..=72).map(|k| {
                 let th = k as f64 * std::f64::consts::TAU / 72.0;
                 (o.centre[axes.0] + r * th.cos(), o.centre[axes.1] + r * th.sin())
             });
-            chart.draw_series(LineSeries::new(circle, RED.mix(a).stroke_width(w))).map_err(e)?;
+            chart.draw_series(LineSeries::new(circle, obstacle_colour().mix(a).stroke_width(w))).map_err(e)?;
         }
     }
     for (k, r) in runs.iter().enumerate() {
+        let n = r.n();
         for (i, x) in r.x.iter().enumerate() {
-            let style = colour(i).stroke_width(if runs.len() > 1 && k == 0 { 1 } else { 2 });
-            let s = chart.draw_series(LineSeries::new(x.iter().map(|p| (p[axes.0], p[axes.1])), style)).map_err(e)?;
-            if k + 1 == runs.len() {
-                s.label(format!("{} ({})", r.ids[i], r.label))
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour(i)));
+            let line = x.iter().map(|p| (p[axes.0], p[axes.1]));
+            if runs.len() > 1 && k == 0 {
+                chart.draw_series(DashedLineSeries::new(line, 6, 4, colour(i, n).stroke_width(1))).map_err(e)?;
+            } else {
+                chart.draw_series(LineSeries::new(line, colour(i, n).stroke_width(2))).map_err(e)?;
             }
             if let Some(p) = x.first() {
-                chart.draw_series([Circle::new((p[axes.0], p[axes.1]), 4, colour(i).filled())]).map_err(e)?;
+                chart.draw_series([Circle::new((p[axes.0], p[axes.1]), 4, colour(i, n).filled())]).map_err(e)?;
             }
             // The hull at its true size in its attitude, at the start and at the end.
-            let hull = scenario.vehicles.iter().find(|v| v.id.as_str() == r.ids[i]).map(|v| &v.model.hull);
+            let hull = s.vehicles.iter().find(|v| v.id.as_str() == r.ids[i]).map(|v| &v.model.hull);
             for k in [0, x.len().saturating_sub(1)] {
                 let (Some(hull), Some(p), Some(q)) = (hull, x.get(k), r.q[i].get(k)) else { continue };
                 let outline = hull_outline(hull, p, q, axes);
                 if outline.len() >= 3 {
-                    chart.draw_series([Polygon::new(outline, colour(i).mix(0.6).filled())]).map_err(e)?;
+                    chart.draw_series([Polygon::new(outline, colour(i, n).mix(0.6).filled())]).map_err(e)?;
                 }
             }
         }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(e)?;
     root.present().map_err(e)
 }
 
@@ -369,19 +530,19 @@ fn convex_hull_2d(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 }
 
 fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+    root: DrawingArea<DB, Shift>,
     title: &str,
     runs: &[Run],
     s: &Scenario,
 ) -> Result<(), PlotError> {
-    root.fill(&WHITE).map_err(e)?;
+    let keys = vehicle_keys(&runs[runs.len() - 1].ids);
+    let data = with_legend(&root, title, &keys)?;
     let pts = runs.iter().flat_map(|r| r.x.iter().flatten()).copied().chain(s.obstacles.iter().map(|o| o.centre));
     let pts: Vec<Vec3> = pts.collect();
     let (x0, x1) = bounds(pts.iter().map(|p| p.x));
     let (y0, y1) = bounds(pts.iter().map(|p| p.y));
     let (z0, z1) = bounds(pts.iter().map(|p| p.z));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
+    let mut chart = ChartBuilder::on(&data)
         .margin(20)
         .build_cartesian_3d(x0..x1, z0..z1, y0..y1)
         .map_err(e)?;
@@ -407,139 +568,16 @@ fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
                 let p = o.centre + d;
                 (p.x, p.z, p.y)
             });
-            chart.draw_series(LineSeries::new(circle, RED.stroke_width(1))).map_err(e)?;
+            chart.draw_series(LineSeries::new(circle, obstacle_colour().stroke_width(1))).map_err(e)?;
         }
     }
     for (k, r) in runs.iter().enumerate() {
         for (i, x) in r.x.iter().enumerate() {
-            let style = colour(i).stroke_width(if runs.len() > 1 && k == 0 { 1 } else { 2 });
+            let style = colour(i, r.n()).stroke_width(if runs.len() > 1 && k == 0 { 1 } else { 2 });
             chart.draw_series(LineSeries::new(x.iter().map(|p| (p.x, p.z, p.y)), style)).map_err(e)?;
         }
     }
     root.present().map_err(e)
-}
-
-/// Writes every figure of the run (or compare) directory `dir` into `out`; returns their paths.
-pub fn plot(dir: &Path, out: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    fonts()?;
-    let compare = dir.join("compare.json").exists();
-    let runs: Vec<Run> = if compare {
-        vec![read_run(&dir.join("ideal"), "ideal")?, read_run(&dir.join("rigid"), "rigid")?]
-    } else {
-        vec![read_run(dir, "run")?]
-    };
-    let summary_dir = if compare { dir.join("rigid") } else { dir.to_path_buf() };
-    let (s, summary) = crate::scenario_of_run(&summary_dir)?;
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Create { path: out.to_path_buf(), source })?;
-    let name = summary["scenario"].as_str().unwrap_or("run").to_string();
-    let title = |what: &str| format!("{name}: {what}{}", if compare { " (ideal thin, rigid thick)" } else { "" });
-    let p = |f: &str| out.join(f);
-    figure!(&p(FIGURES[0]), (1000, 900), draw_three_d(&title("trajectories"), &runs, &s));
-    let xy = ((0, 1), ("x (m)", "y (m)"));
-    figure!(&p(FIGURES[1]), (900, 800), draw_projection(&title("X–Y projection"), &runs, &s, xy.0, xy.1));
-    let yz = ((1, 2), ("y (m)", "z (m)"));
-    figure!(&p(FIGURES[2]), (900, 800), draw_projection(&title("Y–Z projection"), &runs, &s, yz.0, yz.1));
-    let coord = |k: usize| move |r: &Run, i: usize| r.x[i].iter().map(|p| p[k]).collect::<Vec<f64>>();
-    let (cx, cy, cz) = (coord(0), coord(1), coord(2));
-    time_panels(&p(FIGURES[3]), &title("positions"), &runs, &[("x (m)", &cx), ("y (m)", &cy), ("z (m)", &cz)], false)?;
-    let ctrl = |k: usize| move |r: &Run, i: usize| r.u[i].iter().map(|p| p[k]).collect::<Vec<f64>>();
-    let (ux, uy, uz) = (ctrl(0), ctrl(1), ctrl(2));
-    time_panels(
-        &p(FIGURES[4]),
-        &title("control inputs"),
-        &runs,
-        &[("u_x (m/s)", &ux), ("u_y (m/s)", &uy), ("u_z (m/s)", &uz)],
-        false,
-    )?;
-    // Clearance: per vehicle, to each obstacle (one panel per obstacle).
-    let clearances: Vec<Box<Series<'static>>> = s
-        .obstacles
-        .iter()
-        .map(|o| {
-            let o = o.clone();
-            Box::new(move |r: &Run, i: usize| {
-                r.x[i]
-                    .iter()
-                    .zip(&r.t)
-                    .map(|(p, t)| if o.is_present(*t) { o.point_clearance(p) } else { f64::NAN })
-                    .collect()
-            }) as Box<Series<'static>>
-        })
-        .collect();
-    let labels: Vec<String> = s.obstacles.iter().map(|o| format!("clearance to {} (m)", o.id)).collect();
-    let panels: Vec<(&str, &Series<'_>)> =
-        labels.iter().zip(&clearances).map(|(l, f)| (l.as_str(), f.as_ref())).collect();
-    if panels.is_empty() {
-        let none = |_: &Run, _: usize| vec![f64::NAN];
-        time_panels(&p(FIGURES[5]), &title("no obstacles"), &runs, &[("clearance (m)", &none)], false)?;
-    } else {
-        time_panels(&p(FIGURES[5]), &title("point clearance per obstacle"), &runs, &panels, false)?;
-    }
-    // Spread of x − δ about its mean (the same for every vehicle: drawn once per run, as vehicle 0).
-    let offsets = s.offsets();
-    let spread = |r: &Run, i: usize| -> Vec<f64> {
-        if i != 0 {
-            return vec![f64::NAN; r.t.len()];
-        }
-        let d: Vec<Vec3> = (0..r.ids.len()).map(|j| offsets.get(j).copied().unwrap_or_default()).collect();
-        (0..r.t.len())
-            .map(|k| {
-                let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
-                shoal_sim::spread(&x, &d).0
-            })
-            .collect()
-    };
-    time_panels(
-        &p(FIGURES[6]),
-        &title("fleet spread max |y_i − mean| (log)"),
-        &runs,
-        &[("spread (m)", &spread)],
-        true,
-    )?;
-    // V(t) and h(t) of the law along the recorded positions.
-    let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(offsets.clone()));
-    let law_obstacles = s.law_obstacles();
-    // (V, h) at every sample, once per run (NaN where the law is undefined).
-    let vh: BTreeMap<&str, Vec<(f64, f64)>> = runs
-        .iter()
-        .map(|r| {
-            let vals = (0..r.t.len())
-                .map(|k| {
-                    let x: Vec<Vec3> = (0..r.ids.len()).map(|j| r.x[j][k]).collect();
-                    law.cost_terms(&x, &ObstacleField::active_at(&law_obstacles, r.t[k]))
-                        .map_or((f64::NAN, f64::NAN), |c| (c.v, c.h))
-                })
-                .collect();
-            (r.label.as_str(), vals)
-        })
-        .collect();
-    let fleet_only = |r: &Run, i: usize, f: fn(&(f64, f64)) -> f64| -> Vec<f64> {
-        if i == 0 { vh[r.label.as_str()].iter().map(f).collect() } else { vec![f64::NAN; r.t.len()] }
-    };
-    let v_of = |r: &Run, i: usize| fleet_only(r, i, |p| p.0);
-    let h_of = |r: &Run, i: usize| fleet_only(r, i, |p| p.1);
-    time_panels(&p(FIGURES[7]), &title("V(t) and h(t) of the law"), &runs, &[("V", &v_of), ("h", &h_of)], false)?;
-    let thrust = |r: &Run, i: usize| r.thrust[i].clone();
-    // The share of the fleet at a thruster limit, sample by sample.
-    let share = |r: &Run, i: usize| -> Vec<f64> {
-        (0..r.t.len())
-            .map(|k| {
-                if i != 0 {
-                    return f64::NAN;
-                }
-                let n = r.ids.len() as f64;
-                r.saturated.iter().map(|s| s.get(k).copied().unwrap_or(0.0)).sum::<f64>() / n
-            })
-            .collect()
-    };
-    time_panels(
-        &p(FIGURES[8]),
-        &title("thrust and thruster saturation"),
-        &runs,
-        &[("total thrust Σ|f| (N)", &thrust), ("share of the fleet saturated", &share)],
-        false,
-    )?;
-    Ok(FIGURES.iter().map(|f| out.join(f)).collect())
 }
 
 #[cfg(test)]

@@ -5,13 +5,13 @@ use std::path::Path;
 use plotters::prelude::*;
 use shoal_sweep::{Axis, Band, RunStats, bands};
 
-use super::{PlotError, e, fonts};
+use super::{Format, PlotError, e, fonts};
 
 /// One panel: its label, what it draws of a band, and a horizontal mark (zero, where a hull
 /// touches, or the minimum separation).
 type Panel<'a> = (&'a str, Box<dyn Fn(&Band) -> Option<(f64, f64, f64)>>, Option<f64>);
 
-/// The figure of a one-axis sweep, as SVG or PNG by `path`'s extension (anything else is
+/// The figure of a one-axis sweep, as SVG, PNG or PDF by `path`'s extension (anything else is
 /// [`PlotError::Format`]): the time to consensus, the smallest hull clearance to an
 /// obstacle and (with `[safety] min-separation-m`) the closest hull pair against the axis
 /// (median over seeds, with the seeds' range as a bar; the clearance panels mark zero, where a
@@ -25,28 +25,19 @@ pub fn sweep_figure(
     title: &str,
 ) -> Result<(), PlotError> {
     const SIZE: (u32, u32) = (900, 700);
-    match sweep_format(path)? {
-        Format::Svg => draw(SVGBackend::new(path, SIZE).into_drawing_area(), axis, rows, min_sep, title),
-        Format::Png => draw(BitMapBackend::new(path, SIZE).into_drawing_area(), axis, rows, min_sep, title),
-    }
-}
-
-/// A sweep figure's format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// `.svg`.
-    Svg,
-    /// `.png`.
-    Png,
+    let format = sweep_format(path)?;
+    fonts()?;
+    let svg = super::svg_of(SIZE, |area| draw(area, axis, rows, min_sep, title))?;
+    super::output::write(path, &svg, &super::Options { formats: vec![format], ..Default::default() })?;
+    Ok(())
 }
 
 /// The format `path` asks for by its extension (case-insensitive), or why it cannot be drawn.
 pub fn sweep_format(path: &Path) -> Result<Format, PlotError> {
-    match path.extension().and_then(|x| x.to_str()).map(str::to_ascii_lowercase).as_deref() {
-        Some("svg") => Ok(Format::Svg),
-        Some("png") => Ok(Format::Png),
-        _ => Err(PlotError::Format(path.display().to_string())),
-    }
+    path.extension()
+        .and_then(|x| x.to_str())
+        .and_then(Format::from_extension)
+        .ok_or_else(|| PlotError::Format(path.display().to_string()))
 }
 
 fn draw<DB: DrawingBackend<ErrorType: 'static>>(

@@ -15,6 +15,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 
 mod model;
+pub mod palette;
 mod violation;
 pub use model::{
     AXES, AllocationPolicy, AutopilotGains, CrossFlowSpec, FinRole, FinSpec, GuidanceSpec, HydroModel, PropellerSpec,

@@ -1,5 +1,6 @@
-//! Frames on simulated time: frame k shows t = k / fps, interpolated between the samples that
-//! bracket it (positions linearly, attitudes along the shorter arc), whatever the samples' rate.
+//! Frames on simulated time: frame k shows t = k · speed / fps, interpolated between the samples
+//! that bracket it (positions linearly, attitudes along the shorter arc), whatever the samples'
+//! rate. At speed 10 a second of video shows ten seconds of simulated time (a time-lapse).
 
 use shoal_core::{Quat, Vec3};
 
@@ -8,6 +9,7 @@ use crate::Snapshot;
 /// Turns a stream of samples (increasing times) into the frames of a video.
 #[derive(Debug, Clone)]
 pub struct FrameClock {
+    /// Frames per second of simulated time (the video's rate over its speed).
     fps: f64,
     next: u64,
     prev: Option<Snapshot>,
@@ -25,6 +27,11 @@ impl FrameClock {
     /// A clock at `fps` frames per second of simulated time.
     pub fn new(fps: f64) -> Self {
         Self { fps, next: 0, prev: None }
+    }
+
+    /// A clock for a video of `fps` frames per second played at `speed` × simulated time.
+    pub fn with_speed(fps: f64, speed: f64) -> Self {
+        Self::new(fps / speed)
     }
 
     /// The time frame `k` shows, s.
@@ -91,6 +98,21 @@ mod tests {
             assert!((f.positions[0].x - tk).abs() < 1e-12, "frame {k}: x = {}", f.positions[0].x);
             // Yaw interpolates between samples (exact at the samples, close between).
             assert!((f.attitudes[0].euler_angles().2 - tk).abs() < 2e-3, "frame {k}");
+        }
+    }
+
+    #[test]
+    fn a_time_lapse_shows_speed_times_more_simulated_time_per_frame() {
+        // 30 fps at ×10: a frame every 1/3 s of simulated time; 0..20 s → 61 frames (2 s of video).
+        let mut clock = FrameClock::with_speed(30.0, 10.0);
+        let mut frames = Vec::new();
+        for k in 0..=2000 {
+            let t = k as f64 * 0.01;
+            clock.push(t, &[Vec3::new(t, 0.0, 0.0)], &[Quat::identity()], |s| frames.push(s));
+        }
+        assert_eq!(frames.len(), 61);
+        for (k, f) in frames.iter().enumerate() {
+            assert!((f.t - k as f64 / 3.0).abs() < 1e-9 && (f.positions[0].x - f.t).abs() < 1e-9, "frame {k}");
         }
     }
 

@@ -1,40 +1,22 @@
-//! The colours: each vehicle's, the obstacles', the reaction shells', the water's and the
+//! The colours: each vehicle's (shoal-core's palette), the obstacles', the reaction shells', the water's and the
 //! seabed's for its depth, and the sRGB → linear conversion the shaders are given colours in.
 
-/// Colour of vehicle `i` (sRGB): ten distinct hues, then golden-ratio steps round the wheel.
-pub fn vehicle_colour(i: usize) -> [f32; 3] {
-    const TEN: [[f32; 3]; 10] = [
-        [0.98, 0.75, 0.18],
-        [0.95, 0.35, 0.55],
-        [0.40, 0.85, 0.35],
-        [0.70, 0.50, 0.98],
-        [0.99, 0.55, 0.25],
-        [0.35, 0.90, 0.90],
-        [0.95, 0.95, 0.45],
-        [0.85, 0.45, 0.85],
-        [0.60, 0.95, 0.65],
-        [0.98, 0.65, 0.65],
-    ];
-    if i < TEN.len() {
-        return TEN[i];
-    }
-    let h = (i as f32 * 0.618_034).fract() * 6.0;
-    let (s, v) = (0.65, 0.95);
-    let c = v * s;
-    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
-    let (r, g, b) = match h as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    [r + v - c, g + v - c, b + v - c]
+/// Colour of vehicle `i` of `n` (sRGB, 0–1): shoal-core's palette, the one the figures and the
+/// Foxglove scene use (twenty colours, then twenty groups of consecutive vehicles).
+pub fn vehicle_colour(i: usize, n: usize) -> [f32; 3] {
+    shoal_core::palette::vehicle_rgb_f32(i, n)
 }
 
 /// Colour of the obstacles' collision spheres (sRGB).
-pub const OBSTACLE_COLOUR: [f32; 3] = [0.85, 0.22, 0.16];
+pub const OBSTACLE_COLOUR: [f32; 3] = [
+    shoal_core::palette::OBSTACLE_RGB[0] as f32 / 255.0,
+    shoal_core::palette::OBSTACLE_RGB[1] as f32 / 255.0,
+    shoal_core::palette::OBSTACLE_RGB[2] as f32 / 255.0,
+];
+/// A vehicle in a violation, flashing (sRGB): white.
+pub(crate) const FLASH_VEHICLE: [f32; 3] = [1.0, 1.0, 1.0];
+/// An obstacle in a violation, flashing (sRGB): yellow.
+pub(crate) const FLASH_OBSTACLE: [f32; 3] = [1.0, 0.92, 0.2];
 /// Colour of the reaction shells (sRGB) and their opacity.
 pub(crate) const SHELL_COLOUR: [f32; 3] = [0.95, 0.55, 0.30];
 pub(crate) const SHELL_ALPHA: f32 = 0.3;
@@ -62,18 +44,6 @@ pub(crate) fn seabed_colour(depth: f64) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn vehicle_colours_are_distinct_and_in_range() {
-        let cs: Vec<[f32; 3]> = (0..1000).map(vehicle_colour).collect();
-        assert!(cs.iter().flatten().all(|c| (0.0..=1.0).contains(c)));
-        for i in 0..10 {
-            for j in 0..i {
-                let d: f32 = (0..3).map(|k| (cs[i][k] - cs[j][k]).abs()).sum();
-                assert!(d > 0.2, "colours {i} and {j} look alike");
-            }
-        }
-    }
 
     #[test]
     fn deeper_seabeds_are_darker() {

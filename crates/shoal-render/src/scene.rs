@@ -25,8 +25,17 @@ pub(crate) struct Scene {
     pub radius0: f64,
     /// The seabed's height, m (fixed at the start).
     pub floor_z: f64,
-    /// Everything seen so far.
+    /// Everything seen so far (clip distances).
     pub framing: Framing,
+    /// What the orbit camera frames: the fleet now, with the obstacles near it, grown at once
+    /// and shrunk smoothly, so the vehicles stay large enough to see as the fleet gathers.
+    pub view_box: Option<Framing>,
+    /// Per vehicle and per obstacle: whether it flashes in this frame (a violation).
+    pub flash_vehicles: Vec<bool>,
+    /// Per obstacle, the same.
+    pub flash_obstacles: Vec<bool>,
+    /// The events up to this frame's time.
+    pub events_so_far: usize,
     /// Each vehicle's attitude as drawn.
     pub headings: Vec<Quat>,
     /// The followed vehicle's last horizontal heading (kept while it points up or down).
@@ -66,8 +75,9 @@ impl Scene {
             near: 0.01,
             far: 1e4,
         };
+        let (look_n, look_m) = (look.vehicles.len(), look.obstacles.len());
         Self {
-            colours: (0..look.vehicles.len()).map(|i| linear_opaque(vehicle_colour(i))).collect(),
+            colours: (0..look.vehicles.len()).map(|i| linear_opaque(vehicle_colour(i, look.vehicles.len()))).collect(),
             headings: look.vehicles.iter().map(|_| Quat::identity()).collect(),
             floor_z: framing.min.z - (0.1 * radius0).max(0.5),
             look,
@@ -77,6 +87,10 @@ impl Scene {
             origin,
             radius0,
             framing,
+            view_box: None,
+            flash_vehicles: vec![false; look_n],
+            flash_obstacles: vec![false; look_m],
+            events_so_far: 0,
             follow_heading: Vec3::x(),
             last_positions: Vec::new(),
             view,
@@ -92,11 +106,72 @@ impl Scene {
         for o in self.look.obstacles.iter().filter(|o| snap.t >= o.appear_at) {
             self.framing.add(&o.centre, o.reaction_radius);
         }
+        self.frame_fleet(snap);
+        self.flash(snap.t);
         self.turn(snap);
         self.place_camera(snap);
         self.last_positions.clear();
         self.last_positions.extend_from_slice(&snap.positions);
         Ok(())
+    }
+
+    /// The orbit camera's box: the vehicles now and the obstacles within reach of them, at least
+    /// a few hulls across; it grows at once (nothing leaves the frame) and shrinks by a tenth of
+    /// the difference a frame (the view settles on the gathered fleet without jumps).
+    fn frame_fleet(&mut self, snap: &Snapshot) {
+        let mut now = Framing::empty();
+        for (p, r) in snap.positions.iter().zip(&self.sizes) {
+            now.add(p, *r);
+        }
+        let (c, r) = (now.centre(), now.radius());
+        for o in self.look.obstacles.iter().filter(|o| snap.t >= o.appear_at) {
+            if (o.centre - c).norm() - o.reaction_radius <= 1.5 * r {
+                now.add(&o.centre, o.reaction_radius);
+            }
+        }
+        // At least six of the largest hull across, so a gathered fleet is not one blob.
+        let least = 3.0 * self.sizes.iter().copied().fold(self.point_radius, f64::max);
+        let (c, half) = (now.centre(), 0.5 * (now.max - now.min));
+        let half = half.sup(&Vec3::repeat(least));
+        now = Framing { min: c - half, max: c + half };
+        self.view_box = Some(match self.view_box {
+            None => now,
+            Some(b) => {
+                const SHRINK: f64 = 0.1;
+                let min = b.min + SHRINK * (now.min - b.min);
+                let max = b.max + SHRINK * (now.max - b.max);
+                Framing { min: min.inf(&now.min), max: max.sup(&now.max) }
+            }
+        });
+    }
+
+    /// Which vehicles and obstacles flash at `t`: those of an event in the last two seconds of
+    /// video, blinking three times a second.
+    fn flash(&mut self, t: f64) {
+        const FLASH_VIDEO_S: f64 = 2.0;
+        let speed = self.settings.speed.max(1e-9);
+        self.flash_vehicles.iter_mut().for_each(|f| *f = false);
+        self.flash_obstacles.iter_mut().for_each(|f| *f = false);
+        self.events_so_far = self.look.events.partition_point(|e| e.t <= t);
+        for e in &self.look.events[..self.events_so_far] {
+            let since = (t - e.t) / speed;
+            if since > FLASH_VIDEO_S || (since * 6.0).floor() as i64 % 2 == 1 {
+                continue;
+            }
+            for &i in &e.vehicles {
+                if let Some(f) = self.flash_vehicles.get_mut(i) {
+                    *f = true;
+                }
+            }
+            if let Some(f) = e.obstacle.and_then(|o| self.flash_obstacles.get_mut(o)) {
+                *f = true;
+            }
+        }
+    }
+
+    /// Metres per pixel at the camera's target (the scale bar's).
+    pub fn metres_per_px(&self) -> f64 {
+        (self.view.pose.target - self.view.pose.eye).norm() / self.px_per_rad()
     }
 
     /// Why `snap` does not fit this scene, if it does not.
@@ -154,7 +229,8 @@ impl Scene {
             }
             _ => None,
         };
-        let pose = camera::place(&s.camera, snap.t, &self.framing, fov_y, aspect, follow);
+        let boxed = self.view_box.unwrap_or(self.framing);
+        let pose = camera::place(&s.camera, snap.t, &boxed, fov_y, aspect, follow);
         let reach = (pose.eye - self.framing.centre()).norm() + 6.0 * self.framing.radius().max(self.radius0);
         let d = (pose.target - pose.eye).norm();
         let far = reach.max(2.0 * d);

@@ -111,6 +111,24 @@ pub struct Look {
     pub obstacles: Vec<ObstacleLook>,
     /// Where the vehicles start, m (frames the first view and places the seabed).
     pub start: Vec<Vec3>,
+    /// What happened in the run (its violations), in time order: each is flashed on its
+    /// vehicles and obstacle from its time and counted in the overlay.
+    pub events: Vec<Event>,
+    /// The run's verdict, when it is known before the video is drawn (a recorded run).
+    pub verdict: Option<String>,
+}
+
+/// A violation as the video shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Simulated time, s.
+    pub t: f64,
+    /// The vehicles involved (indices in the look).
+    pub vehicles: Vec<usize>,
+    /// The obstacle involved (index in the look), if any.
+    pub obstacle: Option<usize>,
+    /// What the overlay says, e.g. "auv1 x obstacle-3 (hull)".
+    pub label: String,
 }
 
 /// How frames are drawn.
@@ -128,6 +146,9 @@ pub struct Settings {
     pub trail_s: f64,
     /// How edges are smoothed.
     pub antialias: Antialias,
+    /// Simulated seconds per second of video (1: real time; 10: a time-lapse), for the overlay
+    /// and the length of a flash. The frames' times are the frame clock's.
+    pub speed: f64,
 }
 
 /// How edges are smoothed.
@@ -159,6 +180,7 @@ impl Default for Settings {
             fov_deg: 50.0,
             trail_s: 30.0,
             antialias: Antialias::Msaa4,
+            speed: 1.0,
         }
     }
 }

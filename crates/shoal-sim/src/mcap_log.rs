@@ -61,18 +61,15 @@ fn entity(ts: &Value, frame: &str, id: &str, s: Shapes) -> Value {
     })
 }
 
-/// A distinct colour per vehicle.
-fn colour(i: usize) -> Value {
-    let h = (i as f64 * 0.618_033_988_75).fract() * 6.0;
-    let x = 1.0 - (h % 2.0 - 1.0).abs();
-    let (r, g, b) = match h as u32 {
-        0 => (1.0, x, 0.0),
-        1 => (x, 1.0, 0.0),
-        2 => (0.0, 1.0, x),
-        3 => (0.0, x, 1.0),
-        4 => (x, 0.0, 1.0),
-        _ => (1.0, 0.0, x),
-    };
+/// Vehicle `i`'s colour in a fleet of `n`: shoal-core's palette, the figures' and the video's.
+fn colour(i: usize, n: usize) -> Value {
+    let [r, g, b] = shoal_core::palette::vehicle_rgb_f32(i, n);
+    json!({"r": r, "g": g, "b": b, "a": 1.0})
+}
+
+/// The obstacles' colour, the figures' and the video's.
+fn obstacle_colour() -> Value {
+    let [r, g, b] = shoal_core::palette::OBSTACLE_RGB.map(|c| f32::from(c) / 255.0);
     json!({"r": r, "g": g, "b": b, "a": 1.0})
 }
 
@@ -113,7 +110,7 @@ impl McapLog {
         let origin = pose(&Vec3::zeros(), &Quat::identity());
         let mut entities = Vec::new();
         for (i, id) in ids.iter().enumerate() {
-            let col = colour(i);
+            let col = colour(i, self.hulls.len());
             let mut shapes = match &self.hulls[i] {
                 HullShape::Cuboid { half_extents: [a, b, c] } => Shapes {
                     cubes: vec![
@@ -155,7 +152,7 @@ impl McapLog {
             let p = pose(&o.centre, &Quat::identity());
             let (r, big_r) = (2.0 * o.collision_radius, 2.0 * o.diagnostic_radius);
             let spheres = vec![
-                json!({"pose": p, "size": {"x": r, "y": r, "z": r}, "color": {"r": 0.8, "g": 0.15, "b": 0.1, "a": 1.0}}),
+                json!({"pose": p, "size": {"x": r, "y": r, "z": r}, "color": obstacle_colour()}),
                 json!({"pose": p, "size": {"x": big_r, "y": big_r, "z": big_r}, "color": {"r": 1.0, "g": 0.6, "b": 0.1, "a": 0.15}}),
             ];
             entities.push(entity(&ts, "world", o.id.as_str(), Shapes { spheres, ..Shapes::default() }));

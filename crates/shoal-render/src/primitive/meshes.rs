@@ -10,7 +10,7 @@ use wgpu::util::DeviceExt;
 
 use crate::context::{Context, Dynamic, Pass, PipelineSpec};
 use crate::mesh;
-use crate::palette::{OBSTACLE_COLOUR, linear_opaque};
+use crate::palette::{FLASH_OBSTACLE, FLASH_VEHICLE, OBSTACLE_COLOUR, linear_opaque};
 use crate::scene::Scene;
 use crate::{ObstacleLook, Snapshot};
 
@@ -168,20 +168,27 @@ impl Meshes {
         for (_, members) in &self.groups {
             for &i in members {
                 let model = scene.model(&snap.positions[i], &scene.headings[i], 1.0);
-                self.scratch.push(Instance { model, colour: scene.colours[i] });
+                let colour = if scene.flash_vehicles[i] { linear_opaque(FLASH_VEHICLE) } else { scene.colours[i] };
+                self.scratch.push(Instance { model, colour });
             }
         }
         self.vehicles.write(ctx, bytemuck::cast_slice(&self.scratch));
         let eye = scene.view.pose.eye;
-        let mut solids: Vec<(bool, &ObstacleLook)> =
-            scene.present(snap.t).map(|ob| (fine(scene, ob.collision_radius, (ob.centre - eye).norm()), ob)).collect();
-        solids.sort_by_key(|(f, _)| !*f);
-        self.n_fine = solids.iter().filter(|(f, _)| *f).count() as u32;
+        let mut solids: Vec<(bool, usize, &ObstacleLook)> = scene
+            .look
+            .obstacles
+            .iter()
+            .enumerate()
+            .filter(|(_, ob)| snap.t >= ob.appear_at)
+            .map(|(k, ob)| (fine(scene, ob.collision_radius, (ob.centre - eye).norm()), k, ob))
+            .collect();
+        solids.sort_by_key(|(f, _, _)| !*f);
+        self.n_fine = solids.iter().filter(|(f, _, _)| *f).count() as u32;
         self.n_spheres = solids.len() as u32;
-        let colour = linear_opaque(OBSTACLE_COLOUR);
         self.scratch.clear();
-        for (_, ob) in &solids {
+        for (_, k, ob) in &solids {
             let model = scene.model(&ob.centre, &Quat::identity(), ob.collision_radius);
+            let colour = linear_opaque(if scene.flash_obstacles[*k] { FLASH_OBSTACLE } else { OBSTACLE_COLOUR });
             self.scratch.push(Instance { model, colour });
         }
         self.spheres.write(ctx, bytemuck::cast_slice(&self.scratch));
