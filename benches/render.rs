@@ -1,7 +1,8 @@
 //! Frames per second at 1280×720 on this machine's adapter (lavapipe on a machine
 //! without a GPU): render only, render + read-back, and render + read-back + H.264 encode (the
 //! whole `shoal render` pipeline: render thread, encoder thread, ffmpeg), for the five-vehicle
-//! flagship and a 1000-vehicle scene with 100 obstacles. Each iteration is one frame, so
+//! flagship (with the whole overlay: verdict, violations flashing, labels, legend, scale bar) and
+//! a 1000-vehicle scene with 100 obstacles. Each iteration is one frame, so
 //! criterion's throughput line reads directly in frames per second.
 //!
 //! `cargo bench --bench render` (high quality); `SHOAL_DRAFT=1 cargo bench --bench render` (draft).
@@ -32,8 +33,20 @@ fn snapshot(look: &Look, k: u64) -> Snapshot {
     Snapshot { t, positions, attitudes }
 }
 
+/// The built-in flagship with the overlay busy: a verdict, and a violation every 4 s (half the
+/// frames flash a vehicle and an obstacle).
 fn flagship() -> Look {
-    shoal::video::look(&shoal::builtin_scenario().expect("built-in scenario"))
+    let mut look = shoal::video::look(&shoal::builtin_scenario().expect("built-in scenario"));
+    look.verdict = Some("fail".into());
+    look.events = (0..200)
+        .map(|k| shoal_render::Event {
+            t: 4.0 * k as f64,
+            vehicles: vec![k % look.vehicles.len()],
+            obstacle: Some(k % look.obstacles.len()),
+            label: format!("auv{} x obstacle-{} (hull)", k % 5 + 1, k % 3 + 1),
+        })
+        .collect();
+    look
 }
 
 /// 1000 BlueROV2 on a 10 × 10 × 10 lattice 4 m apart, among 100 obstacles.

@@ -364,7 +364,7 @@ fn plot_writes_every_figure_for_the_paper_scenarios_and_each_svg_parses() {
             let lines = doc.descendants().filter(|n| n.has_tag_name("polyline") || n.has_tag_name("path")).count();
             assert!(lines >= 5, "{}: {lines} lines", path.display());
             // Every vehicle is named in the legend by its id alone.
-            let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+            let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).map(str::trim).collect();
             if *f != "spread" && *f != "lyapunov" {
                 for id in ["auv1", "auv5"] {
                     assert!(texts.contains(&id), "{}: no legend entry {id}: {texts:?}", path.display());

@@ -30,6 +30,16 @@ fn texts(path: &Path) -> Vec<String> {
     doc.descendants().filter_map(|n| n.text()).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect()
 }
 
+/// The numbers of the y axes' tick labels (plotters right-aligns them to the axis).
+fn y_ticks(path: &Path) -> Vec<f64> {
+    let svg = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let doc = roxmltree::Document::parse(&svg).expect("svg");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text") && n.attribute("text-anchor") == Some("end"))
+        .filter_map(|n| n.text()?.trim().parse().ok())
+        .collect()
+}
+
 fn png_size(path: &Path) -> (u32, u32) {
     let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let info = png::Decoder::new(std::io::BufReader::new(file)).read_info().expect("a PNG").info().clone();
@@ -70,15 +80,20 @@ fn a_failing_run_s_figures_mark_every_violation_with_its_vehicle_obstacle_and_ti
     for id in ["auv1", "auv2", "auv3", "auv4", "auv5", "hull clearance", "point clearance"] {
         assert!(clearance.iter().any(|t| t == id), "the legend lacks {id}: {clearance:?}");
     }
-    // The axes are zoomed on the minimum: no tick above 10 m (the run's clearances reach ~30 m).
-    let ticks: Vec<f64> = clearance.iter().filter_map(|t| t.parse::<f64>().ok()).collect();
-    assert!(ticks.iter().any(|t| *t < 0.0 || *t == 0.0), "zero is on the axis: {ticks:?}");
-    assert!(ticks.iter().filter(|t| t.fract() != 0.0 || **t < 100.0).all(|t| *t < 10.0), "not zoomed: {ticks:?}");
+    // The panels are zoomed on the minimum: their y ticks (right-aligned to the axis) run from
+    // zero to a few metres, though the run's clearances reach ~30 m.
+    let near = y_ticks(&figures.join("clearance.svg"));
+    assert!(near.iter().any(|t| *t <= 0.0), "zero is on the axis: {near:?}");
+    assert!(near.iter().all(|t| *t <= 10.0), "not zoomed: {near:?}");
 
     // The spread's log axis: readable ticks, the tolerance line named.
     let spread = texts(&figures.join("spread.svg"));
     assert!(spread.iter().any(|t| t.starts_with("consensus tolerance")), "{spread:?}");
     assert!(!spread.iter().any(|t| t.contains("9999") || t.contains("e-1")), "unreadable ticks: {spread:?}");
+    // The log axis spans the data (from ~0.01 m to ~30 m), not decades below them.
+    let ticks = y_ticks(&figures.join("spread.svg"));
+    let (lo, hi) = ticks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), t| (a.min(*t), b.max(*t)));
+    assert!(lo >= 1e-3 && (10.0..=100.0).contains(&hi), "spread ticks {ticks:?}");
 
     // Roll and pitch in degrees, per vehicle; saturation per vehicle.
     let attitude = texts(&figures.join("attitude.svg"));
@@ -113,7 +128,10 @@ fn chromium() -> Option<PathBuf> {
             return Some(PathBuf::from(c));
         }
     }
-    assert!(std::env::var_os("SHOAL_REQUIRE_BROWSER").is_none(), "SHOAL_REQUIRE_BROWSER is set but there is no Chromium");
+    assert!(
+        std::env::var_os("SHOAL_REQUIRE_BROWSER").is_none(),
+        "SHOAL_REQUIRE_BROWSER is set but there is no Chromium"
+    );
     eprintln!("skipped: no Chromium");
     None
 }
@@ -141,7 +159,7 @@ fn the_report_loads_in_headless_chromium_with_every_figure_and_the_verdict() {
     assert!(figures >= 7, "{figures} figures on the page");
     assert!(dom.contains(&format!("data-figures=\"{figures}/{figures}\"")), "not every figure loaded");
     assert_eq!(dom.matches("data-state=\"loaded\"").count(), figures);
-    assert!(!dom.contains("did not load"));
+    assert!(!dom.contains("<p class=\"missing\""), "a figure is missing");
     // The verdict, and every violation in the table.
     assert!(dom.contains(">FAIL<"), "no verdict");
     let n = summary["violations"].as_array().expect("violations").len();

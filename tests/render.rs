@@ -391,7 +391,12 @@ fn a_violation_flashes_its_vehicle_and_its_obstacle_when_it_happens() {
         }],
         obstacles: vec![ObstacleLook { centre, collision_radius: 1.0, reaction_radius: 1.02, appear_at: 0.0 }],
         start: vec![Vec3::zeros()],
-        events: vec![shoal_render::Event { t: 1.0, vehicles: vec![0], obstacle: Some(0), label: "a x rock (hull)".into() }],
+        events: vec![shoal_render::Event {
+            t: 1.0,
+            vehicles: vec![0],
+            obstacle: Some(0),
+            label: "a x rock (hull)".into(),
+        }],
         verdict: Some("fail".into()),
     };
     let settings = Settings {
@@ -412,9 +417,12 @@ fn a_violation_flashes_its_vehicle_and_its_obstacle_when_it_happens() {
         };
         (px(&Vec3::zeros()), px(&centre))
     };
-    let white = |p: [u8; 4]| p[0] > 200 && p[1] > 200 && p[2] > 200;
-    let yellow = |p: [u8; 4]| p[0] > 180 && p[1] > 150 && p[2] < 120;
+    // Shaded: white lit reads ~185 grey, yellow ~(177, 161, 61); the palette's blue and the
+    // obstacles' red are neither.
+    let white = |p: [u8; 4]| p[0] > 150 && p[1] > 150 && p[2] > 150;
+    let yellow = |p: [u8; 4]| p[0] > 140 && p[1] > 120 && p[2] < 100;
     let (before, lit, dark, after) = (at(0.5), at(1.05), at(1.2), at(3.5));
+    eprintln!("vehicle and obstacle pixels: before {before:?}, lit {lit:?}, blinked off {dark:?}, after {after:?}");
     // Before it and two seconds after it, the palette's colours; at it, white and yellow; the
     // flash blinks (off 1/6 s in).
     assert!(!white(before.0) && !yellow(before.1), "before: {before:?}");
@@ -446,6 +454,9 @@ fn a_time_lapse_has_speed_times_fewer_frames_and_says_its_progress_in_plain_line
     // A frame every 0.8 s of simulated time.
     let frames = (t / 0.8 + 1e-9).floor() as u64 + 1;
     assert_eq!(ffprobe(&mp4), format!("h264,320,180,yuv420p,{frames}"));
+    // A render that takes more than a second says how far it is, in plain lines.
+    let out = render_flagship(&dir.join("slow.mp4"), &["--speed", "1", "--fps", "20"]).output().expect("render");
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let err = String::from_utf8_lossy(&out.stderr);
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("render: t = ")).collect();
     assert!(!lines.is_empty(), "no progress lines: {err}");
@@ -454,7 +465,7 @@ fn a_time_lapse_has_speed_times_fewer_frames_and_says_its_progress_in_plain_line
 }
 
 #[test]
-fn sigterm_closes_a_playable_video_as_ctrl_c_does() {
+fn sigterm_to_shoal_and_its_encoder_still_closes_a_playable_video() {
     if !can_make_videos() {
         return;
     }
@@ -466,7 +477,12 @@ fn sigterm_closes_a_playable_video_as_ctrl_c_does() {
         .spawn()
         .expect("render");
     std::thread::sleep(std::time::Duration::from_secs(3));
-    let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().expect("kill");
+    // As a scheduler does at a time limit: SIGTERM to every process of the job, the encoder too.
+    let pid = child.id().to_string();
+    let ffmpeg = Command::new("pgrep").args(["-P", &pid, "-x", "ffmpeg"]).output().expect("pgrep");
+    let ffmpeg = String::from_utf8_lossy(&ffmpeg.stdout).trim().to_string();
+    assert!(!ffmpeg.is_empty(), "no ffmpeg under shoal {pid}");
+    let killed = Command::new("kill").args(["-TERM", &ffmpeg, &pid]).status().expect("kill");
     assert!(killed.success());
     let out = child.wait_with_output().expect("wait");
     assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));

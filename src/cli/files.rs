@@ -48,7 +48,12 @@ pub fn plot(a: PlotArgs) -> u8 {
     let opts = shoal::plot::Options { formats: a.format.0, size: a.size, dpi: a.dpi };
     match shoal::plot::plot_with(&a.run_dir, &out, &opts) {
         Ok(files) => {
-            println!("{} files in {} (the one-page report: {})", files.len(), out.display(), out.join(shoal::plot::REPORT).display());
+            println!(
+                "{} files in {} (the one-page report: {})",
+                files.len(),
+                out.display(),
+                out.join(shoal::plot::REPORT).display()
+            );
             EXIT_PASS
         }
         Err(e) => bad_input(e),

@@ -74,7 +74,9 @@ impl Progress {
         if self.bar.is_none() && !self.waited && self.started.elapsed() > Duration::from_secs(1) {
             self.waited = true;
             let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
-            if let Ok(style) = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} (~{eta} left)") {
+            if let Ok(style) =
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} (~{eta} left)")
+            {
                 bar.set_style(style);
             }
             self.bar = Some(bar);

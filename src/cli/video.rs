@@ -20,7 +20,13 @@ pub struct Live {
 
 #[cfg(feature = "render")]
 fn overrides(a: &VideoArgs) -> shoal::video::Overrides {
-    shoal::video::Overrides { camera: a.camera.clone(), size: a.size.clone(), fps: a.fps, draft: a.draft, speed: a.speed }
+    shoal::video::Overrides {
+        camera: a.camera.clone(),
+        size: a.size.clone(),
+        fps: a.fps,
+        draft: a.draft,
+        speed: a.speed,
+    }
 }
 
 #[cfg(feature = "render")]
@@ -37,6 +43,9 @@ fn print_stats(stats: &shoal_render::video::VideoStats, mp4: Option<&Path>, fram
         stats.antialias.as_str(),
         wrote.join(", ")
     );
+    if stats.encoder_signalled {
+        println!("video      ffmpeg was stopped by a signal and closed the MP4 with the frames it had");
+    }
 }
 
 impl Live {

@@ -111,7 +111,9 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     };
     let mut skeys = keys();
     skeys.push(Key { label: "violation".into(), colour: BLACK, stroke: Stroke::Solid(2), marker: true });
-    fig("separation", (1200, 420), &|z| svg_of(z, |a| draw_time_figure(a, &stitle, std::slice::from_ref(&sep), &skeys)))?;
+    fig("separation", (1200, 420), &|z| {
+        svg_of(z, |a| draw_time_figure(a, &stitle, std::slice::from_ref(&sep), &skeys))
+    })?;
 
     // The spread, and each vehicle's formation error.
     let offsets = s.offsets();
@@ -138,7 +140,9 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
         Key { label: "spread".into(), colour: BLACK, stroke: Stroke::Solid(2), marker: false },
         Key { label: "tolerance".into(), colour: RGBColor(0x2E, 0x7D, 0x32), stroke: Stroke::Dashed(2), marker: false },
     ];
-    fig("spread", (1200, 420), &|z| svg_of(z, |a| draw_time_figure(a, &sp_title, std::slice::from_ref(&spread), &sp_keys)))?;
+    fig("spread", (1200, 420), &|z| {
+        svg_of(z, |a| draw_time_figure(a, &sp_title, std::slice::from_ref(&spread), &sp_keys))
+    })?;
     let fe = Panel {
         y_desc: "formation error (m)".into(),
         traces: traces(&runs, |r, i| r.formation_error(&offsets).swap_remove(i)),
@@ -150,7 +154,8 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     })?;
 
     // The rigid plant's attitude, saturation and thrust.
-    let rigid: Vec<&Run> = runs.iter().filter(|r| r.has_attitude() || r.thrust.iter().flatten().any(|f| *f != 0.0)).collect();
+    let rigid: Vec<&Run> =
+        runs.iter().filter(|r| r.has_attitude() || r.thrust.iter().flatten().any(|f| *f != 0.0)).collect();
     if summary["plant"].as_str() == Some("rigid") && !rigid.is_empty() {
         let roll_pitch: Vec<(Vec<f64>, Vec<f64>)> = (0..last.n()).map(|i| last.roll_pitch_deg(i)).collect();
         let att = [
@@ -188,7 +193,9 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
             ..Default::default()
         };
         let th_title = title("total thrust per vehicle Σ|f| (N)");
-        fig("thrust", (1200, 420), &|z| svg_of(z, |a| draw_time_figure(a, &th_title, std::slice::from_ref(&thrust), &keys())))?;
+        fig("thrust", (1200, 420), &|z| {
+            svg_of(z, |a| draw_time_figure(a, &th_title, std::slice::from_ref(&thrust), &keys()))
+        })?;
     }
 
     // V(t) and h(t), only where the run has its certificate (the ideal plant).
@@ -205,11 +212,7 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
             .collect();
         let one = |v: Vec<f64>| vec![Trace { t: &ideal.t, v, colour: BLACK, stroke: Stroke::Solid(2) }];
         let cert = [
-            Panel {
-                y_desc: "V (m²/s)".into(),
-                traces: one(vh.iter().map(|p| p.0).collect()),
-                ..Default::default()
-            },
+            Panel { y_desc: "V (m²/s)".into(), traces: one(vh.iter().map(|p| p.0).collect()), ..Default::default() },
             Panel {
                 y_desc: "h (m²/s²)".into(),
                 traces: one(vh.iter().map(|p| p.1).collect()),
@@ -302,16 +305,29 @@ fn clearance_panels<'a>(
                     Stroke::Solid(w) | Stroke::Dashed(w) => w,
                 };
                 traces.push(Trace { t: &r.t, v: point, colour: c, stroke: Stroke::Dashed(1) });
-                traces.push(Trace { t: &r.t, v: hull, colour: c, stroke: if runs.len() > 1 && !std::ptr::eq(r, last) { Stroke::Dashed(w) } else { Stroke::Solid(w) } });
+                traces.push(Trace {
+                    t: &r.t,
+                    v: hull,
+                    colour: c,
+                    stroke: if runs.len() > 1 && !std::ptr::eq(r, last) { Stroke::Dashed(w) } else { Stroke::Solid(w) },
+                });
             }
         }
         let mut refs = vec![Ref { y: 0.0, label: "contact".into(), colour: obstacle_colour() }];
         let a = &s.assertions;
         if let Some(b) = a.min_hull_clearance {
-            refs.push(Ref { y: b, label: format!("[assert] min-hull-clearance-m {b} m"), colour: RGBColor(0x6A, 0x1B, 0x9A) });
+            refs.push(Ref {
+                y: b,
+                label: format!("[assert] min-hull-clearance-m {b} m"),
+                colour: RGBColor(0x6A, 0x1B, 0x9A),
+            });
         }
         if let Some(b) = a.min_point_clearance {
-            refs.push(Ref { y: b, label: format!("[assert] min-point-clearance-m {b} m"), colour: RGBColor(0x6A, 0x1B, 0x9A) });
+            refs.push(Ref {
+                y: b,
+                label: format!("[assert] min-point-clearance-m {b} m"),
+                colour: RGBColor(0x6A, 0x1B, 0x9A),
+            });
         }
         let marks = violations
             .0
@@ -322,8 +338,9 @@ fn clearance_panels<'a>(
                 let hull = hulls.get(i).and_then(Option::as_ref);
                 let k = last.t.partition_point(|x| x < t).min(last.t.len() - 1);
                 let p = last.x[i][k];
-                let y = hull.map_or(o.point_clearance(&p), |h| shoal_safety::hull_clearance(h, &p, &last.attitude(i, k), o));
-                Some(Mark { t: *t, y, label: format!("  {veh} × {other} ({kind}) at {t:.1} s") })
+                let y = hull
+                    .map_or(o.point_clearance(&p), |h| shoal_safety::hull_clearance(h, &p, &last.attitude(i, k), o));
+                Some(Mark { t: *t, y, label: format!("{veh} × {other} ({kind}) at {t:.1} s") })
             })
             .collect();
         if !min.is_finite() {
@@ -334,14 +351,17 @@ fn clearance_panels<'a>(
         let lo = min.min(0.0);
         let hi = min.max(bound) + (4.0 * radius).max(2.0).max(0.25 * min.abs());
         let pad = 0.05 * (hi - lo);
-        per.push((min, Panel {
-            y_desc: format!("to {} (m)", o.id),
-            traces,
-            refs,
-            marks,
-            log: false,
-            y_range: Some((lo - pad, hi)),
-        }));
+        per.push((
+            min,
+            Panel {
+                y_desc: format!("to {} (m)", o.id),
+                traces,
+                refs,
+                marks,
+                log: false,
+                y_range: Some((lo - pad, hi)),
+            },
+        ));
     }
     per.sort_by(|a, b| a.0.total_cmp(&b.0));
     per.truncate(CLEARANCE_PANELS);
@@ -363,7 +383,12 @@ fn separation_panel<'a>(
         for r in runs {
             let near = r.nearest_hull(&hulls_of(r, by_id));
             let stroke = stroke_of(runs, r);
-            traces.extend(near.into_iter().enumerate().map(|(i, v)| Trace { t: &r.t, v, colour: colour(i, r.n()), stroke }));
+            traces.extend(near.into_iter().enumerate().map(|(i, v)| Trace {
+                t: &r.t,
+                v,
+                colour: colour(i, r.n()),
+                stroke,
+            }));
         }
     }
     let mut refs = vec![Ref { y: 0.0, label: "contact".into(), colour: obstacle_colour() }];
@@ -378,7 +403,7 @@ fn separation_panel<'a>(
         .filter_map(|(t, veh, other, kind)| {
             let i = last.ids.iter().position(|id| id == veh)?;
             let y = traces.get(i + (runs.len() - 1) * n).map_or(0.0, |tr| at(&last.t, &tr.v, *t));
-            Some(Mark { t: *t, y, label: format!("  {veh} × {other} ({kind}) at {t:.1} s") })
+            Some(Mark { t: *t, y, label: format!("{veh} × {other} ({kind}) at {t:.1} s") })
         })
         .collect();
     // Zoomed on the closest approach: the whole run's distances would hide it.

@@ -224,8 +224,11 @@ fn draw_legend<DB: DrawingBackend<ErrorType: 'static>>(
                 }
                 Stroke::Dashed(w) => {
                     for s in [0, 11, 22] {
-                        area.draw(&PathElement::new([(x + s, mid), (x + s + 6, mid)], key.colour.stroke_width(w.max(2))))
-                            .map_err(e)?;
+                        area.draw(&PathElement::new(
+                            [(x + s, mid), (x + s + 6, mid)],
+                            key.colour.stroke_width(w.max(2)),
+                        ))
+                        .map_err(e)?;
                     }
                 }
             }
@@ -364,7 +367,9 @@ fn draw_time_figure<DB: DrawingBackend<ErrorType: 'static>>(
                     }
                     for k in 0..60 {
                         let (a, b) = (t1 * k as f64 / 60.0, t1 * (k as f64 + 0.5) / 60.0);
-                        chart.draw_series([PathElement::new([(a, r.y), (b, r.y)], r.colour.stroke_width(2))]).map_err(e)?;
+                        chart
+                            .draw_series([PathElement::new([(a, r.y), (b, r.y)], r.colour.stroke_width(2))])
+                            .map_err(e)?;
                     }
                     let font = ("sans-serif", 13).into_font().color(&r.colour);
                     chart.draw_series([Text::new(r.label.clone(), (t1 * 0.01, r.y), font)]).map_err(e)?;
@@ -386,10 +391,12 @@ fn draw_time_figure<DB: DrawingBackend<ErrorType: 'static>>(
                 for (k, m) in panel.marks.iter().enumerate() {
                     let y = m.y.clamp(lo, hi);
                     chart.draw_series([Cross::new((m.t, y), 7, BLACK.stroke_width(3))]).map_err(e)?;
-                    // Label the first few; the rest are marked.
+                    // Label the first few, above and right of the mark; the rest are marked.
                     if k < 6 {
                         let font = ("sans-serif", 13).into_font().color(&BLACK);
-                        chart.draw_series([Text::new(m.label.clone(), (m.t, y), font)]).map_err(e)?;
+                        let label =
+                            EmptyElement::at((m.t, y)) + Text::new(m.label.clone(), (6, -22 - 16 * k as i32), font);
+                        chart.draw_series([label]).map_err(e)?;
                     }
                 }
             }};
@@ -415,7 +422,12 @@ fn draw_projection<DB: DrawingBackend<ErrorType: 'static>>(
 ) -> Result<(), PlotError> {
     let ids = &runs[runs.len() - 1].ids;
     let mut keys = vehicle_keys(ids);
-    keys.push(Key { label: "collision sphere".into(), colour: obstacle_colour(), stroke: Stroke::Solid(2), marker: false });
+    keys.push(Key {
+        label: "collision sphere".into(),
+        colour: obstacle_colour(),
+        stroke: Stroke::Solid(2),
+        marker: false,
+    });
     keys.push(Key {
         label: "reaction zone".into(),
         colour: lighter(obstacle_colour(), 0.5),
@@ -542,10 +554,7 @@ fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
     let (x0, x1) = bounds(pts.iter().map(|p| p.x));
     let (y0, y1) = bounds(pts.iter().map(|p| p.y));
     let (z0, z1) = bounds(pts.iter().map(|p| p.z));
-    let mut chart = ChartBuilder::on(&data)
-        .margin(20)
-        .build_cartesian_3d(x0..x1, z0..z1, y0..y1)
-        .map_err(e)?;
+    let mut chart = ChartBuilder::on(&data).margin(20).build_cartesian_3d(x0..x1, z0..z1, y0..y1).map_err(e)?;
     chart.with_projection(|mut p| {
         p.yaw = 0.6;
         p.pitch = 0.35;

@@ -15,8 +15,14 @@ pub const REPORT: &str = "report.html";
 
 /// The figures on the page, in order, with their captions (those the run has).
 const KEY_FIGURES: [(&str, &str); 9] = [
-    ("xy", "The fleet from above: tracks, hulls at the start and the end, obstacles' collision spheres and reaction zones."),
-    ("clearance", "Hull clearance to the obstacles the fleet came closest to (point clearance dashed), with contact, the asserted bounds and every violation marked."),
+    (
+        "xy",
+        "The fleet from above: tracks, hulls at the start and the end, obstacles' collision spheres and reaction zones.",
+    ),
+    (
+        "clearance",
+        "Hull clearance to the obstacles the fleet came closest to (point clearance dashed), with contact, the asserted bounds and every violation marked.",
+    ),
     ("separation", "Each vehicle's distance to the closest other hull, with the minimum separation and contact."),
     ("spread", "The fleet's spread against the consensus tolerance (log scale)."),
     ("formation-error", "Each vehicle's distance from its place in the formation."),
@@ -73,24 +79,42 @@ fn page(s: &Value, figures: &[PathBuf], compare: bool) -> String {
         esc(&verdict.to_uppercase())
     );
     if compare {
-        h.push_str("<p>A comparison: the ideal plant dashed, the rigid plant solid; the table is the rigid run's.</p>\n");
+        h.push_str(
+            "<p>A comparison: the ideal plant dashed, the rigid plant solid; the table is the rigid run's.</p>\n",
+        );
     }
     if let Some(d) = s["description"].as_str() {
         let _ = writeln!(h, "<p>{}</p>", esc(d));
     }
     // The summary table.
     let mut rows: Vec<(String, String)> = vec![
-        ("plant / integrator".into(), format!("{} / {}", esc(s["plant"].as_str().unwrap_or("?")), esc(s["integrator"].as_str().unwrap_or("?")))),
+        (
+            "plant / integrator".into(),
+            format!("{} / {}", esc(s["plant"].as_str().unwrap_or("?")), esc(s["integrator"].as_str().unwrap_or("?"))),
+        ),
         ("seed".into(), num(&s["seed"], "")),
         ("simulated".into(), format!("{} of {}", num(&s["duration_s"], "s"), num(&s["requested_duration_s"], "s"))),
         ("stop reason".into(), esc(s["stop_reason"].as_str().unwrap_or("?"))),
-        ("vehicles / graph".into(), format!("{} / {}", num(&s["graph"]["vehicles"], ""), esc(s["graph"]["topology"].as_str().unwrap_or("?")))),
+        (
+            "vehicles / graph".into(),
+            format!("{} / {}", num(&s["graph"]["vehicles"], ""), esc(s["graph"]["topology"].as_str().unwrap_or("?"))),
+        ),
         ("time to consensus".into(), num(&s["consensus"]["time_to_consensus_s"], "s")),
-        ("final spread (tolerance)".into(), format!("{} ({})", num(&s["consensus"]["spread_m"], "m"), num(&s["consensus"]["tolerance_m"], "m"))),
+        (
+            "final spread (tolerance)".into(),
+            format!("{} ({})", num(&s["consensus"]["spread_m"], "m"), num(&s["consensus"]["tolerance_m"], "m")),
+        ),
         ("closest hull pair".into(), {
             let sep = &s["separation"];
-            let pair = sep["closest_pair"].as_array().map(|p| p.iter().filter_map(Value::as_str).collect::<Vec<_>>().join(" – "));
-            format!("{} {} at {}", num(&sep["closest_m"], "m"), esc(&pair.unwrap_or_default()), num(&sep["closest_t_s"], "s"))
+            let pair = sep["closest_pair"]
+                .as_array()
+                .map(|p| p.iter().filter_map(Value::as_str).collect::<Vec<_>>().join(" – "));
+            format!(
+                "{} {} at {}",
+                num(&sep["closest_m"], "m"),
+                esc(&pair.unwrap_or_default()),
+                num(&sep["closest_t_s"], "s")
+            )
         }),
         ("largest command".into(), num(&s["max_command_m_s"], "m/s")),
         ("saturation fraction".into(), num(&s["saturation_fraction"], "")),
@@ -141,7 +165,9 @@ fn page(s: &Value, figures: &[PathBuf], compare: bool) -> String {
     let v = s["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
     let _ = writeln!(h, "<h2>Violations: {}</h2>", v.len());
     if !v.is_empty() {
-        h.push_str("<table id=\"violations\"><tr><th>t</th><th>kind</th><th>vehicle</th><th>other</th><th>depth</th></tr>\n");
+        h.push_str(
+            "<table id=\"violations\"><tr><th>t</th><th>kind</th><th>vehicle</th><th>other</th><th>depth</th></tr>\n",
+        );
         for x in v.iter().take(50) {
             let _ = writeln!(
                 h,
@@ -168,7 +194,12 @@ fn page(s: &Value, figures: &[PathBuf], compare: bool) -> String {
     // The figures, inside the page.
     h.push_str("<h2>Figures</h2>\n");
     for (stem, caption) in KEY_FIGURES {
-        let pick = |ext: &str| figures.iter().find(|p| p.file_stem().and_then(|x| x.to_str()) == Some(stem) && p.extension().and_then(|x| x.to_str()) == Some(ext));
+        let pick = |ext: &str| {
+            figures.iter().find(|p| {
+                p.file_stem().and_then(|x| x.to_str()) == Some(stem)
+                    && p.extension().and_then(|x| x.to_str()) == Some(ext)
+            })
+        };
         let (file, mime) = match (pick("png"), pick("svg")) {
             (Some(p), _) => (p, "image/png"),
             (None, Some(p)) => (p, "image/svg+xml"),

@@ -135,7 +135,8 @@ impl Run {
     /// (bounding spheres first, the exact distance only where it could be the closest).
     pub fn nearest_hull(&self, hulls: &[Option<Hull>]) -> Vec<Vec<f64>> {
         let n = self.n();
-        let radius: Vec<f64> = (0..n).map(|i| hulls.get(i).and_then(Option::as_ref).map_or(0.0, Hull::bounding_radius)).collect();
+        let radius: Vec<f64> =
+            (0..n).map(|i| hulls.get(i).and_then(Option::as_ref).map_or(0.0, Hull::bounding_radius)).collect();
         let mut out = vec![vec![f64::NAN; self.t.len()]; n];
         if n < 2 {
             return out;

@@ -7,8 +7,8 @@ use shoal_core::Vec3;
 /// How the camera moves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Camera {
-    /// Circles the fleet once per `period_s` of simulated time at 30° elevation, framed to keep
-    /// every vehicle and obstacle seen so far in view.
+    /// Circles the fleet once per `period_s` of simulated time at 30° elevation, framed on the
+    /// box the scene gives it (the fleet now and the obstacles near it).
     Orbit {
         /// Seconds per turn.
         period_s: f64,

@@ -30,6 +30,4 @@ pub use clock::FrameClock;
 pub use palette::{OBSTACLE_COLOUR, vehicle_colour};
 pub use renderer::Renderer;
 pub use text::FontError;
-pub use types::{
-    Antialias, Event, Frame, GpuError, Look, ObstacleLook, RenderError, Settings, Snapshot, VehicleLook,
-};
+pub use types::{Antialias, Event, Frame, GpuError, Look, ObstacleLook, RenderError, Settings, Snapshot, VehicleLook};

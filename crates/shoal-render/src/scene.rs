@@ -1,6 +1,7 @@
 //! The scene's state shared by the primitives: the look, its scale and origin (the GPU's
 //! coordinates are relative to it), each vehicle's colour, size and heading, the framing box of
-//! everything seen so far, and the camera of the current frame.
+//! everything seen so far, the orbit camera's box of the fleet now, what flashes, and the camera
+//! of the current frame.
 
 use nalgebra::{Matrix4, Translation3, UnitQuaternion};
 use shoal_core::{HullShape, Quat, Vec3};

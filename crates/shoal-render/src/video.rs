@@ -67,6 +67,9 @@ pub struct VideoStats {
     pub antialias: crate::Antialias,
     /// Wall time from start to finish, s.
     pub wall_s: f64,
+    /// ffmpeg was stopped by a signal of its own (a scheduler signals every process of a job,
+    /// not only shoal) and closed the MP4 with the frames it had: the file was kept, shorter.
+    pub encoder_signalled: bool,
 }
 
 /// A video being made.
@@ -76,7 +79,7 @@ pub struct Video {
     keep: Arc<AtomicBool>,
     tx: Option<SyncSender<Snapshot>>,
     render: Option<JoinHandle<Result<(), RenderError>>>,
-    write: Option<JoinHandle<Result<u64, RenderError>>>,
+    write: Option<JoinHandle<Result<(u64, bool), RenderError>>>,
     adapter: String,
     antialias: crate::Antialias,
     started: Instant,
@@ -104,6 +107,23 @@ struct Ffmpeg {
     stderr: Option<JoinHandle<String>>,
     path: PathBuf,
     part: PathBuf,
+    /// ffmpeg closed the file itself, after a signal, and it was kept.
+    closed: bool,
+}
+
+/// ffmpeg's exit code after it handled SIGINT, SIGTERM or SIGHUP (it then writes the file's
+/// index and closes it).
+const FFMPEG_SIGNALLED: i32 = 255;
+
+/// Whether the MP4 at `path` is complete: its `ftyp` box first and its index (`moov`, at the
+/// front with `+faststart`) within the first MiB.
+fn mp4_complete(path: &Path) -> bool {
+    let Ok(f) = std::fs::File::open(path) else { return false };
+    let mut head = Vec::new();
+    if f.take(1 << 20).read_to_end(&mut head).is_err() || head.len() < 16 {
+        return false;
+    }
+    &head[4..8] == b"ftyp" && head.windows(4).any(|w| w == b"moov")
 }
 
 /// ffmpeg could not be started: not there, or another reason.
@@ -164,15 +184,26 @@ impl Ffmpeg {
                 text
             })
         });
-        Ok(Self { child, stdin, stderr, path: path.to_path_buf(), part })
+        Ok(Self { child, stdin, stderr, path: path.to_path_buf(), part, closed: false })
     }
 
-    fn write(&mut self, frame: &Frame) -> Result<(), RenderError> {
+    /// Hands ffmpeg a frame. Ok(false): ffmpeg had been stopped by a signal and closed a
+    /// complete file, which is kept (renamed into place); no more frames go to it.
+    fn write(&mut self, frame: &Frame) -> Result<bool, RenderError> {
         let r = match self.stdin.as_mut() {
             Some(s) => s.write_all(&frame.rgba),
             None => Ok(()),
         };
-        r.map_err(|e| self.failure(&format!("ffmpeg stopped taking frames ({e})")))
+        let Err(e) = r else { return Ok(true) };
+        self.stdin = None;
+        let status = self.child.wait().ok();
+        if status.and_then(|s| s.code()) == Some(FFMPEG_SIGNALLED) && mp4_complete(&self.part) {
+            std::fs::rename(&self.part, &self.path)
+                .map_err(|source| RenderError::Io { path: self.path.clone(), source })?;
+            self.closed = true;
+            return Ok(false);
+        }
+        Err(self.failure(&format!("ffmpeg stopped taking frames ({e})")))
     }
 
     /// The encoder's own words, after it has exited.
@@ -189,10 +220,17 @@ impl Ffmpeg {
     }
 
     fn finish(mut self) -> Result<(), RenderError> {
+        if self.closed {
+            return Ok(());
+        }
         self.stdin = None;
         match self.child.wait() {
-            Ok(s) if s.success() => std::fs::rename(&self.part, &self.path)
-                .map_err(|source| RenderError::Io { path: self.path.clone(), source }),
+            // Closed at the end of the frames, or (stopped by a signal as the frames ended) by
+            // itself with a complete file.
+            Ok(s) if s.success() || (s.code() == Some(FFMPEG_SIGNALLED) && mp4_complete(&self.part)) => {
+                std::fs::rename(&self.part, &self.path)
+                    .map_err(|source| RenderError::Io { path: self.path.clone(), source })
+            }
             _ => {
                 let e = self.failure("ffmpeg failed");
                 let _ = std::fs::remove_file(&self.part);
@@ -201,8 +239,11 @@ impl Ffmpeg {
         }
     }
 
-    /// Stops the encoder and removes its unfinished file.
+    /// Stops the encoder and removes its unfinished file (a file it closed itself stays).
     fn abandon(mut self) {
+        if self.closed {
+            return;
+        }
         self.stdin = None;
         let _ = self.child.kill();
         let _ = self.child.wait();
@@ -217,15 +258,20 @@ fn writer(
     mut ffmpeg: Option<Ffmpeg>,
     keep: Arc<AtomicBool>,
     failed: Arc<AtomicBool>,
-) -> Result<u64, RenderError> {
+) -> Result<(u64, bool), RenderError> {
     let mut n = 0;
+    let mut signalled = false;
     let written = || -> Result<(), RenderError> {
         for frame in rx {
             if let Some(dir) = &out.frames_dir {
                 write_png(&dir.join(format!("frame_{:06}.png", frame.index)), &frame)?;
             }
-            if let Some(f) = ffmpeg.as_mut() {
-                f.write(&frame)?;
+            if let Some(f) = ffmpeg.as_mut()
+                && !f.write(&frame)?
+            {
+                // ffmpeg closed the file after a signal: the frames it took are the video.
+                signalled = true;
+                return Ok(());
             }
             n += 1;
         }
@@ -237,7 +283,7 @@ fn writer(
         Some(f) => f.abandon(),
         None => {}
     }
-    r.map(|_| n)
+    r.map(|_| (n, signalled))
 }
 
 fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: &SyncSender<Frame>) -> Result<(), RenderError> {
@@ -352,9 +398,10 @@ impl Video {
         let (rendered, written) = self.join();
         // The renderer's error first: a writer that lost its frames says less.
         rendered?;
-        let frames = written?;
+        let (frames, encoder_signalled) = written?;
         Ok(VideoStats {
             frames,
+            encoder_signalled,
             adapter: self.adapter.clone(),
             antialias: self.antialias,
             wall_s: self.started.elapsed().as_secs_f64(),
@@ -362,7 +409,7 @@ impl Video {
     }
 
     /// Ends the frames and waits for both threads (once; later calls find nothing to join).
-    fn join(&mut self) -> (Result<(), RenderError>, Result<u64, RenderError>) {
+    fn join(&mut self) -> (Result<(), RenderError>, Result<(u64, bool), RenderError>) {
         self.tx = None;
         let rendered = match self.render.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -372,7 +419,7 @@ impl Video {
         let written = match self.write.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err(RenderError::Encoder("the encoder thread panicked".into())),
-            None => Ok(0),
+            None => Ok((0, false)),
         };
         (rendered, written)
     }

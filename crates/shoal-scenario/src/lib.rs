@@ -392,7 +392,7 @@ pub struct Scenario {
 /// The camera of a video.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CameraSpec {
-    /// Circles the fleet once per `period` s, framed on everything seen so far.
+    /// Circles the fleet once per `period` s, framed on the vehicles now and the obstacles near them.
     Orbit {
         /// Seconds per turn.
         period: f64,

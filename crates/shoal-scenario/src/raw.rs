@@ -552,7 +552,8 @@ pub struct RawOutput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum RawCamera {
-    /// Circles the fleet, framed to keep every vehicle and obstacle seen so far in view.
+    /// Circles the fleet, framed on where the vehicles are now and the obstacles near them (at
+    /// least six hulls across; the frame grows at once and shrinks smoothly).
     Orbit,
     /// Rides behind and above one vehicle (`follow`), looking along its heading.
     Follow,

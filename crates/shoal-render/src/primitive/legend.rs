@@ -101,13 +101,19 @@ impl Legend {
         if let Some(v) = &scene.look.verdict {
             let n = events.len();
             let colour = if v == "pass" { GOOD } else { ALERT };
-            lines.push((format!("run verdict: {} ({n} violation{})", v.to_uppercase(), if n == 1 { "" } else { "s" }), colour));
+            lines.push((
+                format!("run verdict: {} ({n} violation{})", v.to_uppercase(), if n == 1 { "" } else { "s" }),
+                colour,
+            ));
         }
         let k = scene.events_so_far;
         if k > 0 {
             let e = &events[k - 1];
             let lit = scene.flash_vehicles.iter().any(|f| *f) || scene.flash_obstacles.iter().any(|f| *f);
-            lines.push((format!("violation {k}/{}: {} at {:.1} s", events.len(), e.label, e.t), if lit { ALERT } else { WHITE }));
+            lines.push((
+                format!("violation {k}/{}: {} at {:.1} s", events.len(), e.label, e.t),
+                if lit { ALERT } else { WHITE },
+            ));
         } else if !events.is_empty() || scene.look.verdict.is_some() {
             lines.push(("no violation so far".into(), GOOD));
         }
