@@ -48,22 +48,26 @@ pub fn look(s: &Scenario) -> Look {
     }
 }
 
+/// A violation at `t` of vehicle `who` with `other` (an obstacle's or a vehicle's id, or
+/// empty) as the video shows it.
+pub fn event(s: &Scenario, t: f64, who: &str, other: &str, kind: &str) -> Event {
+    let vehicle = |id: &str| s.vehicles.iter().position(|v| v.id.as_str() == id);
+    let vehicles: Vec<usize> = [vehicle(who), vehicle(other)].into_iter().flatten().collect();
+    let obstacle = s.obstacles.iter().position(|o| o.id.as_str() == other);
+    let label = if other.is_empty() { format!("{who} ({kind})") } else { format!("{who} x {other} ({kind})") };
+    Event { t, vehicles, obstacle, label }
+}
+
 /// A recorded run's violations as the video's events, and its verdict, from its summary.json
 /// (none when it cannot be read: the video is still drawn, without them).
 pub fn recorded_events(summary: &serde_json::Value, s: &Scenario) -> (Vec<Event>, Option<String>) {
-    let vehicle = |id: &str| s.vehicles.iter().position(|v| v.id.as_str() == id);
-    let obstacle = |id: &str| s.obstacles.iter().position(|o| o.id.as_str() == id);
     let list = summary["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
     let mut events: Vec<Event> = list
         .iter()
         .filter_map(|v| {
             let t = v["t"].as_f64().filter(|t| t.is_finite())?;
-            let who = v["vehicle"].as_str()?;
-            let other = v["obstacle"].as_str().unwrap_or_default();
-            let kind = v["kind"].as_str().unwrap_or("violation");
-            let vehicles: Vec<usize> = [vehicle(who), vehicle(other)].into_iter().flatten().collect();
-            let label = if other.is_empty() { format!("{who} ({kind})") } else { format!("{who} x {other} ({kind})") };
-            Some(Event { t, vehicles, obstacle: obstacle(other), label })
+            let (who, other) = (v["vehicle"].as_str()?, v["obstacle"].as_str().unwrap_or_default());
+            Some(event(s, t, who, other, v["kind"].as_str().unwrap_or("violation")))
         })
         .collect();
     events.sort_by(|a, b| a.t.total_cmp(&b.t));
@@ -294,6 +298,14 @@ impl VideoFeed {
                 *stopped = true;
             }
         });
+    }
+
+    /// A violation found at `t` while the run goes (vehicles and obstacle as indices in the
+    /// scenario): flashed from the frame at its time.
+    pub fn event(&mut self, e: Event) {
+        if !self.stopped && !self.video.event(e) {
+            self.stopped = true;
+        }
     }
 
     /// Whether the renderer or the encoder has stopped (`finish` says why).

@@ -406,7 +406,18 @@ fn a_violation_flashes_its_vehicle_and_its_obstacle_when_it_happens() {
         trail_s: 0.0,
         ..Settings::default()
     };
+    // The same event handed over while the run goes (a live video) flashes the same way.
+    let mut live = look.clone();
+    let event = live.events.pop().expect("the event");
     let Some(mut r) = renderer(look, settings) else { return };
+    let Some(mut later) = renderer(live, settings) else { return };
+    later.add_event(event);
+    let lit_live = {
+        let snap = Snapshot { t: 1.05, positions: vec![Vec3::zeros()], attitudes: vec![Quat::identity()] };
+        let frame = later.capture(&snap).expect("frame");
+        let [x, y] = later.view().project(&Vec3::zeros()).expect("in front");
+        frame.pixel(x as u32, y as u32)
+    };
     let mut at = |t: f64| {
         let snap = Snapshot { t, positions: vec![Vec3::zeros()], attitudes: vec![Quat::identity()] };
         let frame = r.capture(&snap).expect("frame");
@@ -427,6 +438,7 @@ fn a_violation_flashes_its_vehicle_and_its_obstacle_when_it_happens() {
     // flash blinks (off 1/6 s in).
     assert!(!white(before.0) && !yellow(before.1), "before: {before:?}");
     assert!(white(lit.0) && yellow(lit.1), "at the violation: {lit:?}");
+    assert!(white(lit_live), "an event added while the run goes: {lit_live:?}");
     assert!(!white(dark.0) && !yellow(dark.1), "blinked off: {dark:?}");
     assert!(!white(after.0) && !yellow(after.1), "after: {after:?}");
 }

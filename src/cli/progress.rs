@@ -19,6 +19,9 @@ pub struct Progress {
     /// The last plain line: its tenth of the run and when it was written.
     last_line: (u64, Instant),
     last_permille: u64,
+    calls: u64,
+    /// A plain line was written (the end then gets one too).
+    wrote: bool,
     what: &'static str,
 }
 
@@ -43,6 +46,8 @@ impl Progress {
             plain: !std::io::stderr().is_terminal(),
             last_line: (0, now),
             last_permille: 0,
+            calls: 0,
+            wrote: false,
             what,
         }
     }
@@ -54,9 +59,11 @@ impl Progress {
         }
         let frac = (t / self.duration).clamp(0.0, 1.0);
         if self.plain {
-            // Called every step: the clock is read only when the permille moves.
+            // Called every step: the clock is read when the permille moves, or every 4096th call
+            // (a run slower than 0.1 % in 30 s still says so).
             let permille = (frac * 1000.0) as u64;
-            if permille == self.last_permille {
+            self.calls = self.calls.wrapping_add(1);
+            if permille == self.last_permille && !self.calls.is_multiple_of(4096) {
                 return;
             }
             self.last_permille = permille;
@@ -65,6 +72,7 @@ impl Progress {
             // Nothing for a run done within a second.
             if due && now.duration_since(self.started) >= Duration::from_secs(1) {
                 self.last_line = (tenth, now);
+                self.wrote = true;
                 self.line(t, frac, now);
             }
             return;
@@ -105,10 +113,15 @@ impl Progress {
         );
     }
 
-    /// Clears the bar.
+    /// Clears the bar; after plain lines, one last line for where it ended.
     pub fn finish(&mut self) {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
+        }
+        if self.plain && self.wrote {
+            self.wrote = false;
+            let wall = clock(self.started.elapsed().as_secs_f64());
+            let _ = writeln!(std::io::stderr(), "{}: ended after {wall} of wall time", self.what);
         }
     }
 }

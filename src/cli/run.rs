@@ -37,7 +37,7 @@ pub fn run(a: RunArgs, interrupt: Arc<AtomicBool>) -> anyhow::Result<u8> {
         Err(e) => return Ok(bad_input(chain(&e))),
     };
     let wants_video = live.wanted();
-    let mut observe = |t: f64, x: &[shoal::core::Vec3], q: &[shoal::core::Quat]| live.observe(t, x, q);
+    let mut observe = |o: &shoal::sim::Observation<'_>| live.observe(&s, o);
     let mut progress = Progress::new(s.duration, !a.quiet);
     let mut cb = |t: f64| progress.update(t);
     let opts = RunOptions {

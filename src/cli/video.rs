@@ -6,7 +6,6 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use shoal::Scenario;
-use shoal::core::{Quat, Vec3};
 
 use super::args::{RenderArgs, VideoArgs};
 
@@ -16,6 +15,8 @@ pub struct Live {
     feed: Option<shoal::video::VideoFeed>,
     mp4: Option<PathBuf>,
     frames_dir: Option<PathBuf>,
+    /// Violations already handed to the video.
+    seen: usize,
 }
 
 #[cfg(feature = "render")]
@@ -59,6 +60,7 @@ impl Live {
                 feed: None,
                 mp4,
                 frames_dir,
+                seen: 0,
             });
         }
         #[cfg(feature = "render")]
@@ -66,7 +68,7 @@ impl Live {
             let (settings, fps, quality) = shoal::video::settings(s, &overrides(look))?;
             let output = shoal_render::video::Output { mp4: mp4.clone(), frames_dir: frames_dir.clone(), fps, quality };
             let feed = shoal::video::VideoFeed::start(s, settings, output)?;
-            Ok(Self { feed: Some(feed), mp4, frames_dir })
+            Ok(Self { feed: Some(feed), mp4, frames_dir, seen: 0 })
         }
         #[cfg(not(feature = "render"))]
         {
@@ -80,14 +82,18 @@ impl Live {
         self.mp4.is_some() || self.frames_dir.is_some()
     }
 
-    /// The fleet's poses at simulated time `t`.
-    pub fn observe(&mut self, t: f64, x: &[Vec3], q: &[Quat]) {
+    /// The fleet at one step: its new violations (flashed from their time), then its poses.
+    pub fn observe(&mut self, s: &Scenario, o: &shoal::sim::Observation<'_>) {
         #[cfg(feature = "render")]
         if let Some(v) = self.feed.as_mut() {
-            v.observe(t, x, q);
+            for x in o.violations.get(self.seen..).unwrap_or_default() {
+                v.event(shoal::video::event(s, x.t, &x.vehicle, &x.other, x.kind.as_str()));
+            }
+            self.seen = o.violations.len();
+            v.observe(o.t, o.x, o.q);
         }
         #[cfg(not(feature = "render"))]
-        let _ = (t, x, q);
+        let _ = (s, o);
     }
 
     /// Waits for the last frames; says what was written unless `quiet`; the error if the video

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
-use shoal_core::{HullShape, Vec3};
+use shoal_core::{HullShape, Obstacle, Vec3};
 use shoal_law::{ConsensusLaw, ObstacleField};
 
 use super::run::{Run, hulls_of};
@@ -22,6 +22,16 @@ pub const FIGURES: [&str; 9] =
 pub const RIGID_FIGURES: [&str; 3] = ["attitude", "saturation", "thrust"];
 /// The figures of a run with its optimality certificate (the ideal plant).
 pub const CERTIFICATE_FIGURES: [&str; 1] = ["lyapunov"];
+
+/// The figures of more than one panel, and how many they have (for a scenario of n vehicles).
+type PanelCount = (&'static str, fn(&Scenario, usize) -> usize);
+const PANELS: [PanelCount; 5] = [
+    ("positions", |_, _| 3),
+    ("controls", |_, _| 3),
+    ("clearance", |s, _| s.obstacles.len().clamp(1, CLEARANCE_PANELS)),
+    ("attitude", |_, _| 2),
+    ("lyapunov", |_, _| 2),
+];
 
 /// Obstacles drawn in the clearance figure at most (those the fleet came closest to).
 const CLEARANCE_PANELS: usize = 6;
@@ -48,11 +58,15 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     let (s, summary) = crate::scenario_of_run(&summary_dir)?;
     std::fs::create_dir_all(out).map_err(|source| PlotError::Create { path: out.to_path_buf(), source })?;
     let name = summary["scenario"].as_str().unwrap_or("run").to_string();
+    let last_n = runs[runs.len() - 1].n();
     let suffix = if compare { " — ideal dashed, rigid solid" } else { "" };
     let title = |what: &str| format!("{name}: {what}{suffix}");
     let mut written = Vec::new();
+    // `--size` is every figure's size, but never less than 160 px a panel in height (a figure of
+    // six panels at 400 px would have none left to draw in).
     let mut fig = |stem: &str, size: (u32, u32), svg: &dyn Fn((u32, u32)) -> Result<String, PlotError>| {
-        let size = opts.size.unwrap_or(size);
+        let panels = u32::try_from(PANELS.iter().find(|p| p.0 == stem).map_or(1, |p| p.1(&s, last_n))).unwrap_or(1);
+        let size = opts.size.map_or(size, |(w, h)| (w, h.max(100 + 160 * panels)));
         let doc = svg(size)?;
         written.extend(output::write(&out.join(stem), &doc, opts)?);
         Ok::<_, PlotError>(())
@@ -117,12 +131,13 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
 
     // The spread, and each vehicle's formation error.
     let offsets = s.offsets();
+    let errors: Vec<Vec<Vec<f64>>> = runs.iter().map(|r| r.formation_error(&offsets)).collect();
     let spread = Panel {
         y_desc: "spread (m, log)".into(),
         traces: runs
             .iter()
-            .map(|r| {
-                let fe = r.formation_error(&offsets);
+            .zip(&errors)
+            .map(|(r, fe)| {
                 let v = (0..r.t.len()).map(|k| fe.iter().map(|f| f[k]).fold(0.0, f64::max)).collect();
                 Trace { t: &r.t, v, colour: BLACK, stroke: stroke_of(&runs, r) }
             })
@@ -145,7 +160,19 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     })?;
     let fe = Panel {
         y_desc: "formation error (m)".into(),
-        traces: traces(&runs, |r, i| r.formation_error(&offsets).swap_remove(i)),
+        traces: runs
+            .iter()
+            .zip(&errors)
+            .flat_map(|(r, fe)| {
+                let stroke = stroke_of(&runs, r);
+                fe.iter().enumerate().map(move |(i, v)| Trace {
+                    t: &r.t,
+                    v: v.clone(),
+                    colour: colour(i, r.n()),
+                    stroke,
+                })
+            })
+            .collect(),
         ..Default::default()
     };
     let fe_title = title("formation error ‖(x_i − δ_i) − mean_j (x_j − δ_j)‖ per vehicle (m)");
@@ -199,7 +226,12 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     }
 
     // V(t) and h(t), only where the run has its certificate (the ideal plant).
-    if !summary["certificate"].is_null() {
+    let certified = if compare {
+        crate::scenario_of_run(&dir.join("ideal")).is_ok_and(|(_, ideal)| !ideal["certificate"].is_null())
+    } else {
+        !summary["certificate"].is_null()
+    };
+    if certified {
         let ideal = &runs[0];
         let law = ConsensusLaw::new(s.law, s.graph.clone(), Some(offsets.clone()));
         let law_obstacles = s.law_obstacles();
@@ -270,11 +302,15 @@ impl Violations {
     }
 }
 
+/// The index of the sample nearest `at` (0 for no samples).
+fn nearest(t: &[f64], at: f64) -> usize {
+    let k = t.partition_point(|x| *x < at).min(t.len().saturating_sub(1));
+    if k > 0 && (t[k] - at).abs() > (t[k - 1] - at).abs() { k - 1 } else { k }
+}
+
 /// The value of `v` at the sample nearest `t`.
 fn at(t: &[f64], v: &[f64], at: f64) -> f64 {
-    let k = t.partition_point(|x| *x < at).min(t.len().saturating_sub(1));
-    let k = if k > 0 && (t[k] - at).abs() > (t[k - 1] - at).abs() { k - 1 } else { k };
-    v.get(k).copied().unwrap_or(f64::NAN)
+    v.get(nearest(t, at)).copied().unwrap_or(f64::NAN)
 }
 
 /// The clearance panels: hull clearance solid and point clearance dashed per vehicle, the
@@ -289,17 +325,43 @@ fn clearance_panels<'a>(
     let last = &runs[runs.len() - 1];
     let hulls = hulls_of(last, by_id);
     let radius = hulls.iter().flatten().map(shoal_safety::Hull::bounding_radius).fold(0.0, f64::max);
+    // The obstacles the fleet came closest to, hull to sphere: a hull is never nearer than its
+    // centre less its bounding radius, so only obstacles whose point clearance could beat the
+    // sixth best need the hull distances; only the chosen ones get their traces.
+    let point_min = |o: &Obstacle| {
+        let mut m = f64::INFINITY;
+        for (k, t) in last.t.iter().enumerate() {
+            if o.is_present(*t) {
+                m = (0..last.n()).map(|i| o.point_clearance(&last.x[i][k])).fold(m, f64::min);
+            }
+        }
+        m
+    };
+    let mut order: Vec<(f64, &Obstacle)> = s.obstacles.iter().map(|o| (point_min(o) - radius, o)).collect();
+    order.retain(|(lower, _)| lower.is_finite());
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best: Vec<(f64, &Obstacle)> = Vec::new();
+    for (lower, o) in order {
+        if best.len() == CLEARANCE_PANELS && lower >= best[CLEARANCE_PANELS - 1].0 {
+            break;
+        }
+        let min = last
+            .clearances(&hulls, o)
+            .iter()
+            .flat_map(|(h, _)| h.iter().copied())
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        best.push((min, o));
+        best.sort_by(|a, b| a.0.total_cmp(&b.0));
+        best.truncate(CLEARANCE_PANELS);
+    }
     let mut per: Vec<(f64, Panel<'a>)> = Vec::new();
-    for o in &s.obstacles {
+    for (min, o) in best {
         let mut traces = Vec::new();
-        let mut min = f64::INFINITY;
         for r in runs {
             let hulls = hulls_of(r, by_id);
             let stroke = stroke_of(runs, r);
             for (i, (hull, point)) in r.clearances(&hulls, o).into_iter().enumerate() {
-                if std::ptr::eq(r, last) {
-                    min = hull.iter().copied().filter(|v| v.is_finite()).fold(min, f64::min);
-                }
                 let c = colour(i, r.n());
                 let w = match stroke {
                     Stroke::Solid(w) | Stroke::Dashed(w) => w,
@@ -336,7 +398,7 @@ fn clearance_panels<'a>(
             .filter_map(|(t, veh, other, kind)| {
                 let i = last.ids.iter().position(|id| id == veh)?;
                 let hull = hulls.get(i).and_then(Option::as_ref);
-                let k = last.t.partition_point(|x| x < t).min(last.t.len() - 1);
+                let k = nearest(&last.t, *t);
                 let p = last.x[i][k];
                 let y = hull
                     .map_or(o.point_clearance(&p), |h| shoal_safety::hull_clearance(h, &p, &last.attitude(i, k), o));
@@ -402,7 +464,9 @@ fn separation_panel<'a>(
         .filter(|v| matches!(v.3.as_str(), "contact" | "separation"))
         .filter_map(|(t, veh, other, kind)| {
             let i = last.ids.iter().position(|id| id == veh)?;
-            let y = traces.get(i + (runs.len() - 1) * n).map_or(0.0, |tr| at(&last.t, &tr.v, *t));
+            // The last run's traces are the last n.
+            let y =
+                traces.len().checked_sub(n).and_then(|k| traces.get(k + i)).map_or(0.0, |tr| at(&last.t, &tr.v, *t));
             Some(Mark { t: *t, y, label: format!("{veh} × {other} ({kind}) at {t:.1} s") })
         })
         .collect();

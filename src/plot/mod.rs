@@ -309,6 +309,12 @@ fn clipped(t: &[f64], v: &[f64], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
                 cur.push((tp + (tk - tp) * (y - vp) / (vk - vp), y));
                 out.push(std::mem::take(&mut cur));
             }
+            // From above the range to below it (or back) in one step: the piece across it.
+            (Some((tp, vp)), false) if vp.is_finite() && vk.is_finite() && (vp > hi) != (vk > hi) => {
+                let cross = |y: f64| (tp + (tk - tp) * (y - vp) / (vk - vp), y);
+                let (a, b) = if vp > hi { (hi, lo) } else { (lo, hi) };
+                out.push(vec![cross(a), cross(b)]);
+            }
             _ => {
                 if !cur.is_empty() {
                     out.push(std::mem::take(&mut cur));
@@ -592,6 +598,26 @@ fn draw_three_d<DB: DrawingBackend<ErrorType: 'static>>(
 #[cfg(test)]
 mod hull_tests {
     use super::*;
+
+    #[test]
+    fn a_line_is_cut_at_the_range_s_edges() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        // Out of the top and back, a gap, then across the whole range in one step.
+        let v = [0.0, 2.0, 0.0, f64::NAN, 0.0];
+        assert_eq!(
+            clipped(&t, &v, -1.0, 1.0),
+            vec![vec![(0.0, 0.0), (0.5, 1.0)], vec![(1.5, 1.0), (2.0, 0.0)], vec![(4.0, 0.0)]]
+        );
+        let across = clipped(&[0.0, 1.0], &[3.0, -3.0], -1.0, 1.0);
+        assert_eq!(across.len(), 1);
+        let [(t0, y0), (t1, y1)] = [across[0][0], across[0][1]];
+        assert!((t0 - 1.0 / 3.0).abs() < 1e-12 && y0 == 1.0 && (t1 - 2.0 / 3.0).abs() < 1e-12 && y1 == -1.0);
+        // A log axis' tick reads as a number, never as `9999999e-5`.
+        assert_eq!(
+            [log_tick(0.01), log_tick(100.0), log_tick(1e-7), log_tick(0.099_999_999)],
+            ["0.01", "100", "1e-7", "0.1"]
+        );
+    }
 
     #[test]
     fn a_capsule_seen_from_above_is_its_stadium_and_turns_with_its_heading() {

@@ -38,6 +38,11 @@ fn esc(s: &str) -> String {
 }
 
 fn num(v: &Value, unit: &str) -> String {
+    if let Some(n) = v.as_u64().or_else(|| v.as_i64().map(|i| i.unsigned_abs())).filter(|_| v.is_i64() || v.is_u64()) {
+        // Integers (seeds, counts) whole, never as 1.2e8.
+        let sign = if v.as_i64().is_some_and(|i| i < 0) { "-" } else { "" };
+        return format!("{sign}{n} {unit}").trim_end().to_string();
+    }
     match v.as_f64() {
         Some(x) if x.abs() >= 1e4 || (x != 0.0 && x.abs() < 1e-3) => format!("{x:.3e} {unit}"),
         Some(x) => format!("{} {unit}", (x * 1e3).round() / 1e3),

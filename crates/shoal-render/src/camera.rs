@@ -18,7 +18,8 @@ pub enum Camera {
         /// The vehicle.
         vehicle: usize,
     },
-    /// Stands at `eye` looking at `target` (None: the centre of the scene).
+    /// Stands at `eye` looking at `target` (None: the centre of the fleet now, with the obstacles
+    /// near it).
     Fixed {
         /// Eye, m.
         eye: Vec3,

@@ -100,6 +100,13 @@ impl Renderer {
     }
 
     /// The settings.
+    /// Adds an event to the scene (kept in time order): a live run's violation as it is found.
+    pub fn add_event(&mut self, e: crate::Event) {
+        let events = &mut self.scene.look.events;
+        let k = events.partition_point(|x| x.t <= e.t);
+        events.insert(k, e);
+    }
+
     pub fn settings(&self) -> &Settings {
         &self.scene.settings
     }

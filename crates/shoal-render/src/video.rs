@@ -77,7 +77,7 @@ pub struct Video {
     /// Set by `finish`: the encoder may complete the file (unless the renderer failed). A video
     /// dropped without `finish` is abandoned and its unfinished file removed.
     keep: Arc<AtomicBool>,
-    tx: Option<SyncSender<Snapshot>>,
+    tx: Option<SyncSender<Msg>>,
     render: Option<JoinHandle<Result<(), RenderError>>>,
     write: Option<JoinHandle<Result<(u64, bool), RenderError>>>,
     adapter: String,
@@ -107,7 +107,8 @@ struct Ffmpeg {
     stderr: Option<JoinHandle<String>>,
     path: PathBuf,
     part: PathBuf,
-    /// ffmpeg closed the file itself, after a signal, and it was kept.
+    /// ffmpeg closed a complete file itself, after a signal: `finish` keeps it, `abandon`
+    /// removes it, as for a file closed at the end of the frames.
     closed: bool,
 }
 
@@ -115,15 +116,20 @@ struct Ffmpeg {
 /// index and closes it).
 const FFMPEG_SIGNALLED: i32 = 255;
 
-/// Whether the MP4 at `path` is complete: its `ftyp` box first and its index (`moov`, at the
-/// front with `+faststart`) within the first MiB.
+/// Whether the MP4 at `path` is complete: its `ftyp` box first and its index (`moov`) the box
+/// right after it, where `+faststart` moves it once the file is closed.
 fn mp4_complete(path: &Path) -> bool {
-    let Ok(f) = std::fs::File::open(path) else { return false };
-    let mut head = Vec::new();
-    if f.take(1 << 20).read_to_end(&mut head).is_err() || head.len() < 16 {
+    let Ok(mut f) = std::fs::File::open(path) else { return false };
+    let mut head = [0u8; 8];
+    if f.read_exact(&mut head).is_err() || &head[4..] != b"ftyp" {
         return false;
     }
-    &head[4..8] == b"ftyp" && head.windows(4).any(|w| w == b"moov")
+    let size = u32::from_be_bytes([head[0], head[1], head[2], head[3]]);
+    let mut next = [0u8; 8];
+    size >= 8
+        && std::io::Seek::seek(&mut f, std::io::SeekFrom::Start(u64::from(size))).is_ok()
+        && f.read_exact(&mut next).is_ok()
+        && &next[4..] == b"moov"
 }
 
 /// ffmpeg could not be started: not there, or another reason.
@@ -188,7 +194,7 @@ impl Ffmpeg {
     }
 
     /// Hands ffmpeg a frame. Ok(false): ffmpeg had been stopped by a signal and closed a
-    /// complete file, which is kept (renamed into place); no more frames go to it.
+    /// complete file, which `finish` keeps; no more frames go to it.
     fn write(&mut self, frame: &Frame) -> Result<bool, RenderError> {
         let r = match self.stdin.as_mut() {
             Some(s) => s.write_all(&frame.rgba),
@@ -198,8 +204,6 @@ impl Ffmpeg {
         self.stdin = None;
         let status = self.child.wait().ok();
         if status.and_then(|s| s.code()) == Some(FFMPEG_SIGNALLED) && mp4_complete(&self.part) {
-            std::fs::rename(&self.part, &self.path)
-                .map_err(|source| RenderError::Io { path: self.path.clone(), source })?;
             self.closed = true;
             return Ok(false);
         }
@@ -221,7 +225,8 @@ impl Ffmpeg {
 
     fn finish(mut self) -> Result<(), RenderError> {
         if self.closed {
-            return Ok(());
+            return std::fs::rename(&self.part, &self.path)
+                .map_err(|source| RenderError::Io { path: self.path.clone(), source });
         }
         self.stdin = None;
         match self.child.wait() {
@@ -239,9 +244,10 @@ impl Ffmpeg {
         }
     }
 
-    /// Stops the encoder and removes its unfinished file (a file it closed itself stays).
+    /// Stops the encoder and removes its unfinished file.
     fn abandon(mut self) {
         if self.closed {
+            let _ = std::fs::remove_file(&self.part);
             return;
         }
         self.stdin = None;
@@ -266,12 +272,16 @@ fn writer(
             if let Some(dir) = &out.frames_dir {
                 write_png(&dir.join(format!("frame_{:06}.png", frame.index)), &frame)?;
             }
+            if signalled {
+                // ffmpeg closed the file after a signal: the frames it took are the video, and
+                // the rest are drained until the video ends (finished or abandoned).
+                continue;
+            }
             if let Some(f) = ffmpeg.as_mut()
                 && !f.write(&frame)?
             {
-                // ffmpeg closed the file after a signal: the frames it took are the video.
                 signalled = true;
-                return Ok(());
+                continue;
             }
             n += 1;
         }
@@ -286,8 +296,21 @@ fn writer(
     r.map(|_| (n, signalled))
 }
 
-fn render(rx: Receiver<Snapshot>, mut r: Renderer, tx: &SyncSender<Frame>) -> Result<(), RenderError> {
-    for snap in rx {
+/// What the render thread is handed, in order: frames' snapshots, and events as they happen.
+enum Msg {
+    Snap(Snapshot),
+    Event(crate::Event),
+}
+
+fn render(rx: Receiver<Msg>, mut r: Renderer, tx: &SyncSender<Frame>) -> Result<(), RenderError> {
+    for msg in rx {
+        let snap = match msg {
+            Msg::Snap(s) => s,
+            Msg::Event(e) => {
+                r.add_event(e);
+                continue;
+            }
+        };
         if let Some(frame) = r.draw(&snap)?
             && tx.send(frame).is_err()
         {
@@ -349,7 +372,7 @@ impl Video {
         };
         let adapter = renderer.adapter().to_string();
         let antialias = renderer.antialias();
-        let (snap_tx, snap_rx) = sync_channel::<Snapshot>(4);
+        let (snap_tx, snap_rx) = sync_channel::<Msg>(4);
         let (frame_tx, frame_rx) = sync_channel::<Frame>(4);
         let keep = Arc::new(AtomicBool::new(false));
         let failed = Arc::new(AtomicBool::new(false));
@@ -389,7 +412,13 @@ impl Video {
     /// Hands a frame's snapshot to the renderer (waits while it is four frames behind). False
     /// means the video has failed and took nothing: the reason comes from [`Video::finish`].
     pub fn push(&mut self, snap: Snapshot) -> bool {
-        self.tx.as_ref().is_some_and(|tx| tx.send(snap).is_ok())
+        self.tx.as_ref().is_some_and(|tx| tx.send(Msg::Snap(snap)).is_ok())
+    }
+
+    /// Something that happened (a violation found while the run goes): flashed and counted
+    /// from the next frame at or after its time. False as for [`Video::push`].
+    pub fn event(&mut self, e: crate::Event) -> bool {
+        self.tx.as_ref().is_some_and(|tx| tx.send(Msg::Event(e)).is_ok())
     }
 
     /// Waits for every frame to be written and the encoder to close the file.

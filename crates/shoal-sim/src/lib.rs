@@ -31,5 +31,5 @@ pub use monitor::spread;
 pub use record::{
     THRUSTER_COLUMNS, TRAJECTORY_COLUMNS, TrajectoryError, TrajectoryReader, TrajectoryRow, remove_if_there,
 };
-pub use run::{CHECKPOINT_EVERY, RunOptions, SimError, StepError, StepOptions, Stepper, run};
+pub use run::{CHECKPOINT_EVERY, Observation, Observer, RunOptions, SimError, StepError, StepOptions, Stepper, run};
 pub use summary::{Summary, Verdict};

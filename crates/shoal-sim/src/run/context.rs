@@ -387,7 +387,7 @@ impl<'s, 'o> Ctx<'s, 'o> {
         if let Some(o) = self.hooks.observer.as_mut() {
             let m = &self.measured;
             let q = if self.setup.s.plant == PlantKind::Rigid { &m.monitor.attitudes } else { &self.setup.headings };
-            o(m.t, &m.x, q);
+            o(&super::Observation { t: m.t, x: &m.x, q, violations: &m.monitor.violations });
         }
     }
 

@@ -50,7 +50,19 @@ pub enum SimError {
 }
 
 /// A live view of a run: simulated time, positions, attitudes.
-pub type Observer<'a> = dyn FnMut(f64, &[Vec3], &[Quat]) + 'a;
+pub type Observer<'a> = dyn FnMut(&Observation<'_>) + 'a;
+
+/// What the observer sees at each step.
+pub struct Observation<'a> {
+    /// Simulated time, s.
+    pub t: f64,
+    /// Positions, m.
+    pub x: &'a [Vec3],
+    /// Attitudes (the ideal plant's are the headings).
+    pub q: &'a [Quat],
+    /// Every violation found so far, in the order found (the new ones last).
+    pub violations: &'a [crate::summary::Violation],
+}
 
 /// How to run a scenario.
 #[derive(Default)]
