@@ -88,6 +88,35 @@ pub enum RunDirError {
     },
 }
 
+/// A violation as summary.json lists it, read back (the figures mark it, the video flashes it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedViolation {
+    /// Simulated time, s.
+    pub t: f64,
+    /// The vehicle's id.
+    pub vehicle: String,
+    /// The obstacle's id, or the other vehicle's (`contact`, `separation`), or empty.
+    pub other: String,
+    /// Its kind as written ("hull", "point", "contact", …; "violation" where none is).
+    pub kind: String,
+}
+
+/// The violations of a run's summary.json, in the order written (entries without a finite time
+/// or a vehicle are left out).
+pub fn recorded_violations(summary: &serde_json::Value) -> Vec<RecordedViolation> {
+    let list = summary["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
+    list.iter()
+        .filter_map(|v| {
+            Some(RecordedViolation {
+                t: v["t"].as_f64().filter(|t| t.is_finite())?,
+                vehicle: v["vehicle"].as_str()?.to_string(),
+                other: v["obstacle"].as_str().unwrap_or_default().to_string(),
+                kind: v["kind"].as_str().unwrap_or("violation").to_string(),
+            })
+        })
+        .collect()
+}
+
 /// The scenario a run directory was made from (its summary's `scenario_file`, or the built-in
 /// scenario), on the plant the run used, with the summary itself.
 pub fn scenario_of_run(dir: &std::path::Path) -> Result<(Scenario, serde_json::Value), RunDirError> {

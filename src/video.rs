@@ -61,15 +61,8 @@ pub fn event(s: &Scenario, t: f64, who: &str, other: &str, kind: &str) -> Event 
 /// A recorded run's violations as the video's events, and its verdict, from its summary.json
 /// (none when it cannot be read: the video is still drawn, without them).
 pub fn recorded_events(summary: &serde_json::Value, s: &Scenario) -> (Vec<Event>, Option<String>) {
-    let list = summary["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
-    let mut events: Vec<Event> = list
-        .iter()
-        .filter_map(|v| {
-            let t = v["t"].as_f64().filter(|t| t.is_finite())?;
-            let (who, other) = (v["vehicle"].as_str()?, v["obstacle"].as_str().unwrap_or_default());
-            Some(event(s, t, who, other, v["kind"].as_str().unwrap_or("violation")))
-        })
-        .collect();
+    let mut events: Vec<Event> =
+        crate::recorded_violations(summary).iter().map(|v| event(s, v.t, &v.vehicle, &v.other, &v.kind)).collect();
     events.sort_by(|a, b| a.t.total_cmp(&b.t));
     let verdict = summary["verdict"].as_str().map(str::to_string);
     (events, verdict)

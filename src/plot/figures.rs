@@ -13,7 +13,7 @@ use super::{
     Key, Mark, Options, Panel, PlotError, Ref, Stroke, Trace, colour, draw_projection, draw_three_d, draw_time_figure,
     fonts, obstacle_colour, output, svg_of, vehicle_keys,
 };
-use crate::Scenario;
+use crate::{RecordedViolation, Scenario};
 
 /// The figures of every run, by file stem (each written in every format asked).
 pub const FIGURES: [&str; 9] =
@@ -74,7 +74,7 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     let last = &runs[runs.len() - 1];
     let keys = || vehicle_keys(&last.ids);
     let by_id: BTreeMap<&str, &HullShape> = s.vehicles.iter().map(|v| (v.id.as_str(), &v.model.hull)).collect();
-    let violations = Violations::of(&summary);
+    let violations = crate::recorded_violations(&summary);
 
     fig("trajectories-3d", (1100, 900), &|z| svg_of(z, |a| draw_three_d(a, &title("trajectories (m)"), &runs, &s)))?;
     let xy = ((0, 1), ("x (m)", "y (m)"));
@@ -89,7 +89,7 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
             .enumerate()
             .map(|(k, ax)| Panel {
                 y_desc: format!("{sym}{ax} ({unit})"),
-                traces: traces(&runs, |r, i| f(r, i, k)),
+                traces: traces(&runs, |_, r, i| f(r, i, k)),
                 ..Default::default()
             })
             .collect()
@@ -160,19 +160,7 @@ pub fn plot_with(dir: &Path, out: &Path, opts: &Options) -> Result<Vec<PathBuf>,
     })?;
     let fe = Panel {
         y_desc: "formation error (m)".into(),
-        traces: runs
-            .iter()
-            .zip(&errors)
-            .flat_map(|(r, fe)| {
-                let stroke = stroke_of(&runs, r);
-                fe.iter().enumerate().map(move |(i, v)| Trace {
-                    t: &r.t,
-                    v: v.clone(),
-                    colour: colour(i, r.n()),
-                    stroke,
-                })
-            })
-            .collect(),
+        traces: traces(&runs, |k, _, i| errors[k][i].clone()),
         ..Default::default()
     };
     let fe_title = title("formation error ‖(x_i − δ_i) − mean_j (x_j − δ_j)‖ per vehicle (m)");
@@ -265,13 +253,14 @@ fn stroke_of(runs: &[Run], r: &Run) -> Stroke {
     if runs.len() > 1 && std::ptr::eq(r, &runs[0]) { Stroke::Dashed(1) } else { Stroke::Solid(2) }
 }
 
-/// One trace per vehicle of every run, in the vehicle's colour.
-fn traces<'a>(runs: &'a [Run], f: impl Fn(&Run, usize) -> Vec<f64>) -> Vec<Trace<'a>> {
+/// One trace per vehicle of every run, in the vehicle's colour: `f(run index, run, vehicle)`.
+fn traces<'a>(runs: &'a [Run], f: impl Fn(usize, &Run, usize) -> Vec<f64>) -> Vec<Trace<'a>> {
     runs.iter()
-        .flat_map(|r| {
+        .enumerate()
+        .flat_map(|(k, r)| {
             let stroke = stroke_of(runs, r);
             let f = &f;
-            (0..r.n()).map(move |i| Trace { t: &r.t, v: f(r, i), colour: colour(i, r.n()), stroke })
+            (0..r.n()).map(move |i| Trace { t: &r.t, v: f(k, r, i), colour: colour(i, r.n()), stroke })
         })
         .collect()
 }
@@ -281,25 +270,9 @@ fn vehicle_traces(r: &Run, f: impl Fn(usize) -> Vec<f64>) -> Vec<Trace<'_>> {
     (0..r.n()).map(|i| Trace { t: &r.t, v: f(i), colour: colour(i, r.n()), stroke: Stroke::Solid(2) }).collect()
 }
 
-/// The violations summary.json lists: (t, vehicle, other, kind).
-struct Violations(Vec<(f64, String, String, String)>);
-
-impl Violations {
-    fn of(summary: &serde_json::Value) -> Self {
-        let list = summary["violations"].as_array().map(Vec::as_slice).unwrap_or_default();
-        Self(
-            list.iter()
-                .filter_map(|v| {
-                    Some((
-                        v["t"].as_f64()?,
-                        v["vehicle"].as_str()?.to_string(),
-                        v["obstacle"].as_str().unwrap_or_default().to_string(),
-                        v["kind"].as_str()?.to_string(),
-                    ))
-                })
-                .collect(),
-        )
-    }
+/// A violation's label in a figure: "auv1 × obstacle-3 (hull) at 12.7 s".
+fn mark_label(v: &RecordedViolation) -> String {
+    format!("{} × {} ({}) at {:.1} s", v.vehicle, v.other, v.kind, v.t)
 }
 
 /// The index of the sample nearest `at` (0 for no samples).
@@ -320,7 +293,7 @@ fn clearance_panels<'a>(
     runs: &'a [Run],
     s: &Scenario,
     by_id: &BTreeMap<&str, &HullShape>,
-    violations: &Violations,
+    violations: &[RecordedViolation],
 ) -> (Vec<Panel<'a>>, usize) {
     let last = &runs[runs.len() - 1];
     let hulls = hulls_of(last, by_id);
@@ -340,28 +313,31 @@ fn clearance_panels<'a>(
     let mut order: Vec<(f64, &Obstacle)> = s.obstacles.iter().map(|o| (point_min(o) - radius, o)).collect();
     order.retain(|(lower, _)| lower.is_finite());
     order.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut best: Vec<(f64, &Obstacle)> = Vec::new();
+    // Each kept with the last run's clearances, which its traces then reuse.
+    type Clearances = Vec<(Vec<f64>, Vec<f64>)>;
+    let mut best: Vec<(f64, &Obstacle, Clearances)> = Vec::new();
     for (lower, o) in order {
         if best.len() == CLEARANCE_PANELS && lower >= best[CLEARANCE_PANELS - 1].0 {
             break;
         }
-        let min = last
-            .clearances(&hulls, o)
+        let clearances = last.clearances(&hulls, o);
+        let min = clearances
             .iter()
             .flat_map(|(h, _)| h.iter().copied())
             .filter(|v| v.is_finite())
             .fold(f64::INFINITY, f64::min);
-        best.push((min, o));
+        best.push((min, o, clearances));
         best.sort_by(|a, b| a.0.total_cmp(&b.0));
         best.truncate(CLEARANCE_PANELS);
     }
     let mut per: Vec<(f64, Panel<'a>)> = Vec::new();
-    for (min, o) in best {
+    for (min, o, mut of_last) in best {
         let mut traces = Vec::new();
         for r in runs {
-            let hulls = hulls_of(r, by_id);
             let stroke = stroke_of(runs, r);
-            for (i, (hull, point)) in r.clearances(&hulls, o).into_iter().enumerate() {
+            let clearances =
+                if std::ptr::eq(r, last) { std::mem::take(&mut of_last) } else { r.clearances(&hulls_of(r, by_id), o) };
+            for (i, (hull, point)) in clearances.into_iter().enumerate() {
                 let c = colour(i, r.n());
                 let w = match stroke {
                     Stroke::Solid(w) | Stroke::Dashed(w) => w,
@@ -392,17 +368,16 @@ fn clearance_panels<'a>(
             });
         }
         let marks = violations
-            .0
             .iter()
-            .filter(|v| v.2 == o.id.as_str() && matches!(v.3.as_str(), "hull" | "point" | "stage" | "margin"))
-            .filter_map(|(t, veh, other, kind)| {
-                let i = last.ids.iter().position(|id| id == veh)?;
+            .filter(|v| v.other == o.id.as_str() && matches!(v.kind.as_str(), "hull" | "point" | "stage" | "margin"))
+            .filter_map(|v| {
+                let i = last.ids.iter().position(|id| *id == v.vehicle)?;
                 let hull = hulls.get(i).and_then(Option::as_ref);
-                let k = nearest(&last.t, *t);
+                let k = nearest(&last.t, v.t);
                 let p = last.x[i][k];
                 let y = hull
                     .map_or(o.point_clearance(&p), |h| shoal_safety::hull_clearance(h, &p, &last.attitude(i, k), o));
-                Some(Mark { t: *t, y, label: format!("{veh} × {other} ({kind}) at {t:.1} s") })
+                Some(Mark { t: v.t, y, label: mark_label(v) })
             })
             .collect();
         if !min.is_finite() {
@@ -437,7 +412,7 @@ fn separation_panel<'a>(
     runs: &'a [Run],
     s: &Scenario,
     by_id: &BTreeMap<&str, &HullShape>,
-    violations: &Violations,
+    violations: &[RecordedViolation],
 ) -> Panel<'a> {
     let last = &runs[runs.len() - 1];
     let mut traces = Vec::new();
@@ -459,15 +434,14 @@ fn separation_panel<'a>(
     }
     let n = last.n();
     let marks = violations
-        .0
         .iter()
-        .filter(|v| matches!(v.3.as_str(), "contact" | "separation"))
-        .filter_map(|(t, veh, other, kind)| {
-            let i = last.ids.iter().position(|id| id == veh)?;
+        .filter(|v| matches!(v.kind.as_str(), "contact" | "separation"))
+        .filter_map(|v| {
+            let i = last.ids.iter().position(|id| *id == v.vehicle)?;
             // The last run's traces are the last n.
             let y =
-                traces.len().checked_sub(n).and_then(|k| traces.get(k + i)).map_or(0.0, |tr| at(&last.t, &tr.v, *t));
-            Some(Mark { t: *t, y, label: format!("{veh} × {other} ({kind}) at {t:.1} s") })
+                traces.len().checked_sub(n).and_then(|k| traces.get(k + i)).map_or(0.0, |tr| at(&last.t, &tr.v, v.t));
+            Some(Mark { t: v.t, y, label: mark_label(v) })
         })
         .collect();
     // Zoomed on the closest approach: the whole run's distances would hide it.

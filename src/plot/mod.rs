@@ -371,12 +371,8 @@ fn draw_time_figure<DB: DrawingBackend<ErrorType: 'static>>(
                     if r.y < lo || r.y > hi {
                         continue;
                     }
-                    for k in 0..60 {
-                        let (a, b) = (t1 * k as f64 / 60.0, t1 * (k as f64 + 0.5) / 60.0);
-                        chart
-                            .draw_series([PathElement::new([(a, r.y), (b, r.y)], r.colour.stroke_width(2))])
-                            .map_err(e)?;
-                    }
+                    let line = [(0.0, r.y), (t1, r.y)];
+                    chart.draw_series(DashedLineSeries::new(line, 8, 8, r.colour.stroke_width(2))).map_err(e)?;
                     let font = ("sans-serif", 13).into_font().color(&r.colour);
                     chart.draw_series([Text::new(r.label.clone(), (t1 * 0.01, r.y), font)]).map_err(e)?;
                 }

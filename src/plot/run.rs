@@ -142,10 +142,12 @@ impl Run {
             return out;
         }
         let mut best = vec![f64::INFINITY; n];
+        // One buffer of pairs for every sample.
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(n * (n - 1) / 2);
         for k in 0..self.t.len() {
             best.iter_mut().for_each(|b| *b = f64::INFINITY);
             // Nearest centres first, so the exact distances prune the rest.
-            let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(n * (n - 1) / 2);
+            pairs.clear();
             for i in 0..n {
                 for j in i + 1..n {
                     let lower = (self.x[i][k] - self.x[j][k]).norm() - radius[i] - radius[j];
@@ -153,7 +155,7 @@ impl Run {
                 }
             }
             pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for (lower, i, j) in pairs {
+            for &(lower, i, j) in &pairs {
                 if lower >= best[i] && lower >= best[j] {
                     continue;
                 }

@@ -154,7 +154,9 @@ impl Scene {
         self.flash_vehicles.iter_mut().for_each(|f| *f = false);
         self.flash_obstacles.iter_mut().for_each(|f| *f = false);
         self.events_so_far = self.look.events.partition_point(|e| e.t <= t);
-        for e in &self.look.events[..self.events_so_far] {
+        // Only the events of the last two seconds of video can flash (events are in time order).
+        let first = self.look.events.partition_point(|e| e.t < t - FLASH_VIDEO_S * speed);
+        for e in &self.look.events[first.min(self.events_so_far)..self.events_so_far] {
             let since = (t - e.t) / speed;
             if since > FLASH_VIDEO_S || (since * 6.0).floor() as i64 % 2 == 1 {
                 continue;
